@@ -1,0 +1,82 @@
+"""Command line: ``python -m solver {check,run,bench}``.
+
+Exit status (SPEC section 5): 0 success, 2 bad input (one line naming file, field and
+reason on stderr), 1 internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+from pathlib import Path
+
+from solver import __version__
+from solver.errors import InputError
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m solver",
+        description="CableGrasp: required grasp force of two-jaw grippers on connector "
+                    "plugs of stiff cables (headless solver).")
+    p.add_argument("--version", action="version", version=f"cablegrasp {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    c = sub.add_parser("check", help="validate a scenario and print a readable summary")
+    c.add_argument("scenario", type=Path, help="scenario TOML file")
+    r = sub.add_parser("run", help="solve a scenario and write results into a folder")
+    r.add_argument("scenario", type=Path, help="scenario TOML file")
+    r.add_argument("--out", type=Path, required=True, help="output folder")
+    r.add_argument("--method", choices=("exact", "lp", "socp", "hull"),
+                   help="contact method (overrides settings.contact_method)")
+    r.add_argument("--force", action="store_true",
+                   help="overwrite results in --out even if a report there looks open")
+    r.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    b = sub.add_parser("bench", help="run benchmarks and print medians and ratios")
+    b.add_argument("which", nargs="?", default="all", choices=("all", "rod", "contact", "study"))
+    b.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if args.command is None:
+        _parser().print_help()
+        return 0
+    try:
+        if args.command == "check":
+            return _check(args)
+        if args.command == "run":
+            from solver.runner import run_command
+
+            return run_command(args)
+        if args.command == "bench":
+            from solver.bench import run_benchmarks
+
+            return run_benchmarks(args.which, args.json)
+    except InputError as exc:
+        print(f"error: {exc.one_line()}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception:
+        traceback.print_exc()
+        print("internal error (please report it with the traceback above)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _check(args) -> int:
+    from solver.scenario import load_scenario
+    from solver.summary import scenario_summary
+
+    sc = load_scenario(args.scenario)
+    from solver.validation import validate_geometry
+
+    warnings = validate_geometry(sc)
+    print(scenario_summary(sc))
+    for w in warnings:
+        print(f"warning: {w}")
+    print("\nOK: scenario is valid.")
+    return 0

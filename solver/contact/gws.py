@@ -1,0 +1,204 @@
+"""Grasp wrench space of the paper's 6DLS route and the gauge solvers over it.
+
+Each jaw's set at 1 N is linearised as the polytope conv({0} ∪ Vⱼ) with vertices
+Vⱼ = {Nⱼ + Lⱼzₖ}: the normal wrench Nⱼ plus points of the denormalised friction
+ellipsoid {Lⱼz : |z| ≤ 1} (EC frame, torque about the EC origin). The GWS at 1 N is the
+convex hull of the Minkowski sum ({0} ∪ V_A) ⊕ ({0} ∪ V_B); the required force is its
+gauge at x = −w_ext:
+
+- :class:`HullGWS`: Qhull in 6-D (in the span of the points when that is lower
+  dimensional), gauge = max over facets of (nₖ·x)/(−dₖ) (the paper's facet scaling).
+- :func:`lp_gauge`: the same gauge as an LP over the vertices (HiGHS), no hull.
+- :class:`EllipsoidSOCP`: the gauge of the un-linearised ellipsoid model (clarabel):
+  λⱼNⱼ + Lⱼyⱼ summed = x, |yⱼ| ≤ λⱼ ≤ f.
+
+All are solved in scaled coordinates [F, T/ℓ] for conditioning.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, QhullError
+
+
+def sphere_points(dim: int, n: int, seed: int = 0) -> np.ndarray:
+    """n deterministic, well spread unit vectors in R^dim (±axes first, then random)."""
+    if dim == 0:
+        return np.zeros((0, 0))
+    axes = np.concatenate([np.eye(dim), -np.eye(dim)])
+    if n <= len(axes):
+        return axes[:n]
+    rng = np.random.default_rng(seed)
+    cand = rng.standard_normal((20 * (n - len(axes)), dim))
+    cand /= np.linalg.norm(cand, axis=1, keepdims=True)
+    pts = list(axes)
+    # greedy farthest-point selection for an even spread
+    chosen = np.array(pts)
+    dmin = np.min(cand @ chosen.T * -1.0 + 1.0, axis=1)
+    for _ in range(n - len(axes)):
+        k = int(np.argmax(dmin))
+        pts.append(cand[k])
+        dmin = np.minimum(dmin, 1.0 - cand @ cand[k])
+    return np.asarray(pts)
+
+
+def jaw_vertices(normal: np.ndarray, shape: np.ndarray, n_vertices: int,
+                 seed: int = 0) -> np.ndarray:
+    """Vertices (n, 6) of the linearised 6DLS of one jaw at 1 N (EC wrench coordinates)."""
+    k = shape.shape[1]
+    if k == 0:
+        return normal[None, :].copy()
+    z = sphere_points(k, n_vertices, seed)
+    return normal[None, :] + z @ shape.T
+
+
+@dataclass
+class HullGWS:
+    """Convex hull of the Minkowski sum of both jaws' vertex sets (scaled coordinates)."""
+
+    basis: np.ndarray          # (6, d) orthonormal basis of the span of the points
+    hull: ConvexHull
+    points: np.ndarray         # (k, 6) hull vertices, scaled coordinates
+    length: float
+    build_time_s: float
+    options: str
+
+    @classmethod
+    def build(cls, va: np.ndarray, vb: np.ndarray, length: float) -> HullGWS:
+        """Hull of ({0} ∪ va) ⊕ ({0} ∪ vb); va, vb (n, 6) physical EC coordinates."""
+        t0 = time.perf_counter()
+        sa = np.concatenate([np.zeros((1, 6)), _scale(va, length)])
+        sb = np.concatenate([np.zeros((1, 6)), _scale(vb, length)])
+        pts = (sa[:, None, :] + sb[None, :, :]).reshape(-1, 6)
+        _, sv, vt = np.linalg.svd(pts, full_matrices=False)
+        d = int(np.sum(sv > 1e-9 * sv[0]))
+        basis = vt[:d].T
+        red = pts @ basis
+        options = "Qt"
+        try:
+            hull = ConvexHull(red, qhull_options="Qt Qx")
+        except QhullError:
+            options = "QJ"
+            hull = ConvexHull(red, qhull_options="QJ")
+        verts = pts[hull.vertices]
+        return cls(basis, hull, verts, length, time.perf_counter() - t0, options)
+
+    @property
+    def n_facets(self) -> int:
+        return int(len(self.hull.equations))
+
+    def gauge(self, x: np.ndarray) -> float:
+        """Smallest scale s with x (physical) in s·GWS; inf if none."""
+        xs = _scale(x, self.length)
+        nx = np.linalg.norm(xs)
+        if nx == 0:
+            return 0.0
+        xr = self.basis.T @ xs
+        if np.linalg.norm(xs - self.basis @ xr) > 1e-9 * nx:
+            return np.inf
+        eq = self.hull.equations
+        normal, off = eq[:, :-1], eq[:, -1]
+        proj = normal @ xr
+        tiny = 1e-12 * np.abs(off).max()
+        through_origin = off > -tiny
+        if np.any(proj[through_origin] > 1e-10 * nx):
+            return np.inf
+        ok = ~through_origin
+        return float(max(np.max(proj[ok] / -off[ok]), 0.0))
+
+
+def _scale(w: np.ndarray, length: float) -> np.ndarray:
+    w = np.array(w, dtype=float)
+    w[..., 3:] /= length
+    return w
+
+
+def lp_gauge(va: np.ndarray, vb: np.ndarray, x: np.ndarray, length: float) -> tuple[float, str]:
+    """Gauge of x in conv({0}∪va) ⊕ conv({0}∪vb) as an LP (HiGHS). Returns (f, status)."""
+    xs = _scale(x, length)
+    nx = float(np.linalg.norm(xs))
+    if nx == 0:
+        return 0.0, "zero wrench"
+    a = _scale(va, length)
+    b = _scale(vb, length)
+    na, nb = len(a), len(b)
+    c = np.zeros(1 + na + nb)
+    c[0] = 1.0
+    a_eq = np.concatenate([np.zeros((6, 1)), a.T, b.T], axis=1)
+    a_ub = np.zeros((2, 1 + na + nb))
+    a_ub[:, 0] = -1.0
+    a_ub[0, 1:1 + na] = 1.0
+    a_ub[1, 1 + na:] = 1.0
+    res = linprog(c, A_ub=a_ub, b_ub=np.zeros(2), A_eq=a_eq, b_eq=xs / nx, bounds=(0, None),
+                  method="highs")
+    if res.status == 0:
+        return float(res.fun) * nx, "optimal"
+    if res.status == 2:
+        return np.inf, "infeasible"
+    return np.nan, res.message
+
+
+class EllipsoidSOCP:
+    """Gauge of the (un-linearised) 6DLS ellipsoid model, clarabel, built once."""
+
+    def __init__(self, normals: tuple[np.ndarray, np.ndarray],
+                 shapes: tuple[np.ndarray, np.ndarray], length: float, tol: float = 1e-9):
+        self.length = length
+        ka, kb = shapes[0].shape[1], shapes[1].shape[1]
+        nvar = 3 + ka + kb
+        eq = np.zeros((6, nvar))
+        eq[:, 1] = _scale(normals[0], length)
+        eq[:, 2] = _scale(normals[1], length)
+        eq[:, 3:3 + ka] = _scale(shapes[0].T, length).T
+        eq[:, 3 + ka:] = _scale(shapes[1].T, length).T
+        nn = np.zeros((4, nvar))
+        nn[0, 1] = nn[1, 2] = -1.0
+        nn[2, [0, 1]] = [-1.0, 1.0]
+        nn[3, [0, 2]] = [-1.0, 1.0]
+        rows = [eq, nn]
+        cones = [clarabel.ZeroConeT(6), clarabel.NonnegativeConeT(4)]
+        for col, k, off in ((1, ka, 3), (2, kb, 3 + ka)):
+            if k == 0:
+                continue
+            blk = np.zeros((k + 1, nvar))
+            blk[0, col] = -1.0
+            blk[1:, off:off + k] = -np.eye(k)
+            rows.append(blk)
+            cones.append(clarabel.SecondOrderConeT(k + 1))
+        self.A = sp.csc_matrix(np.concatenate(rows))
+        self.P = sp.csc_matrix((nvar, nvar))
+        self.q = np.zeros(nvar)
+        self.q[0] = 1.0
+        self.cones = cones
+        s = clarabel.DefaultSettings()
+        s.verbose = False
+        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = tol
+        s.presolve_enable = False
+        self.settings = s
+        self._solver: clarabel.DefaultSolver | None = None
+
+    def solve(self, x: np.ndarray) -> tuple[float, str]:
+        xs = _scale(x, self.length)
+        nx = float(np.linalg.norm(xs))
+        if nx == 0:
+            return 0.0, "zero wrench"
+        b = np.zeros(self.A.shape[0])
+        b[:6] = xs / nx
+        if self._solver is None:
+            self._solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones,
+                                                  self.settings)
+        else:
+            self._solver.update(b=b)
+        sol = self._solver.solve()
+        status = str(sol.status)
+        if "Infeasible" in status:
+            return np.inf, status
+        if "Solved" in status:
+            return float(sol.x[0]) * nx, status
+        return np.nan, status

@@ -1,0 +1,112 @@
+"""Analytic test and benchmark surfaces (triangulated), in metres.
+
+These build the patches used by the verification tests and the benchmark: flat
+rectangles and discs and cylindrical jaw patches, each with OUTWARD normals of the plug
+(the plug lies on the side opposite to the normal).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _frame(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = np.asarray(normal, float)
+    n = n / np.linalg.norm(n)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = np.cross(helper, n)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    return e1, e2, n
+
+
+def rectangle(a: float, b: float, centre=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0),
+              na: int = 20, nb: int = 10, u_dir=None) -> tuple[np.ndarray, np.ndarray]:
+    """Flat a × b rectangle (m), centred at ``centre``, outward normal ``normal``.
+
+    ``u_dir`` (optional) is the direction of side a; it is made orthogonal to the normal.
+    Returns (vertices (k,3), faces (m,3)) with counter-clockwise winding about the normal.
+    """
+    e1, e2, n = _frame(normal)
+    if u_dir is not None:
+        u = np.asarray(u_dir, float)
+        u = u - (u @ n) * n
+        e1 = u / np.linalg.norm(u)
+        e2 = np.cross(n, e1)
+    s = np.linspace(-a / 2, a / 2, na + 1)
+    t = np.linspace(-b / 2, b / 2, nb + 1)
+    ss, tt = np.meshgrid(s, t, indexing="ij")
+    verts = np.asarray(centre, float) + ss.reshape(-1, 1) * e1 + tt.reshape(-1, 1) * e2
+    faces = _grid_faces(na, nb)
+    return verts, faces
+
+
+def _grid_faces(na: int, nb: int) -> np.ndarray:
+    idx = np.arange((na + 1) * (nb + 1)).reshape(na + 1, nb + 1)
+    v00 = idx[:-1, :-1].ravel()
+    v10 = idx[1:, :-1].ravel()
+    v01 = idx[:-1, 1:].ravel()
+    v11 = idx[1:, 1:].ravel()
+    return np.concatenate([np.stack([v00, v10, v11], 1), np.stack([v00, v11, v01], 1)])
+
+
+def disc(radius: float, centre=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0),
+         n_rings: int = 20, n_sectors: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """Flat disc of ``radius`` (m): a fan of rings, outward normal ``normal``.
+
+    The outer polygon has ``n_sectors`` vertices on the circle; its area is slightly less
+    than πR² (relative deficit ≈ (2π/n_sectors)²/6).
+    """
+    e1, e2, n = _frame(normal)
+    c = np.asarray(centre, float)
+    verts = [c]
+    faces: list[list[int]] = []
+    ang = np.linspace(0.0, 2 * np.pi, n_sectors, endpoint=False)
+    ring_prev: list[int] = [0] * n_sectors
+    for k in range(1, n_rings + 1):
+        r = radius * k / n_rings
+        start = len(verts)
+        for a in ang:
+            verts.append(c + r * (np.cos(a) * e1 + np.sin(a) * e2))
+        ring = list(range(start, start + n_sectors))
+        for j in range(n_sectors):
+            j2 = (j + 1) % n_sectors
+            if k == 1:
+                faces.append([0, ring[j], ring[j2]])
+            else:
+                faces.append([ring_prev[j], ring[j], ring[j2]])
+                faces.append([ring_prev[j], ring[j2], ring_prev[j2]])
+        ring_prev = ring
+    return np.asarray(verts), np.asarray(faces, dtype=np.int64)
+
+
+def cylinder_patch(radius: float, half_angle: float, length: float, centre_angle: float = 0.0,
+                   axis: int = 2, n_theta: int = 24, n_len: int = 20,
+                   centre=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """Patch of a cylinder of ``radius`` (m) about a coordinate axis through ``centre``.
+
+    Covers angles ``centre_angle ± half_angle`` (rad, measured in the plane normal to the
+    axis from the next axis, e.g. from +x for axis z) and ``length`` along the axis,
+    centred. Vertices lie on the cylinder (facets are chords); normals point outward.
+    """
+    th = centre_angle + np.linspace(-half_angle, half_angle, n_theta + 1)
+    zz = np.linspace(-length / 2, length / 2, n_len + 1)
+    tt, hh = np.meshgrid(th, zz, indexing="ij")
+    p = np.stack([radius * np.cos(tt).ravel(), radius * np.sin(tt).ravel(), hh.ravel()], 1)
+    verts = p
+    if axis == 0:
+        verts = np.stack([p[:, 2], p[:, 0], p[:, 1]], 1)
+    elif axis == 1:
+        verts = np.stack([p[:, 1], p[:, 2], p[:, 0]], 1)
+    verts = verts + np.asarray(centre, float)
+    faces = _grid_faces(n_theta, n_len)
+    return verts, faces
+
+
+def closed_box(size=(0.02, 0.01, 0.03), centre=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """Closed box (m) with outward normals (a plug stand-in)."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=size)
+    box.apply_translation(centre)
+    return np.asarray(box.vertices), np.asarray(box.faces)

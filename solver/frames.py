@@ -1,0 +1,124 @@
+"""Rigid poses and wrench transport (SPEC section 3), built on SciPy's `Rotation`.
+
+A `Pose` maps coordinates of a child frame B into a parent frame A:
+``x_A = R @ x_B + p``. Wrenches are ``[Fx, Fy, Fz, Tx, Ty, Tz]`` (N, N·m), the torque
+about the frame's origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from solver.errors import InputError
+
+
+@dataclass(frozen=True, eq=False)
+class Pose:
+    """Rotation ``R`` (3×3, orthonormal, det +1) and origin ``p`` (m) of a frame in its parent."""
+
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        R = np.array(self.rotation, dtype=float).reshape(3, 3)
+        p = np.array(self.position, dtype=float).reshape(3)
+        R.setflags(write=False)
+        p.setflags(write=False)
+        object.__setattr__(self, "rotation", R)
+        object.__setattr__(self, "position", p)
+
+    # --- construction -------------------------------------------------------------------
+    @staticmethod
+    def identity() -> Pose:
+        return Pose()
+
+    @staticmethod
+    def from_rpy(position, rpy) -> Pose:
+        """R = Rz(yaw)·Ry(pitch)·Rx(roll) (extrinsic xyz), angles in rad."""
+        return Pose(Rotation.from_euler("xyz", np.asarray(rpy, float)).as_matrix(), position)
+
+    @staticmethod
+    def from_quat_wxyz(position, quat_wxyz) -> Pose:
+        q = np.asarray(quat_wxyz, dtype=float)
+        norm = np.linalg.norm(q)
+        if not np.isfinite(norm) or norm < 1e-12:
+            raise InputError(f"quaternion {list(q)} has zero length")
+        w, x, y, z = q / norm
+        return Pose(Rotation.from_quat([x, y, z, w]).as_matrix(), position)
+
+    @staticmethod
+    def translation(x: float, y: float, z: float) -> Pose:
+        return Pose(np.eye(3), (x, y, z))
+
+    @staticmethod
+    def rot_x(angle: float) -> Pose:
+        return Pose(Rotation.from_rotvec([angle, 0.0, 0.0]).as_matrix())
+
+    @staticmethod
+    def rot_y(angle: float) -> Pose:
+        return Pose(Rotation.from_rotvec([0.0, angle, 0.0]).as_matrix())
+
+    @staticmethod
+    def rot_z(angle: float) -> Pose:
+        return Pose(Rotation.from_rotvec([0.0, 0.0, angle]).as_matrix())
+
+    # --- algebra ------------------------------------------------------------------------
+    def __matmul__(self, other: Pose) -> Pose:
+        """Composition: (A←B) @ (B←C) = (A←C)."""
+        return Pose(self.rotation @ other.rotation,
+                    self.rotation @ other.position + self.position)
+
+    def inverse(self) -> Pose:
+        Rt = self.rotation.T
+        return Pose(Rt, -Rt @ self.position)
+
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """Map points (…, 3) from the child frame into the parent frame."""
+        return np.asarray(points, float) @ self.rotation.T + self.position
+
+    def rpy(self) -> np.ndarray:
+        return Rotation.from_matrix(self.rotation).as_euler("xyz")
+
+    def quat_wxyz(self) -> np.ndarray:
+        x, y, z, w = Rotation.from_matrix(self.rotation).as_quat()
+        return np.array([w, x, y, z])
+
+    def is_close(self, other: Pose, atol: float = 1e-9) -> bool:
+        return bool(np.allclose(self.rotation, other.rotation, atol=atol)
+                    and np.allclose(self.position, other.position, atol=atol))
+
+    def __repr__(self) -> str:
+        deg = np.degrees(self.rpy()).round(6).tolist()
+        return f"Pose(position={self.position.round(9).tolist()}, rpy_deg={deg})"
+
+
+def transport_wrench(pose_b_in_a: Pose, wrench_b) -> np.ndarray:
+    """Move a wrench given in frame B into frame A (B has rotation R, origin p in A).
+
+    F_A = R·F_B,  T_A = R·T_B + p × F_A.  Works on (6,) or (k, 6) arrays.
+    """
+    w = np.asarray(wrench_b, dtype=float)
+    R, p = pose_b_in_a.rotation, pose_b_in_a.position
+    F = w[..., :3] @ R.T
+    T = w[..., 3:] @ R.T + np.cross(p, F)
+    return np.concatenate([F, T], axis=-1)
+
+
+def transport_twist(pose_b_in_a: Pose, twist_b) -> np.ndarray:
+    """Move a twist ``[v, ω]`` (velocity of the origin, angular velocity) from B into A."""
+    t = np.asarray(twist_b, dtype=float)
+    R, p = pose_b_in_a.rotation, pose_b_in_a.position
+    omega = t[..., 3:] @ R.T
+    v = t[..., :3] @ R.T + np.cross(p, omega)
+    return np.concatenate([v, omega], axis=-1)
+
+
+def slerp_rotation(Ra: np.ndarray, Rb: np.ndarray, s: float | np.ndarray) -> np.ndarray:
+    """Rotation at fraction ``s`` of the shortest arc from ``Ra`` to ``Rb`` (constant rate)."""
+    rel = Rotation.from_matrix(Ra.T @ Rb).as_rotvec()
+    s_arr = np.atleast_1d(np.asarray(s, dtype=float))
+    out = Ra @ Rotation.from_rotvec(s_arr[:, None] * rel).as_matrix()
+    return out[0] if np.ndim(s) == 0 else out

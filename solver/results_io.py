@@ -1,0 +1,180 @@
+"""Result files for scripts (SPEC section 5): ``grasp_forces.csv`` and ``results.json``."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import platform
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from solver import __version__
+from solver.pipeline import CableResult, StudyResult
+from solver.scenario import scenario_to_dict
+
+CSV_HEADER = ["cable", "gripper", "surface_pair", "waypoint", "time_s", "Fx_N", "Fy_N", "Fz_N",
+              "Tx_Nm", "Ty_Nm", "Tz_Nm", "required_force_N"]
+
+
+def fmt(x: float | None) -> str:
+    """Numbers as the CSV holds them: 9 significant digits, ``inf``, ``nan``; None → empty."""
+    if x is None:
+        return ""
+    x = float(x)
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    if math.isnan(x):
+        return "nan"
+    return f"{x:.9g}"
+
+
+def force_rows(res: StudyResult) -> list[list[str]]:
+    """The tidy rows of grasp_forces.csv (without header)."""
+    rows: list[list[str]] = []
+    for cab in res.cables:
+        labels = cab.labels()
+        n = cab.n_waypoints
+        for g, gr in cab.grippers.items():
+            times = cab.times
+            if gr.plug is None:
+                for k in range(n):
+                    t = None if times is None else times[k]
+                    rows.append([cab.name, g, "-", labels[k], fmt(t),
+                                 *map(fmt, gr.wrench_cci[k]), ""])
+                continue
+            for pf in gr.pairs:
+                for k in range(n + 1):
+                    w = gr.wrench_cci[k] if k < n else gr.wrench_cci[n - 1] + gr.mating_cci
+                    t = None if times is None else times[min(k, n - 1)]
+                    rows.append([cab.name, g, pf.surface_pair, labels[k], fmt(t), *map(fmt, w),
+                                 fmt(pf.forces[k])])
+                rows.append([cab.name, g, pf.surface_pair, "mating-only", "",
+                             *map(fmt, gr.mating_cci), fmt(pf.mating_only)])
+    return rows
+
+
+def csv_text(res: StudyResult) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_HEADER)
+    w.writerows(force_rows(res))
+    return buf.getvalue()
+
+
+def _num(x):
+    """JSON-safe number (inf/nan as strings, as in the CSV)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else fmt(x)
+
+
+def _arr(a, digits: int | None = None):
+    a = np.asarray(a, float)
+    if digits is not None:
+        a = np.round(a, digits)
+    return [_arr(r) for r in a] if a.ndim > 1 else [_num(v) for v in a]
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def provenance(res: StudyResult) -> dict:
+    sc = res.scenario
+    files = {}
+    if sc.path is not None and Path(sc.path).exists():
+        files[str(sc.path)] = sha256(Path(sc.path))
+    for p in sc.plugs:
+        for f in [p.mesh] + [x for sp in p.surface_pairs for x in (sp.jaw_a, sp.jaw_b) if x]:
+            files[str(f)] = sha256(f)
+    for c in sc.cables:
+        if c.wrench_table is not None:
+            files[str(c.wrench_table)] = sha256(c.wrench_table)
+    import numpy
+    import scipy
+    import trimesh
+
+    return {"program": "cablegrasp", "version": __version__,
+            "date": datetime.now(UTC).isoformat(timespec="seconds"),
+            "python": platform.python_version(), "numpy": numpy.__version__,
+            "scipy": scipy.__version__, "trimesh": trimesh.__version__,
+            "sha256": files}
+
+
+def _cable_json(cab: CableResult, res: StudyResult) -> dict:
+    d: dict = {"name": cab.name, "trajectory": cab.kind, "waypoints": cab.n_waypoints,
+               "labels": cab.labels(),
+               "time_s": None if cab.times is None else _arr(cab.times)}
+    if cab.trajectory is not None:
+        d["phase_durations_s"] = [float(x) for x in cab.trajectory.phase_times]
+    if cab.poses_ec is not None:
+        d["ec_poses_world"] = {g: [{"position": _arr(p.position), "quat_wxyz": _arr(
+            p.quat_wxyz())} for p in poses] for g, poses in cab.poses_ec.items()}
+    if cab.rod is not None:
+        d["rod"] = [{
+            "waypoint": k + 1, "converged": bool(s.converged), "reason": s.reason,
+            "residual": _num(s.residual), "iterations": int(s.iterations),
+            "substeps": int(s.substeps), "snap_through": bool(s.snap_through),
+            "overstretch": bool(s.overstretch), "energy_J": _num(s.energy),
+            "warnings": list(getattr(s, "warnings", []) or []),
+            "centerline_m": _arr(s.centerline, 7),
+            "curvature_1_per_m": _arr(s.curvature, 6),
+        } for k, s in enumerate(cab.rod)]
+    grippers = {}
+    for g, gr in cab.grippers.items():
+        e: dict = {"plug": gr.plug, "cable_wrench_cci": _arr(gr.wrench_cci)}
+        if gr.wrench_ec is not None:
+            e["cable_wrench_ec"] = _arr(gr.wrench_ec)
+            e["mating_wrench_cci"] = _arr(gr.mating_cci)
+            e["surface_pairs"] = {}
+            for pf in gr.pairs:
+                dev = [(_num((b - a) / a) if np.isfinite(a) and np.isfinite(b) and a > 0
+                        else None) for a, b in zip(pf.forces, pf.forces_6dls, strict=True)]
+                e["surface_pairs"][pf.surface_pair] = {
+                    "required_force_N": _arr(pf.forces),
+                    "mating_only_N": _num(pf.mating_only),
+                    "required_force_6dls_N": _arr(pf.forces_6dls),
+                    "mating_only_6dls_N": _num(pf.mating_only_6dls),
+                    "relative_deviation_6dls": dev,
+                    "reasons": pf.reasons,
+                }
+        grippers[g] = e
+    d["grippers"] = grippers
+    return d
+
+
+def results_json(res: StudyResult) -> str:
+    sc = res.scenario
+    base = Path(sc.path).parent if sc.path else Path.cwd()
+    models = {}
+    for (plug, sp), m in res.pair_models.items():
+        models.setdefault(plug, {})[sp] = m.summary()
+    doc = {
+        "schema": "cablegrasp.results/1",
+        "provenance": provenance(res),
+        "method": res.method,
+        "method_6dls_companion": "lp",
+        "conventions": {
+            "wrench": "[Fx, Fy, Fz, Tx, Ty, Tz] exerted ON the plug; N, N*m; torque about the "
+                      "frame origin",
+            "cable_wrench_cci": "in the gripper's CCI frame", "cable_wrench_ec": "in the EC "
+            "frame", "required_force": "force of EACH jaw along the grasp axis, N; 'inf' = "
+            "cannot hold; 'nan' = not available",
+            "labels": "waypoints 1..N, then N+1* = cable wrench at N plus mating wrench",
+        },
+        "timings_s": {k: float(v) for k, v in res.timings.items()},
+        "contact_models": models,
+        "cables": [_cable_json(c, res) for c in res.cables],
+        "input": scenario_to_dict(sc, base),
+    }
+    return json.dumps(doc, indent=1, allow_nan=False)

@@ -1,0 +1,115 @@
+"""``python -m solver run``: solve a scenario and write its result folder atomically."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from solver.errors import InputError
+from solver.governing import pair_summaries, recommended
+from solver.pipeline import StudyResult, run_study
+from solver.scenario import load_scenario
+
+OUTPUT_FILES = ("grasp_forces.csv", "results.json", "report.xlsx")
+
+
+def lock_files(path: Path) -> list[Path]:
+    """Lock files that office programs leave beside a document they have open."""
+    return [p for p in (path.with_name(f".~lock.{path.name}#"), path.with_name(f"~${path.name}"))
+            if p.exists()]
+
+
+def check_not_open(out: Path) -> None:
+    report = out / "report.xlsx"
+    locks = lock_files(report)
+    if locks:
+        raise InputError(f"the report is open in another program (lock file {locks[0].name}); "
+                         "close it or pass --force to overwrite it anyway", file=report,
+                         field="--out")
+
+
+def write_outputs(res: StudyResult, out: Path, *, plots: bool = True) -> list[Path]:
+    """Write every result file into ``out``: first into a temporary folder beside it, then
+    moved in file by file, so an error never leaves half-written files behind."""
+    from solver.report import write_report
+    from solver.results_io import csv_text, results_json
+
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".cablegrasp-", dir=out))
+    try:
+        (tmp / "grasp_forces.csv").write_text(csv_text(res), encoding="utf-8")
+        (tmp / "results.json").write_text(results_json(res), encoding="utf-8")
+        write_report(res, tmp / "report.xlsx")
+        if plots:
+            from solver.plots import write_plots
+
+            write_plots(res, tmp / "plots")
+        written = []
+        for f in sorted(tmp.rglob("*")):
+            if f.is_file():
+                dest = out / f.relative_to(tmp)
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(f, dest)
+                written.append(dest)
+        return written
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def summary_table(res: StudyResult) -> str:
+    """Per cable and gripper: max force per surface pair, its waypoint, mating-only force."""
+    sums = pair_summaries(res)
+    head = f"{'cable':<14} {'gripper':<7} {'pair':<6} {'max [N]':>10} {'at WP':>6} " \
+           f"{'mating-only [N]':>16}"
+    lines = [head, "-" * len(head)]
+    last = None
+    for s in sums:
+        key = (s.cable, s.gripper)
+        if last is not None and key != last:
+            lines.append(f"{'':<14} {'':<7} recommended: "
+                         f"{recommended(sums, *last)}")
+        last = key
+        mark = " *" if s.recommended else ""
+        note = f"  ({s.unavailable} WP not available)" if s.unavailable else ""
+        lines.append(f"{s.cable:<14} {s.gripper:<7} {s.surface_pair:<6} {s.max_force:>10.2f} "
+                     f"{s.at:>6} {s.mating_only:>16.2f}{mark}{note}")
+    if last is not None:
+        lines.append(f"{'':<14} {'':<7} recommended: {recommended(sums, *last)}")
+    for cab in res.cables:
+        for g, gr in cab.grippers.items():
+            if gr.plug is None:
+                lines.append(f"{cab.name:<14} {g:<7} (no plug: cable wrenches only)")
+    return "\n".join(lines)
+
+
+def run_command(args) -> int:
+    sc = load_scenario(args.scenario)
+    out: Path = args.out
+    if not args.force:
+        check_not_open(out)
+    quiet = args.quiet
+    t0 = time.perf_counter()
+    last = [0.0]
+
+    def progress(frac: float, msg: str) -> None:
+        now = time.perf_counter()
+        if quiet or (now - last[0] < 0.2 and frac < 1.0):
+            return
+        last[0] = now
+        print(f"[{100 * frac:5.1f} %] {msg}", file=sys.stderr, flush=True)
+
+    res = run_study(sc, progress=progress, method=args.method)
+    written = write_outputs(res, out)
+    print(f"{sc.name}: {len(sc.cables)} cable(s), method {res.method}, "
+          f"{time.perf_counter() - t0:.2f} s")
+    print(summary_table(res))
+    warn = [(c.name, k + 1, s.reason) for c in res.cables for k, s in enumerate(c.rod or [])
+            if not s.converged]
+    for name, wp, why in warn:
+        print(f"warning: {name} WP {wp}: rod solution did not converge: {why}")
+    print(f"wrote {len(written)} files into {out}")
+    return 0

@@ -1,0 +1,170 @@
+"""Quantities with units: one pint registry for the whole program.
+
+Every quantity a user types or a file holds may carry a unit (``"50 mm^2"``,
+``"1.2 N*m^2"``, ``"90 deg"``). A bare number means SI, except angles read from files,
+which must carry a unit. Everything returned is a plain SI float.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cache
+
+import pint
+
+from solver.errors import InputError
+
+ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+Q_ = ureg.Quantity
+
+
+@dataclass(frozen=True)
+class Dimension:
+    """An expected physical dimension: its name for messages and its SI unit."""
+
+    name: str
+    si_unit: str
+
+    @property
+    def dimensionality(self):
+        return _dimensionality(self.si_unit)
+
+
+@cache
+def _dimensionality(unit: str):
+    return ureg.parse_units(unit).dimensionality
+
+
+LENGTH = Dimension("length", "m")
+AREA = Dimension("area", "m^2")
+ANGLE = Dimension("angle", "rad")
+TIME = Dimension("time", "s")
+FORCE = Dimension("force", "N")
+TORQUE = Dimension("torque", "N*m")
+BENDING_STIFFNESS = Dimension("bending stiffness", "N*m^2")
+LINEAR_DENSITY = Dimension("mass per length", "kg/m")
+ACCELERATION = Dimension("acceleration", "m/s^2")
+VELOCITY = Dimension("velocity", "m/s")
+ANGULAR_VELOCITY = Dimension("angular velocity", "rad/s")
+DIMENSIONLESS = Dimension("dimensionless", "")
+
+
+def parse_quantity(value: object, dim: Dimension, *, field: str | None = None,
+                   file: str | None = None, require_unit: bool = False) -> float:
+    """Parse ``value`` (a number or a string with a unit) to an SI float of ``dim``.
+
+    ``require_unit`` refuses bare numbers (used for angles in files).
+    Raises InputError naming the field, the value and the expected dimension.
+    """
+    if isinstance(value, bool):
+        raise InputError(f"expected {_a(dim.name)}, got the boolean {value!r}", file=file,
+                         field=field)
+    if isinstance(value, int | float):
+        if require_unit and dim is not DIMENSIONLESS:
+            raise InputError(
+                f"the number {value!r} has no unit; {_a(dim.name)} here must carry one "
+                f"(e.g. \"{value} {'deg' if dim is ANGLE else dim.si_unit}\")",
+                file=file, field=field)
+        result = float(value)
+    elif isinstance(value, str):
+        text = value.strip()
+        if not text:
+            raise InputError(f"empty value, expected {_a(dim.name)}", file=file, field=field)
+        try:
+            q = Q_(text)
+        except Exception as exc:  # pint raises several unrelated error types
+            raise InputError(f"cannot read {value!r} as {_a(dim.name)}: {exc}", file=file,
+                             field=field) from None
+        if not isinstance(q, pint.Quantity):
+            q = Q_(float(q), "")
+        if q.dimensionless and dim is not DIMENSIONLESS and q.unitless:
+            if require_unit:
+                raise InputError(f"{value!r} has no unit; {_a(dim.name)} here must carry one",
+                                 file=file, field=field)
+            result = float(q.magnitude)
+        else:
+            if q.dimensionality != dim.dimensionality:
+                got = _describe_dimensionality(q)
+                raise InputError(
+                    f"{value!r} is a {got}, expected {_a(dim.name)} (e.g. in {dim.si_unit or '1'})",
+                    file=file, field=field)
+            result = float(q.to(dim.si_unit).magnitude) if dim.si_unit else float(
+                q.to("").magnitude)
+    else:
+        raise InputError(f"expected {_a(dim.name)} as a number or a string with a unit, got "
+                         f"{type(value).__name__} {value!r}", file=file, field=field)
+    if not math.isfinite(result):
+        raise InputError(f"{value!r} is not a finite {dim.name}", file=file, field=field)
+    return result
+
+
+def _a(noun: str) -> str:
+    return ("an " if noun[0] in "aeiou" else "a ") + noun
+
+
+def _describe_dimensionality(q: pint.Quantity) -> str:
+    dims = {
+        "length": LENGTH, "area": AREA, "force": FORCE, "torque or energy": TORQUE,
+        "time": TIME, "bending stiffness": BENDING_STIFFNESS, "mass per length": LINEAR_DENSITY,
+        "acceleration": ACCELERATION, "velocity": VELOCITY,
+    }
+    for name, d in dims.items():
+        if q.dimensionality == d.dimensionality:
+            return f"{name} ({q.units:~})"
+    if q.dimensionless:
+        return f"dimensionless quantity ({q.units:~})"
+    return f"quantity of dimension {q.dimensionality}"
+
+
+def parse_vector(value: object, dim: Dimension, n: int, *, field: str | None = None,
+                 file: str | None = None, require_unit: bool = False) -> tuple[float, ...]:
+    """Parse a list of ``n`` quantities of one dimension into SI floats."""
+    if not isinstance(value, Sequence) or isinstance(value, str):
+        raise InputError(f"expected a list of {n} values ({dim.name}), got {value!r}",
+                         file=file, field=field)
+    if len(value) != n:
+        raise InputError(f"expected {n} values ({dim.name}), got {len(value)}", file=file,
+                         field=field)
+    return tuple(parse_quantity(v, dim, field=f"{field}[{i}]" if field else f"[{i}]",
+                                file=file, require_unit=require_unit)
+                 for i, v in enumerate(value))
+
+
+def format_quantity(value_si: float, unit: str, digits: int = 6) -> str:
+    """Format an SI value in ``unit`` as a string that `parse_quantity` reads back exactly.
+
+    ``repr`` of the float in the display unit keeps round trips lossless.
+    """
+    if not unit:
+        return repr(float(value_si))
+    si = ureg.parse_units(_si_for(unit))
+    mag = float(Q_(value_si, si).to(unit).magnitude)
+
+    def back(x: float) -> float:
+        return float(Q_(x, unit).to(si).magnitude)
+
+    text = f"{mag:.{digits}g}"
+    if back(float(text)) != float(value_si):
+        # Search the neighbouring floats for one that converts back exactly (deg ↔ rad).
+        text = repr(mag)
+        for direction in (math.inf, -math.inf):
+            x = mag
+            for _ in range(4):
+                if back(x) == float(value_si):
+                    text = repr(x)
+                    break
+                x = math.nextafter(x, direction)
+            else:
+                continue
+            break
+        else:
+            return f"{float(value_si)!r} {si}"
+    return f"{text} {unit}"
+
+
+@cache
+def _si_for(unit: str) -> str:
+    """The SI (base-unit) expression of ``unit``: values in it equal our SI floats."""
+    return str(Q_(1.0, unit).to_base_units().units)

@@ -1,0 +1,138 @@
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+from solver.errors import InputError
+from solver.scenario import load_scenario, save_scenario
+
+
+def edit(path: Path, old: str, new: str) -> Path:
+    text = path.read_text()
+    assert old in text, old
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+def test_loads_every_feature(scenario_dir):
+    sc = load_scenario(scenario_dir / "study.toml")
+    assert sc.name == "test study"
+    assert sc.settings.gravity == (0.0, 0.0, 0.0)
+    assert sc.settings.elements == 40
+    plug = sc.plugs[0]
+    assert plug.mesh == (scenario_dir / "plug.stl").resolve()
+    assert plug.mesh_scale == pytest.approx(1e-3)
+    assert plug.cci.position[2] == pytest.approx(-0.05)
+    assert plug.cci.rpy[0] == pytest.approx(math.pi)
+    sp1, sp2 = plug.surface_pairs
+    assert sp1.jaw_a.name == "sp1_a.stl" and sp2.jaw_a_faces == (0, 1)
+    assert sp2.grasp_axis == (0.0, 1.0, 0.0)
+    c1, c2, c3 = sc.cables
+    assert c1.parameters["EA"] == pytest.approx(5e6) and c1.trajectory_kind == "automatic"
+    assert c1.end_a.removal_height == pytest.approx(0.06)
+    assert c1.end_b.removal_height == pytest.approx(0.06)  # default
+    assert c1.delays[0].delay == pytest.approx(0.08) and c1.delays[0].gripper == "a"
+    assert c2.parameters["EI2"] == pytest.approx(0.6) and c2.type is None
+    assert c2.trajectory_kind == "explicit waypoints" and len(c2.waypoints) == 2
+    assert c2.length == pytest.approx(0.3)
+    assert c3.parameters["GJ"] == pytest.approx(0.2)  # inline override of the type
+    assert c3.parameters["EA"] == pytest.approx(3e6)
+    assert c3.trajectory_kind == "wrench table"
+
+
+def test_round_trip_gives_equal_object(scenario_dir, tmp_path):
+    sc = load_scenario(scenario_dir / "study.toml")
+    out = scenario_dir / "sub" / "copy.toml"
+    save_scenario(sc, out)
+    again = load_scenario(out)
+    assert again == sc
+    # a second save is a fixed point, byte for byte
+    save_scenario(again, out)
+    first = out.read_text()
+    save_scenario(load_scenario(out), out)
+    assert out.read_text() == first
+    assert (out.parent / "copy.toml.bak").exists()
+
+
+def test_save_keeps_backup_and_is_atomic(scenario_dir):
+    sc = load_scenario(scenario_dir / "study.toml")
+    target = scenario_dir / "study.toml"
+    original = target.read_text()
+    save_scenario(sc, target)
+    assert (scenario_dir / "study.toml.bak").read_text() == original
+    assert not list(scenario_dir.glob(".study.toml.*.tmp"))
+
+
+def one_line_error(path: Path, names: Path | None = None) -> str:
+    """The one-line message of loading ``path``; it names ``names`` (default: path)."""
+    with pytest.raises(InputError) as e:
+        load_scenario(path)
+    msg = str(e.value)
+    assert "\n" not in msg
+    assert str((names or path).resolve()) in msg
+    return msg
+
+
+def test_wrong_unit(scenario_dir):
+    p = edit(scenario_dir / "study.toml", 'EI1 = "0.4 N*m^2"', 'EI1 = "3 N"')
+    msg = one_line_error(p)
+    assert "cables[1].EI1" in msg and "'3 N'" in msg and "bending stiffness" in msg
+
+
+def test_missing_file(scenario_dir):
+    p = edit(scenario_dir / "study.toml", 'jaw_b = "sp1_b.stl"', 'jaw_b = "nope.stl"')
+    msg = one_line_error(p)
+    assert "plugs[0].surface_pairs[0].jaw_b" in msg and "not found" in msg
+
+
+def test_unknown_key_did_you_mean(scenario_dir):
+    p = edit(scenario_dir / "study.toml", "friction = 0.5", "fricton = 0.5")
+    msg = one_line_error(p)
+    assert "settings.fricton" in msg and "did you mean 'friction'" in msg
+
+
+def test_toml_syntax_error_gives_line(scenario_dir):
+    p = edit(scenario_dir / "study.toml", 'name = "test study"', 'name = "test study')
+    msg = one_line_error(p)
+    assert re.search(r"line 2\b", msg), msg
+
+
+@pytest.mark.parametrize("old,new,field", [
+    ('type = "HV-50-Cu"', 'type = "HV-50-Cux"', "cables[0].type"),
+    ('plug_a = "box plug"', 'plug_a = "box plag"', "cables[0].plug_a"),
+    ('to_waypoint = 12', 'to_waypoint = 3', "cables[0].delays[0].to_waypoint"),
+    ('to_waypoint = 12', 'to_waypoint = 16', "cables[0].delays[0].to_waypoint"),
+    ('gripper = "a"', 'gripper = "c"', "cables[0].delays[0].gripper"),
+    ('rpy = ["0 deg", "90 deg", "0 deg"]', 'rpy = [0, 90, 0]', "cables[0].end_a.supply.rpy[0]"),
+    ('pressure = "uniform"', 'pressure = "hertzian"', "settings.pressure"),
+    ('waypoints = 15', 'waypoints = 1', "settings.waypoints"),
+    ('length = "0.30 m"', 'length = "-0.3 m"', "cables[0].length"),
+    ('mesh_unit = "mm"', 'mesh_unit = "kg"', "plugs[0].mesh_unit"),
+    ('grasp_axis = [0, 2, 0]', 'grasp_axis = [0, 0, 0]', "plugs[0].surface_pairs[1].grasp_axis"),
+    ('jaw_a_faces = [0, 1]', 'jaw_a_faces = [0, -1]', "plugs[0].surface_pairs[1].jaw_a_faces"),
+])
+def test_field_errors(scenario_dir, old, new, field):
+    msg = one_line_error(edit(scenario_dir / "study.toml", old, new))
+    assert field in msg, msg
+
+
+def test_wrench_table_header_checked(scenario_dir):
+    (scenario_dir / "wrenches.csv").write_text("wp,gripper,Fx,Fy,Fz,Tx,Ty,Tz\n1,a,0,0,0,0,0,0\n")
+    msg = one_line_error(scenario_dir / "study.toml", scenario_dir / "wrenches.csv")
+    assert "cables[2].wrench_table" in msg and "header" in msg
+
+
+def test_wrench_table_bad_value(scenario_dir):
+    (scenario_dir / "wrenches.csv").write_text(
+        "waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n1,a,0,0,x,0,0,0\n")
+    with pytest.raises(InputError, match="line 2"):
+        load_scenario(scenario_dir / "study.toml")
+
+
+def test_trajectory_given_twice(scenario_dir):
+    p = edit(scenario_dir / "study.toml", 'wrench_table = "wrenches.csv"',
+             'wrench_table = "wrenches.csv"\n[cables.end_a]\nsupply = { position = [0,0,0] }\n'
+             'mating = { position = [0,0,0] }')
+    msg = one_line_error(p)
+    assert "cables[2]" in msg and "exactly one way" in msg

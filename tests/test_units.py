@@ -1,0 +1,64 @@
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from solver.errors import InputError
+from solver.units import (
+    ANGLE,
+    AREA,
+    BENDING_STIFFNESS,
+    FORCE,
+    LENGTH,
+    format_quantity,
+    parse_quantity,
+    parse_vector,
+)
+
+
+def test_parses_units_to_si():
+    assert parse_quantity("50 mm^2", AREA) == pytest.approx(50e-6, rel=1e-15)
+    assert parse_quantity("0.35 m", LENGTH) == 0.35
+    assert parse_quantity("1.2 N*m^2", BENDING_STIFFNESS) == pytest.approx(1.2)
+    assert parse_quantity("75 N", FORCE) == 75.0
+    assert parse_quantity("90 deg", ANGLE) == pytest.approx(math.pi / 2)
+    assert parse_quantity("5 MN", FORCE) == pytest.approx(5e6)
+
+
+def test_bare_number_is_si():
+    assert parse_quantity(0.3, LENGTH) == 0.3
+    assert parse_quantity("0.3", LENGTH) == 0.3
+
+
+def test_wrong_dimension_names_field_value_and_dimension():
+    with pytest.raises(InputError) as e:
+        parse_quantity("3 N", BENDING_STIFFNESS, field="cables[1].EI1", file="s.toml")
+    msg = str(e.value)
+    assert "s.toml" in msg and "cables[1].EI1" in msg and "'3 N'" in msg
+    assert "bending stiffness" in msg and "\n" not in msg
+
+
+def test_angles_in_files_need_a_unit():
+    with pytest.raises(InputError, match="must carry"):
+        parse_quantity(90, ANGLE, field="rpy[0]", require_unit=True)
+    with pytest.raises(InputError, match="must carry"):
+        parse_quantity("1.5", ANGLE, field="rpy[0]", require_unit=True)
+
+
+@pytest.mark.parametrize("bad", ["", "abc", "3 blarg", True, None, [1], "nan m", "inf m"])
+def test_garbage_is_refused(bad):
+    with pytest.raises(InputError):
+        parse_quantity(bad, LENGTH, field="x")
+
+
+def test_vector_length_checked():
+    with pytest.raises(InputError, match="expected 3"):
+        parse_vector(["1 m", "2 m"], LENGTH, 3, field="position")
+
+
+@given(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False))
+def test_format_round_trips_exactly(x):
+    for unit, dim in (("deg", ANGLE), ("mm", LENGTH), ("MN", FORCE), ("N*m^2",
+                                                                       BENDING_STIFFNESS)):
+        assert parse_quantity(format_quantity(x, unit), dim) == x
