@@ -99,7 +99,10 @@ class EndMotion:
                     self.mating.position - self.pre_pose_distance * insertion)
 
     def transfer_angle(self) -> float:
-        """Angle (rad, in [0, π]) of the shortest rotation from supply to mating orientation."""
+        """Angle (rad, in [0, π]) of the shortest rotation from supply to mating orientation.
+
+        For a turn of exactly π the axis is ambiguous; SciPy's choice is used consistently.
+        """
         rel = self.supply.rotation.T @ self.mating.rotation
         return float(np.linalg.norm(Rotation.from_matrix(rel).as_rotvec()))
 
@@ -219,7 +222,7 @@ def _check_phase_times(phase_times: Sequence[float]) -> tuple[float, float, floa
     if len(pt) != 3 or not all(math.isfinite(x) and x >= 0 for x in pt):
         raise InputError(f"expected three finite durations ≥ 0, got {list(phase_times)!r}",
                          field="phase_times")
-    return pt  # type: ignore[return-value]
+    return pt[0], pt[1], pt[2]
 
 
 # --------------------------------------------------------------------------------------

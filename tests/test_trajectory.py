@@ -118,14 +118,15 @@ def test_transfer_is_straight_with_constant_rotation_rate(ends):
     taus = pt[0] + np.linspace(0.0, pt[1], 13)
     for end in (a, b):
         poses = poses_at(end, pt, taus)
-        steps = [rot_angle(p.rotation, q.rotation) for p, q in zip(poses, poses[1:])]
+        pairs = list(zip(poses[:-1], poses[1:], strict=True))
+        steps = [rot_angle(p.rotation, q.rotation) for p, q in pairs]
         assert np.allclose(steps, end.transfer_angle() / 12, atol=1e-9)
         pos = np.array([p.position for p in poses])
         d = np.diff(pos, axis=0)
         assert np.allclose(d, d[0], atol=1e-12)  # straight line at constant velocity
         # one fixed rotation axis: the relative rotation of each step is the same
         rel = [Rotation.from_matrix(p.rotation.T @ q.rotation).as_rotvec()
-               for p, q in zip(poses, poses[1:])]
+               for p, q in pairs]
         assert np.allclose(rel, rel[0], atol=1e-9)
 
 

@@ -35,6 +35,7 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
+from solver.contact.blas import single_threaded_blas
 from solver.contact.jaw import JawSurface
 
 
@@ -71,13 +72,15 @@ class _JawData:
     mu_c: np.ndarray         # (m,) μcᵢ
     B: np.ndarray            # (m, 2, 6) scaled tangential maps
     BtB: np.ndarray          # (m, 36)
+    B2: np.ndarray           # (2m, 6) the same maps stacked
 
 
 def _jaw_data(jaw: JawSurface, length: float) -> _JawData:
     b = jaw.tangential_maps().copy()
-    b[:, :, 3:] *= length                     # u_T (scaled) = ℓ u_T (physical)
+    b[:, :, 3:] /= length                     # u_T (scaled) = ℓ u_T (physical)
     btb = np.einsum("mki,mkj->mij", b, b).reshape(len(b), 36)
-    return _JawData(scaled(jaw.normal_wrench(), length), jaw.mu * jaw.c, b, btb)
+    return _JawData(scaled(jaw.normal_wrench(), length), jaw.mu * jaw.c, b, btb,
+                    np.ascontiguousarray(b.reshape(-1, 6)))
 
 
 class ConicExactSolver:
@@ -167,63 +170,120 @@ class ConicExactSolver:
 
 
 class DualExactSolver:
-    """Fast exact solver over the 6-D wrench space (support functions, smoothed Newton)."""
+    """Fast exact solver over the 6-D wrench space (support functions, smoothed Newton).
+
+    Per-element data are stored as contiguous arrays over both jaws: the two rows of the
+    tangential maps B0, B1 (M, 6) and the symmetric products bₖbₗᵀ (21 unique entries)
+    for the Hessian, so that one evaluation is a handful of (M × 6) / (M × 21) products.
+    """
 
     def __init__(self, jaws: tuple[JawSurface, JawSurface], length: float | None = None,
-                 tol: float = 1e-7, delta0: float = 1e-1, delta_min: float = 1e-10,
-                 max_iter: int = 120):
+                 tol: float = 2e-6, delta0: float = 1e-3, delta_min: float = 1e-6,
+                 max_iter: int = 60, delta_factor: float = 0.01,
+                 primal_dual: bool = True, n_table: int = 0, resid_tol: float = 1e-3,
+                 radius0: float = 0.3):
         self.length = characteristic_length(jaws) if length is None else length
-        self.data = [_jaw_data(j, self.length) for j in jaws]
+        data = [_jaw_data(j, self.length) for j in jaws]
         self.friction = jaws[0].mu > 0
+        self.normals = np.stack([d.normal for d in data])
+        b = np.concatenate([d.B for d in data])
+        self.b0 = np.ascontiguousarray(b[:, 0])
+        self.b1 = np.ascontiguousarray(b[:, 1])
+        self.muc = np.concatenate([d.mu_c for d in data])
+        ma = len(data[0].mu_c)
+        self.slices = (slice(0, ma), slice(ma, len(self.muc)))
+        iu = np.triu_indices(6)
+        self._iu = iu
+
+        def sym(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+            return p[:, iu[0]] * q[:, iu[1]]
+
+        self.prod = np.ascontiguousarray(np.concatenate(
+            [sym(self.b0, self.b0), sym(self.b0, self.b1) + sym(self.b1, self.b0),
+             sym(self.b1, self.b1)]))
         self.tol = tol
         self.delta0 = delta0
         self.delta_min = delta_min
         self.max_iter = max_iter
+        self.delta_factor = delta_factor
+        self.primal_dual = primal_dual
+        self.resid_tol = resid_tol
+        self.radius0 = radius0
+        # start table: exact dual values H(u_k) for well spread unit directions u_k
+        rng = np.random.default_rng(11)
+        table = rng.standard_normal((n_table, 6))
+        self.table = table / np.linalg.norm(table, axis=1, keepdims=True)
+        self.table_h = np.array([self._exact_value(t) for t in self.table]) if n_table else None
+
+    def _unpack(self, h21: np.ndarray) -> np.ndarray:
+        h = np.zeros((6, 6))
+        h[self._iu] = h21
+        return h + np.triu(h, 1).T
 
     # smoothed objective -------------------------------------------------------------
-    def _eval(self, u: np.ndarray, delta: float, order: int):
-        total = 0.0
-        grad = np.zeros(6)
-        hess = np.zeros((6, 6))
-        sig = np.zeros(2)
-        for j, d in enumerate(self.data):
-            h = d.normal @ u
-            if self.friction:
-                z = np.einsum("mki,i->mk", d.B, u)
-                s = np.sqrt(np.einsum("mk,mk->m", z, z) + delta * delta)
-                h += d.mu_c @ s
-            q = np.sqrt(h * h + delta * delta)
-            total += 0.5 * (h + q)
-            if order == 0:
-                continue
-            d1 = 0.5 * (1.0 + h / q)
-            sig[j] = d1
-            gh = d.normal.copy()
-            if self.friction:
-                w = d.mu_c / s
-                gh += np.einsum("m,mk,mki->i", w, z, d.B)
-            grad += d1 * gh
-            if order == 1:
-                continue
-            d2 = 0.5 * delta * delta / q**3
-            hj = np.zeros((6, 6))
-            if self.friction:
-                hj = (w @ d.BtB).reshape(6, 6)
-                qz = np.einsum("mk,mki->mi", z, d.B)
-                hj -= (qz * (w / s**2)[:, None]).T @ qz
-            hess += d1 * hj + d2 * np.outer(gh, gh)
-        return total, grad, hess, sig
+    def _eval(self, u: np.ndarray, delta: float, order: int,
+              w_dual: tuple[np.ndarray, np.ndarray] | None = None):
+        """Smoothed objective, gradient and (primal-dual) Hessian at u (scaled coords).
+
+        With ``w_dual`` (the dual friction directions w ≈ z/s per element) the Hessian of
+        each norm term is the symmetrised primal-dual form (I − sym(w zᵀ)/s)/s of
+        Chan-Golub-Mulet, positive definite for |w| ≤ 1; otherwise the primal Hessian.
+        Returns (value, gradient, hessian, jaw weights d1, (z0, z1, s)).
+        """
+        dd = delta * delta
+        hn = self.normals @ u
+        z0 = z1 = s = None
+        if self.friction:
+            z0 = self.b0 @ u
+            z1 = self.b1 @ u
+            s = np.sqrt(z0 * z0 + z1 * z1 + dd)
+            hf = self.muc * s
+            h = hn + np.array([hf[sl].sum() for sl in self.slices])
+        else:
+            h = hn
+        q = np.sqrt(h * h + dd)
+        total = float(0.5 * (h + q).sum())
+        if order == 0:
+            return total, None, None, None, (z0, z1, s)
+        d1 = 0.5 * (1.0 + h / q)
+        gh = self.normals.copy()
+        if self.friction:
+            w = self.muc / s
+            wz0, wz1 = w * z0, w * z1
+            for j, sl in enumerate(self.slices):
+                gh[j] += wz0[sl] @ self.b0[sl] + wz1[sl] @ self.b1[sl]
+        grad = d1 @ gh
+        if order == 1:
+            return total, grad, None, d1, (z0, z1, s)
+        d2 = 0.5 * dd / q**3
+        hess = (gh.T * d2) @ gh
+        if self.friction:
+            scale = w.copy()
+            for j, sl in enumerate(self.slices):
+                scale[sl] *= d1[j]
+            if w_dual is None:
+                a0, a1 = z0 / s, z1 / s
+            else:
+                a0, a1 = w_dual
+            r0, r1 = z0 / s, z1 / s
+            coef = np.concatenate([scale * (1.0 - a0 * r0), -0.5 * scale * (a0 * r1 + a1 * r0),
+                                   scale * (1.0 - a1 * r1)])
+            hess = hess + self._unpack(coef @ self.prod)
+        return total, grad, hess, d1, (z0, z1, s)
 
     def _exact_value(self, u: np.ndarray) -> float:
-        val = 0.0
-        for d in self.data:
-            h = d.normal @ u
-            if self.friction:
-                h += d.mu_c @ np.linalg.norm(np.einsum("mki,i->mk", d.B, u), axis=1)
-            val += max(h, 0.0)
-        return val
+        h = self.normals @ u
+        if self.friction:
+            hf = self.muc * np.hypot(self.b0 @ u, self.b1 @ u)
+            h = h + np.array([hf[sl].sum() for sl in self.slices])
+        return float(np.maximum(h, 0.0).sum())
 
     def solve(self, x: np.ndarray) -> ExactSolution:
+        """Required force for the wrench x (6,) the jaws must supply (physical units)."""
+        with single_threaded_blas():
+            return self._solve(x)
+
+    def _solve(self, x: np.ndarray) -> ExactSolution:
         t0 = time.perf_counter()
         xs = scaled(x, self.length)
         scale = float(np.linalg.norm(xs))
@@ -231,46 +291,79 @@ class DualExactSolver:
             return ExactSolution(0.0, np.zeros(2), "zero wrench", True, 0.0, 0,
                                  time.perf_counter() - t0)
         xh = xs / scale
-        # orthonormal basis Z of the complement of x̂
+        # orthonormal basis Z of the complement of x̂; u = x̂ + Z y keeps u·x̂ = 1
         q_full, _ = np.linalg.qr(np.column_stack([xh, np.eye(6)]))
         zb = q_full[:, 1:6]
         y = np.zeros(5)
+        if self.table_h is not None and len(self.table_h):
+            dots = self.table @ xh
+            ratio = np.where((dots > 1e-3) & (self.table_h > 0),
+                             dots / np.maximum(self.table_h, 1e-300), -np.inf)
+            k = int(np.argmax(ratio))
+            if np.isfinite(ratio[k]) and ratio[k] * self._exact_value(xh) > 1.0:
+                y = zb.T @ (self.table[k] / dots[k])
         delta = self.delta0
+        d_abs = delta * float(np.linalg.norm(xh + zb @ y))
         it = 0
         status = "max iterations"
+        eye = np.eye(5)
+        radius = self.radius0
+        val, grad, hess, _, (z0, z1, s) = self._eval(xh + zb @ y, d_abs, 2)
+        wd = (z0 / s, z1 / s) if self.friction else None
         while it < self.max_iter:
-            u = xh + zb @ y
-            d_abs = delta * float(np.linalg.norm(u))
-            val, grad, hess, sig = self._eval(u, d_abs, 2)
+            it += 1
             gy = zb.T @ grad
             hy = zb.T @ hess @ zb
-            reg = 1e-14 * max(np.trace(hy), 1e-300)
+            hy += 1e-14 * max(np.trace(hy), 1e-300) * eye
             try:
-                step = -np.linalg.solve(hy + reg * np.eye(5), gy)
+                step = -np.linalg.solve(hy, gy)
             except np.linalg.LinAlgError:
-                step = -np.linalg.lstsq(hy + reg * np.eye(5), gy, rcond=None)[0]
+                step = -np.linalg.lstsq(hy, gy, rcond=None)[0]
             dec = float(-gy @ step)
-            it += 1
             final = delta <= self.delta_min
-            if dec <= (1e-20 if final else 1e-3 * delta * delta) * max(val, 1e-300):
+            if dec <= (1e-16 if final else 0.1 * delta) * max(val, 1e-300):
                 if final:
                     status = "converged"
                     break
-                delta = max(delta * 0.1, self.delta_min)
+                delta = max(delta * self.delta_factor, self.delta_min)
+                d_abs = delta * float(np.linalg.norm(xh + zb @ y))
+                val, grad, hess, _, _ = self._eval(xh + zb @ y, d_abs, 2, wd)
                 continue
-            # backtracking line search (Armijo)
-            tstep = 1.0
-            while tstep > 1e-12:
-                v_new = self._eval(xh + zb @ (y + tstep * step), d_abs, 0)[0]
-                if v_new <= val - 0.25 * tstep * dec:
-                    break
-                tstep *= 0.5
+            if dec < 0:               # not a descent direction: fall back to primal Hessian
+                wd = None
+                val, grad, hess, _, _ = self._eval(xh + zb @ y, d_abs, 2)
+                continue
+            # trust radius on |Δu| relative to |u|, then safeguarded quadratic backtracking
+            unorm = float(np.linalg.norm(xh + zb @ y))
+            snorm = float(np.linalg.norm(step))
+            tstep = min(1.0, radius * unorm / snorm) if snorm > 0 else 1.0
+            t_first = tstep
+            v_try = self._eval(xh + zb @ (y + tstep * step), d_abs, 0)[0]
+            while not v_try <= val - 0.25 * tstep * dec and tstep > 1e-10:
+                curv = v_try - val + tstep * dec
+                t_new = 0.5 * dec * tstep * tstep / curv if curv > 0 else 0.5 * tstep
+                tstep = min(max(t_new, 0.02 * tstep), 0.5 * tstep)
+                v_try = self._eval(xh + zb @ (y + tstep * step), d_abs, 0)[0]
+            if tstep == t_first:
+                radius = min(radius * 2.0, 1e6)
+            else:
+                radius = max(tstep * snorm / max(unorm, 1e-300), 1e-8)
+            if self.friction and self.primal_dual:
+                du = zb @ step
+                dz0, dz1 = self.b0 @ du, self.b1 @ du
+                a0, a1 = wd if wd is not None else (z0 / s, z1 / s)
+                proj = (z0 * dz0 + z1 * dz1) / s
+                n0 = a0 + (dz0 - a0 * proj) / s + (z0 / s - a0)
+                n1 = a1 + (dz1 - a1 * proj) / s + (z1 / s - a1)
+                nrm = np.maximum(np.hypot(n0, n1), 1.0)
+                wd = (n0 / nrm, n1 / nrm)
             y = y + tstep * step
+            val, grad, hess, _, (z0, z1, s) = self._eval(xh + zb @ y, d_abs, 2, wd)
             if val < 1e-9 or np.linalg.norm(y) > 1e9:
                 status = "near cannot-hold"
                 break
         u = xh + zb @ y
-        val, grad, _, sig = self._eval(u, delta * float(np.linalg.norm(u)), 1)
+        val, grad, _, sig, _ = self._eval(u, d_abs, 1)
         exact_val = self._exact_value(u)
         nu = float(grad @ xh)
         gy = zb.T @ grad
@@ -281,5 +374,5 @@ class DualExactSolver:
         f_up = scale / nu
         gap = abs(f_up - f_low) / f_up
         resid = float(np.linalg.norm(gy)) / nu
-        certified = status == "converged" and gap <= self.tol and resid <= 1e-8
+        certified = status == "converged" and gap <= self.tol and resid <= self.resid_tol
         return ExactSolution(0.5 * (f_low + f_up), f_up * sig, status, certified, gap, it, dt)

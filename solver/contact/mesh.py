@@ -86,3 +86,73 @@ def clean_mesh(mesh: trimesh.Trimesh, *, file: str | Path | None = None,
     if out.is_watertight and out.volume < 0:
         out.invert()
     return out
+
+
+def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray,
+                          c: np.ndarray) -> np.ndarray:
+    """Closest points on triangles (a, b, c) to points p, all (k, 3) (Ericson's regions)."""
+    def dot(x, y):
+        return np.einsum("ij,ij->i", x, y)
+
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = dot(ab, ap), dot(ac, ap)
+    bp = p - b
+    d3, d4 = dot(ab, bp), dot(ac, bp)
+    cp = p - c
+    d5, d6 = dot(ab, cp), dot(ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        v_in = np.where(denom != 0, vb / denom, 0.0)
+        w_in = np.where(denom != 0, vc / denom, 0.0)
+        out = a + ab * v_in[:, None] + ac * w_in[:, None]
+        bc_w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        m = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
+        out[m] = (b + (c - b) * bc_w[:, None])[m]
+        ac_w = d2 / (d2 - d6)
+        m = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+        out[m] = (a + ac * ac_w[:, None])[m]
+        m = (d6 >= 0) & (d5 <= d6)
+        out[m] = c[m]
+        ab_v = d1 / (d1 - d3)
+        m = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+        out[m] = (a + ab * ab_v[:, None])[m]
+        m = (d3 >= 0) & (d4 <= d3)
+        out[m] = b[m]
+        m = (d1 <= 0) & (d2 <= 0)
+        out[m] = a[m]
+    return out
+
+
+def closest_points(mesh: trimesh.Trimesh, points: np.ndarray,
+                   chunk: int = 256) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Closest points on ``mesh`` to ``points`` (k, 3): (closest, distance, triangle id).
+
+    Exact point-triangle distances, evaluated only for triangles whose bounding sphere
+    can beat the distance to the nearest triangle centroid (vectorised, no spatial index
+    package needed).
+    """
+    tri = np.asarray(mesh.triangles)
+    cen = tri.mean(axis=1)
+    rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
+    points = np.atleast_2d(np.asarray(points, float))
+    best_pt = np.empty_like(points)
+    best_d = np.empty(len(points))
+    best_t = np.empty(len(points), dtype=np.int64)
+    for s in range(0, len(points), chunk):
+        p = points[s:s + chunk]
+        dc = np.linalg.norm(p[:, None, :] - cen[None], axis=2)          # (k, n)
+        ub = dc.min(axis=1)
+        pi, ti = np.nonzero(dc - rad[None] <= ub[:, None] * (1 + 1e-12) + 1e-15)
+        q = _closest_on_triangles(p[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])
+        d = np.linalg.norm(q - p[pi], axis=1)
+        order = np.lexsort((d, pi))
+        first = np.ones(len(order), bool)
+        first[1:] = pi[order][1:] != pi[order][:-1]
+        sel = order[first]
+        best_pt[s + pi[sel]] = q[sel]
+        best_d[s + pi[sel]] = d[sel]
+        best_t[s + pi[sel]] = ti[sel]
+    return best_pt, best_d, best_t

@@ -7,14 +7,14 @@ against it, i.e. along the inward normal −n).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import trimesh
 from trimesh.remesh import subdivide_to_size
 
-from solver.contact.mesh import clean_mesh, load_mesh
+from solver.contact.mesh import clean_mesh, closest_points, load_mesh
 from solver.errors import InputError
 
 
@@ -26,7 +26,7 @@ class Patch:
     faces: np.ndarray
     field: str = "patch"
     source: str | None = None
-    notes: tuple[str, ...] = field(default=())
+    notes: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -166,7 +166,7 @@ class Patch:
         size = float(np.linalg.norm(np.ptp(self.vertices, axis=0)))
         tol = max(0.01 * size, 1e-6) if tol is None else tol
         pts = np.concatenate([self.vertices, self.centroids])
-        closest, dist, tri = trimesh.proximity.closest_point(plug, pts)
+        _, dist, tri = closest_points(plug, pts)
         worst = float(dist.max())
         if worst > tol:
             raise InputError(f"patch does not lie on the plug mesh (a point is {worst * 1e3:.3g}"

@@ -110,3 +110,37 @@ def closed_box(size=(0.02, 0.01, 0.03), centre=(0.0, 0.0, 0.0)) -> tuple[np.ndar
     box = trimesh.creation.box(extents=size)
     box.apply_translation(centre)
     return np.asarray(box.vertices), np.asarray(box.faces)
+
+
+def flat_pair(a: float = 0.02, b: float = 0.01, gap: float = 0.01, na: int = 20, nb: int = 10):
+    """Two facing a × b rectangles at x = ∓gap/2 (jaw A at −x pushing +x). Returns Patches."""
+    from solver.contact.patches import Patch
+
+    va, fa = rectangle(a, b, centre=(-gap / 2, 0, 0), normal=(-1, 0, 0), na=na, nb=nb,
+                       u_dir=(0, 0, 1))
+    vb, fb = rectangle(a, b, centre=(gap / 2, 0, 0), normal=(1, 0, 0), na=na, nb=nb,
+                       u_dir=(0, 0, 1))
+    return Patch.from_arrays(va, fa, "jaw_a"), Patch.from_arrays(vb, fb, "jaw_b")
+
+
+def cylinder_pair(radius: float = 0.01, half_angle: float = np.pi / 6, length: float = 0.02,
+                  n_theta: int = 24, n_len: int = 20):
+    """Two cylindrical jaws about the z axis centred on −x (A) and +x (B). Returns Patches."""
+    from solver.contact.patches import Patch
+
+    va, fa = cylinder_patch(radius, half_angle, length, centre_angle=np.pi, n_theta=n_theta,
+                            n_len=n_len)
+    vb, fb = cylinder_patch(radius, half_angle, length, centre_angle=0.0, n_theta=n_theta,
+                            n_len=n_len)
+    return Patch.from_arrays(va, fa, "jaw_a"), Patch.from_arrays(vb, fb, "jaw_b")
+
+
+def disc_pair(radius: float = 0.005, gap: float = 0.01, n_rings: int = 20, n_sectors: int = 96):
+    """Two facing discs at x = ∓gap/2. Returns Patches."""
+    from solver.contact.patches import Patch
+
+    va, fa = disc(radius, centre=(-gap / 2, 0, 0), normal=(-1, 0, 0), n_rings=n_rings,
+                  n_sectors=n_sectors)
+    vb, fb = disc(radius, centre=(gap / 2, 0, 0), normal=(1, 0, 0), n_rings=n_rings,
+                  n_sectors=n_sectors)
+    return Patch.from_arrays(va, fa, "jaw_a"), Patch.from_arrays(vb, fb, "jaw_b")

@@ -17,7 +17,7 @@ import numpy as np
 from solver.errors import InputError
 
 #: shear stiffness used for the Kirchhoff (shear-rigid) limit, relative to max(EI)/L^2
-SHEAR_PENALTY = 1e8
+SHEAR_PENALTY = 1e6
 
 
 @dataclass(frozen=True)

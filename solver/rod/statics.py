@@ -20,7 +20,7 @@ import numpy as np
 from scipy.linalg import LinAlgError, cholesky_banded, cho_solve_banded, eig_banded
 
 from . import energy as en
-from .geometry import EYE3, expm
+from .geometry import EYE3, expm, logm
 from .model import Discretization, RodProperties
 
 _DEBUG = False
@@ -33,8 +33,8 @@ class SolverOptions:
     rtol: float = 1e-10
     max_iterations: int = 40
     max_rotation_step: float = 0.6      # rad, per node and Newton step
-    fd_step: float = 1e-7               # rad, finite-difference step of the Hessian
-    central_differences: bool = False
+    fd_step: float = 1e-5               # rad, finite-difference step of the Hessian
+    central_differences: bool = True
     line_search_min: float = 1.0 / 256
 
 
@@ -79,6 +79,7 @@ class StaticResult:
     stable: bool
     negative_curvature_steps: int = 0
     section_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    hessian_band: np.ndarray | None = None   # full lower band (all dofs) of the last Hessian
 
 
 def straight_state(disc: Discretization, p_a: np.ndarray, r_a: np.ndarray) -> RodState:
@@ -139,49 +140,67 @@ class _Problem:
         return out
 
 
-def _reduced_band(prob: _Problem, h12: np.ndarray) -> np.ndarray:
-    band = en.assemble_band(prob.disc, h12)[:, prob.lo:prob.hi].copy()
+def _reduced_band(prob: _Problem, full_band: np.ndarray) -> np.ndarray:
+    band = full_band[:, prob.lo:prob.hi].copy()
     m = band.shape[1]
     for k in range(1, band.shape[0]):
         band[k, m - k:] = 0.0
     return band
 
 
+class _Linear:
+    """Jacobi-scaled banded Hessian on the free dofs with shifted Cholesky solves."""
+
+    def __init__(self, band: np.ndarray):
+        diag = np.abs(band[0])
+        self.dsc = 1.0 / np.sqrt(np.where(diag > 0.0, diag, 1.0))
+        m = band.shape[1]
+        self.scaled = band.copy()
+        for k in range(band.shape[0]):
+            self.scaled[k, : m - k] *= self.dsc[: m - k] * self.dsc[k:]
+        self._factors: dict[float, np.ndarray | None] = {}
+        self._lam: float | None = None
+
+    def factor(self, shift: float) -> np.ndarray | None:
+        if shift not in self._factors:
+            mat = self.scaled.copy()
+            mat[0] += shift
+            try:
+                self._factors[shift] = cholesky_banded(mat, lower=True)
+            except LinAlgError:
+                self._factors[shift] = None
+        return self._factors[shift]
+
+    @property
+    def positive_definite(self) -> bool:
+        return self.factor(0.0) is not None
+
+    def min_eig(self) -> tuple[float, np.ndarray]:
+        """Smallest eigenvalue of the scaled Hessian and its (unscaled) eigenvector."""
+        lam, vec = eig_banded(self.scaled, lower=True, select="i", select_range=(0, 0))
+        return float(lam[0]), vec[:, 0] * self.dsc
+
+    def solve(self, rhs: np.ndarray, shift: float) -> np.ndarray | None:
+        """``(H + shift D) d = rhs`` (D the Jacobi diagonal), or None if not PD."""
+        cb = self.factor(shift)
+        if cb is None:
+            return None
+        return cho_solve_banded((cb, True), rhs * self.dsc) * self.dsc
+
+
 def _newton_direction(prob: _Problem, band: np.ndarray, g_full: np.ndarray
                       ) -> tuple[np.ndarray, bool, float]:
-    """Solve H d = -g on the free dofs; returns (rotation part (k,3), positive definite?, min
-    eigenvalue of the Jacobi-scaled Hessian when indefinite else nan)."""
-    diag = np.abs(band[0])
-    dsc = 1.0 / np.sqrt(np.where(diag > 0.0, diag, 1.0))
-    m = band.shape[1]
-    scaled = band.copy()
-    for k in range(band.shape[0]):
-        scaled[k, : m - k] *= dsc[: m - k] * dsc[k:]
-    rhs = -g_full * dsc
-    try:
-        cb = cholesky_banded(scaled, lower=True)
-        d = cho_solve_banded((cb, True), rhs) * dsc
-        return d.reshape(-1, 6)[:, 3:], True, np.nan
-    except LinAlgError:
-        pass
-    lam, vec = eig_banded(scaled, lower=True, select="i", select_range=(0, 0))
-    lam_min = float(lam[0])
-    tau = max(-lam_min, 0.0) * 1.5 + 1e-6
-    shifted = scaled.copy()
-    shifted[0] += tau
-    try:
-        cb = cholesky_banded(shifted, lower=True)
-        d = cho_solve_banded((cb, True), rhs) * dsc
-    except LinAlgError:
-        d = rhs * dsc
-    v = (vec[:, 0] * dsc).reshape(-1, 6)[:, 3:]
-    vmax = float(np.abs(v).max())
-    dw = d.reshape(-1, 6)[:, 3:]
-    if lam_min < 0.0 and vmax > 0.0:
-        g_rot = g_full.reshape(-1, 6)[:, 3:]
-        sgn = -1.0 if float(np.sum(g_rot * v)) > 0.0 else 1.0
-        dw = dw + sgn * (0.2 / vmax) * v
-    return dw, False, lam_min
+    """Newton direction on the free dofs: rotation part (k,3), positive definite?, shift."""
+    lin = _Linear(band)
+    d = lin.solve(-g_full, 0.0)
+    if d is not None:
+        return d.reshape(-1, 6)[:, 3:], True, 0.0
+    lam, _ = lin.min_eig()
+    shift = 1.5 * max(-lam, 0.0) + 1e-10
+    d = lin.solve(-g_full, shift)
+    if d is None:
+        d = -g_full * lin.dsc**2
+    return d.reshape(-1, 6)[:, 3:], False, shift
 
 
 def wrenches(prob: _Problem, r: np.ndarray, g_x: np.ndarray, g_w: np.ndarray
@@ -193,9 +212,69 @@ def wrenches(prob: _Problem, r: np.ndarray, g_x: np.ndarray, g_w: np.ndarray
     return w_a, np.concatenate([-g_x[-1], -(r[-1] @ g_w[-1])])
 
 
+def _capped(dw: np.ndarray, cap: float) -> np.ndarray:
+    step = float(np.abs(dw).max())
+    return dw * (cap / step) if step > cap else dw
+
+
+def _damped_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray,
+                 g_red: np.ndarray, energy: float, shift: float, opt: SolverOptions
+                 ) -> tuple[np.ndarray, float, float, bool]:
+    """Levenberg-Marquardt step on a positive definite Hessian: (frames, energy, shift, ok)."""
+    roundoff = 1e-13 * (abs(energy) + prob.scale * prob.disc.props.length)
+    for _ in range(30):
+        d = lin.solve(-g_full, shift)
+        if d is None:
+            shift = max(4.0 * shift, 1e-10)
+            continue
+        dw = _capped(d.reshape(-1, 6)[:, 3:], opt.max_rotation_step)
+        slope = float(np.sum(g_red * dw))
+        r_try = prob.update(r, dw, 1.0)
+        e_try = prob.energy(r_try)
+        if e_try <= energy + 1e-4 * min(slope, 0.0) + roundoff:
+            return r_try, e_try, (0.0 if shift < 1e-9 else shift / 8.0), True
+        shift = max(4.0 * shift, 1e-10)
+    return r, energy, shift, False
+
+
+def _escape_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray,
+                 g_red: np.ndarray, energy: float, shift: float, opt: SolverOptions
+                 ) -> tuple[np.ndarray, float, float, bool]:
+    """Indefinite Hessian: try shifted Newton steps plus steps of several sizes along the
+    most negative curvature direction, keep the lowest energy (leaves saddles)."""
+    lam, vec = lin.min_eig()
+    shift = max(shift / 4.0, 1.5 * max(-lam, 0.0) + 1e-10)
+    v_rot = vec.reshape(-1, 6)[:, 3:]
+    vmax = max(float(np.abs(v_rot).max()), 1e-300)
+    sgn = -1.0 if float(np.sum(g_red * v_rot)) > 0.0 else 1.0
+    v_rot = sgn * v_rot / vmax
+    best = (energy, r)
+    for _ in range(12):
+        d = lin.solve(-g_full, shift)
+        base = np.zeros_like(v_rot) if d is None else d.reshape(-1, 6)[:, 3:]
+        for gamma in (0.0, 0.02, 0.05, 0.1, 0.2, 0.4):
+            for sg in ((1.0,) if gamma == 0.0 else (1.0, -1.0)):
+                dw = _capped(base + sg * gamma * v_rot, opt.max_rotation_step)
+                r_try = prob.update(r, dw, 1.0)
+                e_try = prob.energy(r_try)
+                if e_try < best[0]:
+                    best = (e_try, r_try)
+        if best[0] < energy:
+            return best[1], best[0], shift, True
+        shift *= 4.0
+    return r, energy, shift, False
+
+
 def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.ndarray,
            options: SolverOptions | None = None) -> StaticResult:
-    """Minimise the energy from the initial frames ``frames0`` (ends are overwritten)."""
+    """Minimise the energy from the initial frames ``frames0`` (ends are overwritten).
+
+    Levenberg-Marquardt-damped Newton on the reduced problem: the shift (relative to the
+    Jacobi diagonal) is raised when a step does not decrease the energy and lowered after
+    good steps; an indefinite Hessian gets at least 1.5x its most negative eigenvalue.
+    Near a saddle (small residual, indefinite Hessian) a step along the most negative
+    curvature direction is added.
+    """
     opt = options or SolverOptions()
     prob = _Problem(disc, clamps, loads)
     r = frames0.copy()
@@ -207,20 +286,23 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
         return StaticResult(False, f"initial state invalid: {exc}", np.inf, 0,
                             RodState(r, np.full((disc.n + 1, 3), np.nan)), np.nan, nan6,
                             None if clamps.free_b else nan6, False)
-    tol = opt.rtol * (prob.scale + float(np.abs(t).max()) * disc.props.length)
     energy = en.total_energy(disc, r, x, loads)
     pd_here: bool | None = None   # Hessian positive definite at the current iterate?
+    full_band = None
     nneg = 0
     reason = ""
     res = np.inf
     it = 0
+    shift = 0.0
     converged = False
+    sl = slice(1, None) if clamps.free_b else slice(1, -1)
     while True:
         g_x, g_w, et = en.gradient(disc, r, x, loads, sig)
-        res = float(np.abs(prob.free_rotation_gradient(g_w)).max())
+        g_red = prob.free_rotation_gradient(g_w)
+        res = float(np.abs(g_red).max())
         tol = opt.rtol * (prob.scale + float(np.abs(t).max()) * disc.props.length)
         if _DEBUG:
-            print(it, res, tol, energy, pd_here)
+            print(it, res, tol, energy, pd_here, shift)
         if not np.isfinite(res):
             reason = "non-finite residual"
             break
@@ -231,51 +313,82 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
             reason = f"no convergence in {opt.max_iterations} Newton iterations"
             break
         it += 1
-        h12 = en.element_hessians(disc, r, x, et, opt.fd_step, opt.central_differences)
-        band = _reduced_band(prob, h12)
-        g_full = np.concatenate([g_x, g_w], axis=1)[1:] if clamps.free_b else \
-            np.concatenate([g_x, g_w], axis=1)[1:-1]
-        g_full = g_full.ravel()
-        dw, pd, _ = _newton_direction(prob, band, g_full)
+        h9 = en.element_hessians(disc, r, x, et, opt.fd_step, opt.central_differences)
+        full_band = en.assemble_band(disc, h9)
+        lin = _Linear(_reduced_band(prob, full_band))
+        pd = lin.positive_definite
+        pd_here = pd
         if res <= tol and pd:
-            pd_here = True
             continue
-        if not pd:
+        g_full = np.concatenate([g_x, g_w], axis=1)[sl].ravel()
+        if pd:
+            r_try, e_try, shift, accepted = _damped_step(prob, lin, r, g_full, g_red, energy,
+                                                          shift, opt)
+        else:
             nneg += 1
-        step = float(np.abs(dw).max())
-        if step > opt.max_rotation_step:
-            dw = dw * (opt.max_rotation_step / step)
-        slope = float(np.sum(prob.free_rotation_gradient(g_w) * dw))
-        alpha = 1.0
-        accepted = False
-        roundoff = 1e-13 * (abs(energy) + prob.scale * disc.props.length)
-        while alpha >= opt.line_search_min:
-            r_try = prob.update(r, dw, alpha)
-            e_try = prob.energy(r_try)
-            ok = e_try <= energy + 1e-4 * alpha * min(slope, 0.0) + roundoff
-            if not pd:
-                ok = e_try < energy or (e_try <= energy + roundoff and res <= tol * 10)
-            if ok:
-                accepted = True
-                break
-            alpha *= 0.5
+            r_try, e_try, shift, accepted = _escape_step(prob, lin, r, g_full, g_red, energy,
+                                                          shift, opt)
         if not accepted:
             if res <= 10.0 * tol and pd:
                 converged = True
                 break
-            reason = f"line search failed (residual {res:.3e} N*m)"
+            reason = f"no descent step found (residual {res:.3e} N*m)"
             break
+        pd_here = pd_here and shift == 0.0
+        shift = 0.0 if shift < 1e-9 else shift / 8.0
         r = r_try
         x, t, sig = prob.positions(r)
         energy = e_try
-        pd_here = pd and alpha == 1.0 and step <= opt.max_rotation_step
     g_x, g_w, _ = en.gradient(disc, r, x, loads, sig)
     w_a, w_b = wrenches(prob, r, g_x, g_w)
     state = RodState(r, x)
     if not converged:
         return StaticResult(False, reason, res, it, state, energy, nan6,
-                            None if clamps.free_b else nan6, False, nneg, t)
-    return StaticResult(True, "", res, it, state, energy, w_a, w_b, True, nneg, t)
+                            None if clamps.free_b else nan6, False, nneg, t, full_band)
+    return StaticResult(True, "", res, it, state, energy, w_a, w_b, True, nneg, t, full_band)
+
+
+def tangent_predictor(disc: Discretization, loads: np.ndarray, state: RodState,
+                      band: np.ndarray | None, old_clamps: Clamps, new_clamps: Clamps,
+                      options: SolverOptions | None = None) -> np.ndarray:
+    """First-order (Euler) prediction of the frames after a clamp motion.
+
+    Solves the linearised equilibrium ``H_ff dz_f = -(g_f + H_fc dz_c)`` at the old
+    equilibrium, with ``dz_c`` the prescribed clamp increments, so the predicted frames
+    are consistent with the moved ends to first order (no spurious huge axial force after
+    position elimination). ``band``: full Hessian band at ``state`` if known.
+    """
+    opt = options or SolverOptions()
+    r = state.frames
+    prob = _Problem(disc, old_clamps, loads)
+    x_el, _, sig = prob.positions(r)
+    g_x, g_w, et = en.gradient(disc, r, x_el, loads, sig)
+    full_band = band
+    if full_band is None:
+        full_band = en.assemble_band(
+            disc, en.element_hessians(disc, r, x_el, et, opt.fd_step, opt.central_differences))
+    ndof = 6 * (disc.n + 1)
+    zc = np.zeros(ndof)
+    zc[0:3] = new_clamps.p_a - old_clamps.p_a
+    zc[3:6] = logm(old_clamps.r_a.T @ new_clamps.r_a)
+    if not old_clamps.free_b:
+        zc[-6:-3] = new_clamps.p_b - old_clamps.p_b
+        zc[-3:] = logm(old_clamps.r_b.T @ new_clamps.r_b)
+    hz = _band_matvec(full_band, zc)
+    g_all = np.concatenate([g_x, g_w], axis=1).ravel()
+    rhs = (g_all + hz)[prob.lo:prob.hi]
+    band = _reduced_band(prob, full_band)
+    dw, pd, _ = _newton_direction(prob, band, rhs)
+    out = r.copy()
+    if pd:
+        step = float(np.abs(dw).max())
+        if step > opt.max_rotation_step:
+            dw = dw * (opt.max_rotation_step / step)
+        out = prob.update(r, dw, 1.0)
+    out[0] = new_clamps.r_a
+    if not new_clamps.free_b:
+        out[-1] = new_clamps.r_b
+    return out
 
 
 def solve_static(props: RodProperties, n_elements: int,

@@ -1,0 +1,345 @@
+"""The main window: editors on the left, 3-D scene and results on the right."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import QSettings, Qt, Signal
+from PySide6.QtGui import QAction, QCloseEvent, QImage, QKeySequence, QPainter, QPixmap
+from PySide6.QtWidgets import (
+    QFileDialog,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QProgressBar,
+    QPushButton,
+    QSplitter,
+    QTabWidget,
+    QWidget,
+)
+
+from desktop.cable_table import CableTable
+from desktop.document import ScenarioDocument
+from desktop.plug_view import PlugView
+from desktop.results_view import ResultsView
+from desktop.scene_view import SceneView
+from desktop.trajectory_editor import TrajectoryEditor
+from desktop.worker import StudyWorker
+from solver.errors import InputError
+from solver.pipeline import StudyResult
+from solver.scenario import Scenario
+
+MAX_RECENT = 8
+SCENARIO_FILTER = "CableGrasp scenarios (*.toml)"
+
+
+class MainWindow(QMainWindow):
+    """CableGrasp main window.
+
+    ``study_finished(StudyResult)``, ``study_failed(str)`` and ``study_cancelled()`` are
+    emitted when a run ends (tests wait on them).
+    """
+
+    study_finished = Signal(object)
+    study_failed = Signal(str)
+    study_cancelled = Signal()
+
+    def __init__(self, doc: ScenarioDocument | None = None, *, ask: bool = True) -> None:
+        super().__init__()
+        self.doc = doc or ScenarioDocument()
+        self.ask = ask  # False in tests and scripted runs: no modal dialogs
+        self.result: StudyResult | None = None
+        self.result_scenario: Scenario | None = None
+        self.worker: StudyWorker | None = None
+        self.settings = QSettings("CableGrasp", "CableGrasp")
+        self.resize(1500, 950)
+
+        self.plug_view = PlugView(self.doc)
+        self.cable_table = CableTable(self.doc)
+        self.trajectory = TrajectoryEditor(self.doc)
+        self.scene = SceneView()
+        self.results = ResultsView()
+        self.editors = QTabWidget()
+        self.editors.addTab(self.plug_view, "Plug && surface pairs")
+        self.editors.addTab(self.cable_table, "Cables")
+        self.editors.addTab(self.trajectory, "Trajectories && settings")
+        right = QSplitter(Qt.Orientation.Vertical)
+        right.addWidget(self.scene)
+        right.addWidget(self.results)
+        right.setSizes([520, 420])
+        split = QSplitter()
+        split.addWidget(self.editors)
+        split.addWidget(right)
+        split.setSizes([620, 880])
+        self.setCentralWidget(split)
+
+        self.progress = QProgressBar()
+        self.progress.setRange(0, 1000)
+        self.progress.setMaximumWidth(260)
+        self.progress.setVisible(False)
+        self.cancel_button = QPushButton("Cancel")
+        self.cancel_button.setVisible(False)
+        self.cancel_button.clicked.connect(self.cancel_study)
+        self.status = QLabel("")
+        self.statusBar().addWidget(self.status, 1)
+        self.statusBar().addPermanentWidget(self.progress)
+        self.statusBar().addPermanentWidget(self.cancel_button)
+
+        self._build_menus()
+        self.doc.changed.connect(self._scenario_changed)
+        self.doc.dirty_changed.connect(lambda _d: self._update_title())
+        self.doc.path_changed.connect(lambda _p: self._update_title())
+        self.scene.waypoint_changed.connect(self.results.set_waypoint)
+        self.results.waypoint_clicked.connect(self.scene.set_waypoint)
+        if self.doc.scenario is not None:
+            self._scenario_changed(self.doc.scenario)
+        self._update_title()
+
+    # ------------------------------------------------------------------ menus
+    def _build_menus(self) -> None:
+        m = self.menuBar().addMenu("&File")
+        self.act_open = self._action(m, "&Open…", self.open_dialog, QKeySequence.StandardKey.Open)
+        self.recent_menu = m.addMenu("Open &recent")
+        self._fill_recent()
+        self.act_save = self._action(m, "&Save", self.save, QKeySequence.StandardKey.Save)
+        self._action(m, "Save &as…", self.save_as_dialog, QKeySequence.StandardKey.SaveAs)
+        m.addSeparator()
+        self.act_export = self._action(m, "&Export report and plots…", self.export_dialog,
+                                       "Ctrl+E")
+        m.addSeparator()
+        self._action(m, "&Quit", self.close, QKeySequence.StandardKey.Quit)
+        e = self.menuBar().addMenu("&Edit")
+        undo = self.doc.undo_stack.createUndoAction(self, "&Undo")
+        undo.setShortcut(QKeySequence.StandardKey.Undo)
+        redo = self.doc.undo_stack.createRedoAction(self, "&Redo")
+        redo.setShortcut(QKeySequence.StandardKey.Redo)
+        e.addAction(undo)
+        e.addAction(redo)
+        s = self.menuBar().addMenu("&Study")
+        self.act_run = self._action(s, "&Run", self.run_study, "F5")
+        self.act_cancel = self._action(s, "&Cancel", self.cancel_study, "Esc")
+        self.act_cancel.setEnabled(False)
+        v = self.menuBar().addMenu("&View")
+        self._action(v, "Reset 3-D camera", self.scene.reset_camera)
+
+    def _action(self, menu, text: str, slot, shortcut=None) -> QAction:
+        a = QAction(text, self)
+        if shortcut is not None:
+            a.setShortcut(QKeySequence(shortcut) if isinstance(shortcut, str) else shortcut)
+        a.triggered.connect(lambda _checked=False: slot())
+        menu.addAction(a)
+        return a
+
+    # ------------------------------------------------------------------ state
+    def _update_title(self) -> None:
+        name = self.doc.path.name if self.doc.path else "untitled"
+        self.setWindowTitle(f"{name}{' *' if self.doc.dirty else ''} — CableGrasp")
+
+    def _scenario_changed(self, sc: Scenario) -> None:
+        self.scene.set_scenario(sc)
+        if self.result is not None:
+            self.scene.set_result(self.result if sc == self.result_scenario else None)
+        self.results.mark_stale(self.result is not None and sc != self.result_scenario)
+
+    def show_message(self, text: str, error: bool = False) -> None:
+        self.status.setText(text)
+        self.status.setStyleSheet("color: #b00000;" if error else "")
+        if error and self.ask:
+            QMessageBox.warning(self, "CableGrasp", text)
+
+    # ------------------------------------------------------------------ files
+    def recent_files(self) -> list[str]:
+        v = self.settings.value("recent", [])
+        if isinstance(v, str):
+            v = [v]
+        return [str(x) for x in (v or [])]
+
+    def _add_recent(self, path: Path) -> None:
+        items = [str(path)] + [p for p in self.recent_files() if p != str(path)]
+        self.settings.setValue("recent", items[:MAX_RECENT])
+        self._fill_recent()
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        for p in self.recent_files():
+            a = self.recent_menu.addAction(p)
+            a.triggered.connect(lambda _c=False, path=p: self.open_file(path))
+        self.recent_menu.setEnabled(bool(self.recent_files()))
+
+    def confirm_discard(self) -> bool:
+        """True when there are no unsaved changes or the user agrees to drop/save them."""
+        if not self.doc.dirty or not self.ask:
+            return True
+        r = QMessageBox.question(
+            self, "Unsaved changes", "The scenario has unsaved changes. Save them first?",
+            QMessageBox.StandardButton.Save | QMessageBox.StandardButton.Discard
+            | QMessageBox.StandardButton.Cancel)
+        if r == QMessageBox.StandardButton.Save:
+            return self.save()
+        return r == QMessageBox.StandardButton.Discard
+
+    def open_dialog(self) -> None:
+        if not self.confirm_discard():
+            return
+        start = str(self.doc.path.parent) if self.doc.path else ""
+        path, _ = QFileDialog.getOpenFileName(self, "Open scenario", start, SCENARIO_FILTER)
+        if path:
+            self.open_file(path)
+
+    def open_file(self, path: str | Path, *, confirm: bool = False) -> bool:
+        """Open a scenario file; errors are shown, never raised."""
+        if confirm and not self.confirm_discard():
+            return False
+        try:
+            self.doc.discard_autosave()
+            self.doc.open(path)
+        except InputError as exc:
+            self.show_message(exc.one_line(), error=True)
+            return False
+        self.result = None
+        self.result_scenario = None
+        self.results.set_result(None)
+        self.scene.set_result(None)
+        self.scene._first = True
+        self.scene.set_scenario(self.doc.scenario)
+        self._add_recent(self.doc.path)
+        self.show_message(f"opened {self.doc.path}")
+        return True
+
+    def save(self) -> bool:
+        if self.doc.path is None:
+            return self.save_as_dialog()
+        return self.save_to(self.doc.path)
+
+    def save_as_dialog(self) -> bool:
+        start = str(self.doc.path) if self.doc.path else ""
+        path, _ = QFileDialog.getSaveFileName(self, "Save scenario", start, SCENARIO_FILTER)
+        if not path:
+            return False
+        if not path.endswith(".toml"):
+            path += ".toml"
+        return self.save_to(Path(path))
+
+    def save_to(self, path: Path) -> bool:
+        try:
+            written = self.doc.save(path)
+        except (OSError, InputError, ValueError) as exc:
+            self.show_message(f"could not save {path}: {exc}", error=True)
+            return False
+        self._add_recent(written)
+        self.show_message(f"saved {written} (previous version kept as .bak)")
+        return True
+
+    def export_dialog(self) -> None:
+        if self.result is None:
+            self.show_message("run the study first", error=True)
+            return
+        start = str(self.doc.path.parent) if self.doc.path else ""
+        folder = QFileDialog.getExistingDirectory(self, "Export results into folder", start)
+        if folder:
+            self.export_to(Path(folder))
+
+    def export_to(self, folder: Path) -> list[Path]:
+        """Write report.xlsx, CSV, JSON and PNG plots into ``folder`` (atomically)."""
+        from solver.runner import write_outputs
+
+        try:
+            written = write_outputs(self.result, folder)
+        except (OSError, InputError) as exc:
+            self.show_message(f"export failed: {exc}", error=True)
+            return []
+        self.show_message(f"exported {len(written)} files into {folder}")
+        return written
+
+    # ------------------------------------------------------------------ study
+    def run_study(self) -> bool:
+        """Start the study in a worker thread; False when one is already running."""
+        if self.worker is not None or self.doc.scenario is None:
+            return False
+        self.worker = StudyWorker(self.doc.scenario, self)
+        self.worker.progress.connect(self._progress)
+        self.worker.finished_ok.connect(self._finished)
+        self.worker.failed.connect(self._failed)
+        self.worker.cancelled.connect(self._cancelled)
+        self.worker.finished.connect(self._worker_done)
+        self.progress.setValue(0)
+        self.progress.setVisible(True)
+        self.cancel_button.setVisible(True)
+        self.cancel_button.setEnabled(True)
+        self.act_run.setEnabled(False)
+        self.act_cancel.setEnabled(True)
+        self.show_message("running…")
+        self.worker.start()
+        return True
+
+    def cancel_study(self) -> None:
+        if self.worker is not None:
+            self.worker.cancel()
+            self.cancel_button.setEnabled(False)
+            self.show_message("cancelling…")
+
+    def _progress(self, frac: float, msg: str) -> None:
+        self.progress.setValue(int(1000 * frac))
+        self.status.setText(msg)
+
+    def _finished(self, res: StudyResult) -> None:
+        self.result = res
+        self.result_scenario = res.scenario
+        self.scene.set_result(res if self.doc.scenario == res.scenario else None)
+        self.results.set_result(res)
+        self.results.mark_stale(self.doc.scenario != res.scenario)
+        self.results.set_waypoint(self.scene.waypoint())
+        self.show_message(f"study solved in {res.timings.get('total_s', 0):.1f} s")
+        self.study_finished.emit(res)
+
+    def _failed(self, msg: str) -> None:
+        self.show_message(msg.splitlines()[0], error=True)
+        self.study_failed.emit(msg)
+
+    def _cancelled(self) -> None:
+        self.show_message("study cancelled")
+        self.study_cancelled.emit()
+
+    def _worker_done(self) -> None:
+        if self.worker is not None:
+            self.worker.deleteLater()
+        self.worker = None
+        self.progress.setVisible(False)
+        self.cancel_button.setVisible(False)
+        self.act_run.setEnabled(True)
+        self.act_cancel.setEnabled(False)
+
+    # ------------------------------------------------------------------ output
+    def grab_with_gl(self) -> QPixmap:
+        """The window as a pixmap, the VTK views pasted from their render windows
+        (QWidget.grab may leave OpenGL views grey)."""
+        pm = self.grab()
+        painter = QPainter(pm)
+        for plotter in (self.scene.plotter, self.plug_view.plotter):
+            w: QWidget = plotter.interactor
+            if not w.isVisible() or w.width() == 0:
+                continue
+            try:
+                plotter.render()
+                img = np.ascontiguousarray(plotter.screenshot(return_img=True))
+            except (RuntimeError, AttributeError, ValueError):
+                continue
+            h, wd = img.shape[:2]
+            qimg = QImage(img.data, wd, h, 3 * wd, QImage.Format.Format_RGB888).copy()
+            top_left = w.mapTo(self, w.rect().topLeft())
+            painter.drawImage(top_left.x(), top_left.y(), qimg.scaled(w.width(), w.height()))
+        painter.end()
+        return pm
+
+    def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802 - Qt API
+        if not self.confirm_discard():
+            event.ignore()
+            return
+        if self.worker is not None:
+            self.worker.cancel()
+            self.worker.wait(10_000)
+        self.doc.discard_autosave()
+        self.scene.close_view()
+        self.plug_view.close_view()
+        event.accept()

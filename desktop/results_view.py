@@ -1,0 +1,294 @@
+"""Results: required-force curves, the waypoint table and the grasp wrench space view."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+from PySide6.QtCore import Signal
+from PySide6.QtWidgets import (
+    QComboBox,
+    QHBoxLayout,
+    QLabel,
+    QTableWidget,
+    QTableWidgetItem,
+    QTabWidget,
+    QVBoxLayout,
+    QWidget,
+)
+from scipy.spatial import ConvexHull, QhullError
+
+from solver.pipeline import CableResult, StudyResult
+from solver.plots import plot_gripper
+
+GWS_METHODS = ("hull", "exact")
+
+
+def _fmt(v: float, digits: int = 4) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "n/a"
+    if math.isinf(v):
+        return "cannot hold"
+    return f"{v:.{digits}g}"
+
+
+class ResultsView(QWidget):
+    """Curves per cable and gripper (solver.plots.plot_gripper), waypoint table, GWS.
+
+    ``waypoint_clicked(int)`` (1-based) when a waypoint on a curve is clicked.
+    """
+
+    waypoint_clicked = Signal(int)
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.result: StudyResult | None = None
+        self.current_wp = 1
+        self.cable_combo = QComboBox()
+        self.cable_combo.currentIndexChanged.connect(lambda _i: self.refresh())
+        self.stale = QLabel("")
+        self.stale.setStyleSheet("color: #b06000;")
+        top = QHBoxLayout()
+        top.addWidget(QLabel("Cable"))
+        top.addWidget(self.cable_combo, 1)
+        top.addWidget(self.stale)
+
+        self.figure = Figure(figsize=(8, 3.2), layout="constrained")
+        self.canvas = FigureCanvasQTAgg(self.figure)
+        self.canvas.mpl_connect("button_press_event", self._on_click)
+        self.table = QTableWidget(0, 0)
+        self.gws_pair = QComboBox()
+        self.gws_pair.currentIndexChanged.connect(lambda _i: self.draw_gws())
+        self.gws_method = QComboBox()
+        self.gws_method.addItems(GWS_METHODS)
+        self.gws_method.currentIndexChanged.connect(lambda _i: self.draw_gws())
+        self.gws_figure = Figure(figsize=(8, 3.4), layout="constrained")
+        self.gws_canvas = FigureCanvasQTAgg(self.gws_figure)
+        gws = QWidget()
+        gl = QVBoxLayout(gws)
+        gl.setContentsMargins(0, 0, 0, 0)
+        row = QHBoxLayout()
+        row.addWidget(QLabel("Surface pair"))
+        row.addWidget(self.gws_pair, 1)
+        row.addWidget(QLabel("points"))
+        row.addWidget(self.gws_method)
+        gl.addLayout(row)
+        gl.addWidget(self.gws_canvas, 1)
+        self.tabs = QTabWidget()
+        self.tabs.addTab(self.canvas, "Required grasp force")
+        self.tabs.addTab(self.table, "Waypoint table")
+        self.tabs.addTab(gws, "Grasp wrench space")
+        self.tabs.currentChanged.connect(lambda _i: self._draw_current_tab())
+        lay = QVBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        lay.addLayout(top)
+        lay.addWidget(self.tabs, 1)
+        self._gws_dirty = True
+        self.refresh()
+
+    # ------------------------------------------------------------------ data
+    def set_result(self, result: StudyResult | None) -> None:
+        self.result = result
+        self.stale.setText("")
+        self.cable_combo.blockSignals(True)
+        self.cable_combo.clear()
+        if result is not None:
+            self.cable_combo.addItems([c.name for c in result.cables])
+        self.cable_combo.blockSignals(False)
+        self.gws_pair.blockSignals(True)
+        self.gws_pair.clear()
+        if result is not None:
+            for plug, pair in result.pair_models:
+                self.gws_pair.addItem(f"{plug} / {pair}", (plug, pair))
+        self.gws_pair.blockSignals(False)
+        self.refresh()
+
+    def mark_stale(self, stale: bool) -> None:
+        self.stale.setText("results out of date - run again" if stale else "")
+
+    def cable_result(self) -> CableResult | None:
+        if self.result is None or self.cable_combo.currentIndex() < 0:
+            return None
+        return self.result.cables[self.cable_combo.currentIndex()]
+
+    def set_waypoint(self, k: int) -> None:
+        """Mark waypoint ``k`` (1-based) on the curves and in the GWS view."""
+        self.current_wp = int(k)
+        self._gws_dirty = True
+        self.draw_curves()
+        if self.tabs.currentIndex() == 2:
+            self.draw_gws()
+
+    def refresh(self) -> None:
+        self._gws_dirty = True
+        self.draw_curves()
+        self.fill_table()
+        self._draw_current_tab()
+
+    def _draw_current_tab(self) -> None:
+        if self.tabs.currentIndex() == 2 and self._gws_dirty:
+            self.draw_gws()
+
+    # ------------------------------------------------------------------ curves
+    def draw_curves(self) -> None:
+        fig = self.figure
+        fig.clear()
+        cab = self.cable_result()
+        if cab is None:
+            ax = fig.add_subplot(1, 1, 1)
+            ax.text(0.5, 0.5, "no results yet - Study ▸ Run", ha="center", va="center",
+                    transform=ax.transAxes, color="#777")
+            ax.set_axis_off()
+            self.canvas.draw_idle()
+            return
+        grs = [g for g in cab.grippers.values() if g.pairs]
+        if not grs:
+            ax = fig.add_subplot(1, 1, 1)
+            ax.text(0.5, 0.5, f"{cab.name}: no surface pairs at either end", ha="center",
+                    va="center", transform=ax.transAxes, color="#777")
+            ax.set_axis_off()
+        for i, gr in enumerate(grs):
+            ax = fig.add_subplot(1, len(grs), i + 1)
+            plot_gripper(ax, cab, gr)
+            ax.xaxis.label.set_fontsize(8)
+            if 1 <= self.current_wp <= cab.n_waypoints + 1:
+                ax.axvline(self.current_wp, color="#444", lw=1.0, alpha=0.5)
+        self.canvas.draw_idle()
+
+    def _on_click(self, event) -> None:
+        cab = self.cable_result()
+        if cab is None or event.inaxes is None or event.xdata is None:
+            return
+        k = int(round(event.xdata))
+        if 1 <= k <= cab.n_waypoints + 1 and abs(event.xdata - k) < 0.4:
+            self.waypoint_clicked.emit(min(k, cab.n_waypoints))
+
+    def waypoint_at_click(self, ax_index: int, k: int) -> None:
+        """Simulate a click on waypoint ``k`` of the ``ax_index``-th curve (scripting)."""
+        ax = self.figure.axes[ax_index]
+        x, y = ax.transData.transform((k, sum(ax.get_ylim()) / 2))
+        from matplotlib.backend_bases import MouseEvent
+
+        ev = MouseEvent("button_press_event", self.canvas, x, y, button=1)
+        self._on_click(ev)
+
+    # ------------------------------------------------------------------ table
+    def fill_table(self) -> None:
+        t = self.table
+        cab = self.cable_result()
+        t.clear()
+        if cab is None:
+            t.setRowCount(0)
+            t.setColumnCount(0)
+            return
+        headers = ["waypoint", "time [s]"]
+        cols = []
+        for g, gr in cab.grippers.items():
+            headers += [f"{g}: |F| [N]", f"{g}: |T| [N·m]"]
+            cols.append(("wrench", gr))
+            for pf in gr.pairs:
+                headers.append(f"{g}: {pf.surface_pair} [N]")
+        labels = cab.labels() + ["mating only"]
+        t.setColumnCount(len(headers))
+        t.setRowCount(len(labels))
+        t.setHorizontalHeaderLabels(headers)
+        n = cab.n_waypoints
+        for r, lab in enumerate(labels):
+            vals: list[str] = [lab]
+            vals.append(_fmt(float(cab.times[r]), 4) if cab.times is not None and r < n
+                        else "")
+            for gr in cab.grippers.values():
+                if r < n:
+                    w = gr.wrench_cci[r]
+                    vals += [_fmt(float(np.linalg.norm(w[:3]))),
+                             _fmt(float(np.linalg.norm(w[3:])))]
+                else:
+                    vals += ["", ""]
+                for pf in gr.pairs:
+                    f = pf.forces[r] if r <= n else pf.mating_only
+                    vals.append(_fmt(float(f)))
+            for c, v in enumerate(vals):
+                item = QTableWidgetItem(v)
+                if r < n and c >= 2:
+                    gr_reason = self._reason(cab, r)
+                    if gr_reason and v in ("n/a", "cannot hold"):
+                        item.setToolTip(gr_reason)
+                t.setItem(r, c, item)
+        t.resizeColumnsToContents()
+
+    @staticmethod
+    def _reason(cab: CableResult, r: int) -> str:
+        for gr in cab.grippers.values():
+            for pf in gr.pairs:
+                if r < len(pf.reasons) and pf.reasons[r]:
+                    return pf.reasons[r]
+        return ""
+
+    # ------------------------------------------------------------------ GWS
+    def draw_gws(self) -> None:
+        """Paper figure 6: GWS at 1 N projected onto force and torque components."""
+        self._gws_dirty = False
+        fig = self.gws_figure
+        fig.clear()
+        key = self.gws_pair.currentData()
+        if self.result is None or key is None:
+            ax = fig.add_subplot(1, 1, 1)
+            ax.text(0.5, 0.5, "no surface pair models yet", ha="center", va="center",
+                    transform=ax.transAxes, color="#777")
+            ax.set_axis_off()
+            self.gws_canvas.draw_idle()
+            return
+        model = self.result.pair_models[key]
+        method = self.gws_method.currentText()
+        pts = np.asarray(model.gws_points(method), float)
+        loads = self._loads_at_waypoint(key)
+        for j, (sl, names, unit) in enumerate(((slice(0, 3), ("Fx", "Fy", "Fz"), "N"),
+                                                (slice(3, 6), ("Tx", "Ty", "Tz"), "N·m"))):
+            ax = fig.add_subplot(1, 2, j + 1, projection="3d")
+            p = pts[:, sl]
+            ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=3, color="#1f77b4", alpha=0.35)
+            try:
+                hull = ConvexHull(p)
+                tris = p[hull.simplices]
+                ax.add_collection3d(Poly3DCollection(tris, alpha=0.15, facecolor="#1f77b4",
+                                                     edgecolor="#1f77b4", linewidths=0.1))
+            except (QhullError, ValueError):
+                pass
+            for label, w, color in loads:
+                q = w[sl]
+                ax.scatter([q[0]], [q[1]], [q[2]], s=40, color=color, marker="*",
+                           label=label, depthshade=False)
+            ax.set_xlabel(f"{names[0]} [{unit}]", fontsize=8)
+            ax.set_ylabel(f"{names[1]} [{unit}]", fontsize=8)
+            ax.set_zlabel(f"{names[2]} [{unit}]", fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.set_title(("forces" if j == 0 else "torques") + f" of the GWS at 1 N ({method})",
+                         fontsize=9)
+            if loads and j == 0:
+                ax.legend(fontsize=7, loc="upper left")
+        self.gws_canvas.draw_idle()
+
+    def _loads_at_waypoint(self, key: tuple[str, str]) -> list[tuple[str, np.ndarray, str]]:
+        """Opposite of the external wrench scaled to 1 N (−w/f) at the current waypoint,
+        for the grippers of the selected cable holding this plug (on the GWS boundary)."""
+        cab = self.cable_result()
+        out = []
+        if cab is None:
+            return out
+        k = min(max(self.current_wp, 1), cab.n_waypoints) - 1
+        for g, gr in cab.grippers.items():
+            if gr.plug != key[0] or gr.wrench_ec is None:
+                continue
+            try:
+                pf = gr.pair(key[1])
+            except KeyError:
+                continue
+            f = float(pf.forces[k])
+            w = gr.wrench_ec[k]
+            if math.isfinite(f) and f > 0 and np.all(np.isfinite(w)):
+                out.append((f"−load/f, gripper {g}, WP {k + 1}", -w / f,
+                            "#d62728" if g == "a" else "#ff7f0e"))
+        return out

@@ -1,0 +1,316 @@
+"""Surface pair model: two jaws on the plug, their contact models and the required force.
+
+Grasp axis g (EC frame, unit): the direction in which jaw A pushes the plug; jaw B pushes
+along −g. Default: g = normalise(m_A − m_B), with mⱼ the area-weighted mean inward
+normal (−n) of jaw j's patch; a given axis is used as a line and oriented so that jaw A
+pushes along +g. Each jaw's pressure is normalised so that its resultant along its
+direction (±g) is 1 N; the jaw force f scales it, and each jaw's scale λⱼ ∈ [0, f].
+
+Methods of :meth:`SurfacePairModel.required_force`:
+
+- ``"exact"`` (default): element-level Coulomb discs (:mod:`solver.contact.exact`),
+  fast dual solver with its own optimality check, falling back to the clarabel SOCP.
+- ``"exact-conic"``: the clarabel SOCP of the exact model only.
+- ``"hull"``: the paper's route: 6DLS ellipsoids → vertices → 6-D hull → facet scaling.
+- ``"lp"``: the same vertex model as an LP (agrees with ``"hull"``).
+- ``"socp"``: the 6DLS ellipsoids without linearisation (clarabel).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solver.contact.exact import (
+    ConicExactSolver,
+    DualExactSolver,
+    ExactSolution,
+    characteristic_length,
+)
+from solver.contact.gws import EllipsoidSOCP, HullGWS, jaw_vertices, lp_gauge, sphere_points
+from solver.contact.jaw import JawSurface
+from solver.contact.limit_surface import LimitSurface6D, fit_limit_surface
+from solver.contact.patches import Patch
+from solver.errors import InputError
+
+METHODS = ("exact", "exact-conic", "lp", "socp", "hull")
+
+
+@dataclass
+class ForceResult:
+    """Required grasp force for one wrench.
+
+    force: N per jaw along the grasp axis (``inf``: cannot hold). reason: "" when fine,
+    otherwise why (cannot hold, solver trouble). jaw_forces: normal scales λ_A, λ_B (N)
+    of the exact model at the optimum (NaN for other methods / when unknown).
+    """
+
+    force: float
+    method: str
+    reason: str = ""
+    status: str = ""
+    time_s: float = 0.0
+    jaw_forces: tuple[float, float] = (math.nan, math.nan)
+    solver: str = ""
+
+    @property
+    def can_hold(self) -> bool:
+        return math.isfinite(self.force)
+
+    def to_dict(self) -> dict:
+        return {"force_N": self.force if math.isfinite(self.force) else None,
+                "can_hold": self.can_hold, "method": self.method, "reason": self.reason,
+                "status": self.status, "time_s": self.time_s,
+                "jaw_forces_N": [None if not math.isfinite(v) else v for v in self.jaw_forces],
+                "solver": self.solver}
+
+
+DEFAULT_TARGET_ELEMENTS = 800
+
+
+def auto_refined(patch: Patch, target_elements: int = DEFAULT_TARGET_ELEMENTS) -> Patch:
+    """The patch refined to about ``target_elements`` triangles (unchanged if it has more)."""
+    if patch.n_elements >= target_elements:
+        return patch
+    return patch.refined(math.sqrt(2.0 * patch.area / target_elements))
+
+
+def default_grasp_axis(patch_a: Patch, patch_b: Patch) -> np.ndarray:
+    """Unit grasp axis from the patches' mean inward normals; checks the jaws face."""
+    ma, mb = patch_a.mean_inward_normal(), patch_b.mean_inward_normal()
+    cos = float(ma @ mb)
+    if cos > -0.5:
+        ang = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+        raise InputError(f"the jaws do not face each other: their mean pressing directions "
+                         f"are {ang:.0f}° apart (need > 120°); check the patches and their "
+                         "normals (outward from the plug)", field=patch_b.field)
+    g = ma - mb
+    return g / np.linalg.norm(g)
+
+
+def _check_facing(patch_a: Patch, patch_b: Patch, g: np.ndarray) -> None:
+    ca = patch_a.areas @ patch_a.centroids / patch_a.area
+    cb = patch_b.areas @ patch_b.centroids / patch_b.area
+    gap = float((cb - ca) @ g)
+    if gap <= 0:
+        raise InputError("the jaws do not face each other: jaw A would push away from jaw B "
+                         "along the grasp axis (patches swapped or normals inverted)",
+                         field=patch_b.field)
+
+
+@dataclass
+class SurfacePairModel:
+    """Contact model of one surface pair (EC frame, SI units). Build with :meth:`build`."""
+
+    name: str
+    jaws: tuple[JawSurface, JawSurface]
+    grasp_axis: np.ndarray
+    mu: float
+    pressure: str
+    limit_surfaces: tuple[LimitSurface6D, LimitSurface6D]
+    n_twists: int
+    n_vertices: int
+    length: float
+    build_times: dict = field(default_factory=dict)
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def build(cls, patch_a: Patch, patch_b: Patch, mu: float, pressure: str = "uniform",
+              grasp_axis: np.ndarray | None = None, n_twists: int = 600,
+              n_vertices: int = 40, name: str = "SP1", max_edge: float | str | None = "auto",
+              target_elements: int = DEFAULT_TARGET_ELEMENTS,
+              seed: int = 0) -> SurfacePairModel:
+        """Build both jaws' exact element models and 6DLS fits.
+
+        mu: Coulomb coefficient (≥ 0). pressure: "uniform" or "hertz". grasp_axis: EC
+        frame, optional. n_twists: sampled twists per jaw for the 6DLS fit. n_vertices:
+        vertices per jaw for the linearised 6DLS (hull/LP). max_edge: element size (m)
+        both patches are refined to; ``"auto"`` (default) refines a patch with fewer than
+        ``target_elements`` triangles to edges ≤ sqrt(2·area/target_elements) (midpoint
+        subdivision, geometry unchanged); ``None`` uses the patches as given.
+        """
+        if not (isinstance(mu, int | float) and math.isfinite(mu) and mu >= 0):
+            raise InputError(f"friction coefficient must be a number ≥ 0, got {mu!r}",
+                             field="friction")
+        if max_edge == "auto":
+            patch_a, patch_b = (auto_refined(p, target_elements) for p in (patch_a, patch_b))
+        elif max_edge is not None:
+            patch_a, patch_b = patch_a.refined(float(max_edge)), patch_b.refined(float(max_edge))
+        t0 = time.perf_counter()
+        if grasp_axis is None:
+            g = default_grasp_axis(patch_a, patch_b)
+        else:
+            g = np.asarray(grasp_axis, float).ravel()
+            if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) == 0:
+                raise InputError("grasp_axis must be a non-zero 3-vector", field="grasp_axis")
+            g = g / np.linalg.norm(g)
+            if float(patch_a.mean_inward_normal() @ g) < 0:
+                g = -g
+        _check_facing(patch_a, patch_b, g)
+        ja = JawSurface.build(patch_a, g, mu, pressure, "A")
+        jb = JawSurface.build(patch_b, -g, mu, pressure, "B")
+        t1 = time.perf_counter()
+        la = fit_limit_surface(ja, n_twists, seed)[0]
+        lb = fit_limit_surface(jb, n_twists, seed + 1)[0]
+        t2 = time.perf_counter()
+        model = cls(name, (ja, jb), g, float(mu), pressure, (la, lb), n_twists, n_vertices,
+                    characteristic_length((ja, jb)))
+        model.build_times = {"elements_s": t1 - t0, "limit_surfaces_s": t2 - t1}
+        return model
+
+    # ------------------------------------------------------------------ lazy parts
+    def _get(self, key: str):
+        if key not in self._cache:
+            t0 = time.perf_counter()
+            if key == "dual":
+                obj = DualExactSolver(self.jaws, self.length)
+            elif key == "conic":
+                obj = ConicExactSolver(self.jaws, self.length)
+            elif key == "vertices":
+                obj = tuple(jaw_vertices(j.normal_wrench(), ls.shape, self.n_vertices, k)
+                            for k, (j, ls) in enumerate(zip(self.jaws, self.limit_surfaces,
+                                                             strict=True)))
+            elif key == "hull":
+                va, vb = self._get("vertices")
+                obj = HullGWS.build(va, vb, self.length)
+            elif key == "socp":
+                obj = EllipsoidSOCP(tuple(j.normal_wrench() for j in self.jaws),
+                                    tuple(ls.shape for ls in self.limit_surfaces), self.length)
+            else:
+                raise KeyError(key)
+            self._cache[key] = obj
+            self.build_times[f"{key}_s"] = time.perf_counter() - t0
+        return self._cache[key]
+
+    def vertices(self) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices (n, 6) of each jaw's linearised 6DLS at 1 N (EC frame, N and N·m)."""
+        return self._get("vertices")
+
+    def hull(self) -> HullGWS:
+        return self._get("hull")
+
+    def gws_points(self, method: str = "hull", n_directions: int = 2000) -> np.ndarray:
+        """Points (k, 6) of the GWS at 1 N jaw force (EC frame; N, N·m).
+
+        ``"hull"``: the vertices of the 6DLS hull. ``"exact"``: boundary points of the
+        exact GWS, the support points in ``n_directions`` spread directions.
+        """
+        if method == "hull":
+            h = self.hull()
+            pts = h.points.copy()
+            pts[:, 3:] *= self.length
+            return pts
+        if method == "exact":
+            u = sphere_points(6, n_directions, seed=7)
+            u[:, 3:] /= self.length
+            return self.exact_support_points(u)
+        raise ValueError(f"unknown method {method!r}; use 'hull' or 'exact'")
+
+    def exact_support_points(self, u: np.ndarray) -> np.ndarray:
+        """Support points (k, 6) of the exact GWS at 1 N in directions u (k, 6)."""
+        u = np.atleast_2d(u)
+        out = np.zeros((len(u), 6))
+        for j in self.jaws:
+            h = j.support(u)
+            vel = u[:, None, :3] - np.cross(j.r[None], u[:, None, 3:])
+            vt = vel - np.einsum("kmi,mi->km", vel, j.n)[..., None] * j.n[None]
+            nrm = np.linalg.norm(vt, axis=2)
+            t = np.where(nrm[..., None] > 0, vt / np.where(nrm > 0, nrm, 1)[..., None], 0.0)
+            f = j.c[None, :, None] * (-j.n[None] + j.mu * t)
+            w = np.concatenate([f.sum(1), np.cross(j.r[None], f).sum(1)], axis=1)
+            out += np.where((h > 0)[:, None], w, 0.0)
+        return out
+
+    # ------------------------------------------------------------------ forces
+    def required_force(self, wrench_ec: np.ndarray, method: str = "exact") -> ForceResult:
+        """Required grasp force (N per jaw) for the EXTERNAL wrench on the plug.
+
+        wrench_ec: [Fx, Fy, Fz, Tx, Ty, Tz] on the plug (cable + mating), EC frame, torque
+        about the EC origin (N, N·m).
+        """
+        w = np.asarray(wrench_ec, float).ravel()
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"wrench must be 6 finite numbers, got {wrench_ec!r}")
+        if method not in METHODS:
+            raise ValueError(f"unknown method {method!r}; use one of {METHODS}")
+        t0 = time.perf_counter()
+        x = -w
+        if not np.any(x):
+            return ForceResult(0.0, method, "", "zero wrench", time.perf_counter() - t0,
+                               (0.0, 0.0), "none")
+        if method in ("exact", "exact-conic"):
+            return self._exact(x, method, t0)
+        if method == "hull":
+            f = self.hull().gauge(x)
+            status, solver = "ok", "qhull"
+        elif method == "lp":
+            va, vb = self.vertices()
+            f, status = lp_gauge(va, vb, x, self.length)
+            solver = "highs"
+        else:
+            f, status = self._get("socp").solve(x)
+            solver = "clarabel"
+        reason = ""
+        if math.isinf(f):
+            reason = self._cannot_hold_reason(None) + " (6DLS model)"
+        elif math.isnan(f):
+            reason = f"solver failed: {status}"
+        return ForceResult(f, method, reason, status, time.perf_counter() - t0, solver=solver)
+
+    def _exact(self, x: np.ndarray, method: str, t0: float) -> ForceResult:
+        sol: ExactSolution | None = None
+        if method == "exact" and self.mu > 0:
+            sol = self._get("dual").solve(x)
+            if sol.certified:
+                return ForceResult(sol.force, method, "", "optimal (dual, certified)",
+                                   time.perf_counter() - t0, tuple(sol.jaw_forces), "dual")
+        sol = self._get("conic").solve(x)
+        dt = time.perf_counter() - t0
+        if math.isinf(sol.force):
+            return ForceResult(np.inf, method, self._cannot_hold_reason(sol.certificate),
+                               sol.status, dt, (math.nan, math.nan), "clarabel")
+        reason = "" if math.isfinite(sol.force) else f"solver failed: {sol.status}"
+        return ForceResult(sol.force, method, reason, sol.status, dt, tuple(sol.jaw_forces),
+                           "clarabel")
+
+    def _cannot_hold_reason(self, direction: np.ndarray | None) -> str:
+        head = "cannot hold: no grasp force suffices"
+        if self.mu == 0:
+            head += (" - without friction (μ = 0) the jaws only press along their normals, "
+                     "and the load has a component the pressure cannot balance")
+        if direction is not None:
+            d = ", ".join(f"{v:+.3f}" for v in direction)
+            head += (f"; no contact wrench has a component along the load's direction "
+                     f"u = [{d}] (EC frame, u·[F, T] with T in N·m)")
+        return head
+
+    def required_forces(self, wrenches: np.ndarray, method: str = "exact") -> np.ndarray:
+        """Required forces (k,) for external wrenches (k, 6); inf where it cannot hold."""
+        w = np.atleast_2d(np.asarray(wrenches, float))
+        return np.array([self.required_force(wi, method).force for wi in w])
+
+    # ------------------------------------------------------------------ report
+    def summary(self) -> dict:
+        """JSON-serialisable description of the model."""
+        jaws = []
+        for j, ls in zip(self.jaws, self.limit_surfaces, strict=True):
+            jaws.append({"name": j.name, "elements": j.m, "area_m2": float(j.area.sum()),
+                         "push_direction": j.axis.tolist(),
+                         "pressure_sum_N": j.total_normal,
+                         "normal_wrench_at_1N": j.normal_wrench().tolist(),
+                         "centroid_m": j.centroid.tolist(),
+                         "limit_surface": ls.to_dict()})
+        out = {"name": self.name, "mu": self.mu, "pressure": self.pressure,
+               "grasp_axis": self.grasp_axis.tolist(), "n_twists": self.n_twists,
+               "n_vertices": self.n_vertices, "characteristic_length_m": self.length,
+               "jaws": jaws, "build_times_s": dict(self.build_times),
+               "wrench_convention": "on the plug, EC frame, torque about the EC origin",
+               "default_method": "exact"}
+        if "hull" in self._cache:
+            h = self._cache["hull"]
+            out["hull"] = {"vertices": int(len(h.points)), "facets": h.n_facets,
+                           "dimension": int(h.basis.shape[1]), "qhull_options": h.options}
+        return out

@@ -1,0 +1,357 @@
+"""Quasi-static path following along waypoints of both clamp poses.
+
+The rod starts straight and stress-free at clamp A's first pose (centre line along d3 of
+clamp A for the cable length, material frame = clamp A rotation) and is driven to the first
+waypoint, then from waypoint to waypoint. Between two poses the clamps move along
+positions interpolated linearly and rotations by slerp; the step along that interpolation
+is adaptive (halved on failure or on a suspicious jump, enlarged after easy steps).
+Each step is warm started from the previous equilibrium with the clamp motion spread
+along the rod (frames at arc length s rotated by the interpolated clamp increments).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solver.errors import InputError
+
+from .geometry import expm, jl, logm, project_so3, rotation_angle, slerp
+from .model import Discretization, RodProperties
+from .energy import GeometryError
+from .statics import (
+    Clamps,
+    RodState,
+    SolverOptions,
+    StaticResult,
+    newton,
+    straight_state,
+    tangent_predictor,
+)
+
+
+class Cancelled(Exception):
+    """Raised by :func:`solve_path` when the ``cancel`` callback returns True."""
+
+
+@dataclass
+class PathOptions:
+    """Continuation settings."""
+
+    newton: SolverOptions = field(default_factory=SolverOptions)
+    max_rotation_per_step: float = 0.35      # rad of clamp rotation per sub-step (initial)
+    max_translation_per_step: float = 0.1    # of the cable length per sub-step (initial)
+    min_step: float = 1.0 / 512              # smallest sub-step, fraction of one interval
+    easy_iterations: int = 4                 # steps converging this fast enlarge the step
+    jump_ratio: float = 8.0                  # shape change / end motion flagging a jump
+    jump_min: float = 0.02                   # minimum shape change (of L) flagged as jump
+
+
+@dataclass
+class WaypointSolution:
+    """Equilibrium at one waypoint. Units SI; vectors in world components.
+
+    ``wrench_a``/``wrench_b``: wrench exerted BY the cable ON clamp A/B, ``[F (N), T (N*m)]``,
+    torque about that clamp's point (NaN when not converged; ``wrench_b`` None for a free
+    end B). ``centerline`` (N+1,3) m; ``curvature`` (N+1,) bending curvature magnitude
+    1/m; ``frames`` (N,3,3) element mid-frames (columns d1, d2, d3); ``node_frames``
+    (N+1,3,3); ``section_forces`` (N,3) internal force per element (world, N, exerted by
+    the part s+ on the part s-); ``energy`` elastic + gravity potential, J.
+    """
+
+    converged: bool
+    reason: str
+    residual: float
+    iterations: int
+    substeps: int
+    snap_through: bool
+    overstretch: bool
+    wrench_a: np.ndarray
+    wrench_b: np.ndarray | None
+    centerline: np.ndarray
+    curvature: np.ndarray
+    frames: np.ndarray
+    energy: float
+    warnings: list[str] = field(default_factory=list)
+    stable: bool = False
+    node_frames: np.ndarray | None = None
+    section_forces: np.ndarray | None = None
+
+
+Pose = tuple[np.ndarray, np.ndarray]
+
+
+def _check_pose(pose: Pose, name: str) -> Pose:
+    try:
+        p = np.asarray(pose[0], dtype=float).reshape(3)
+        r = np.asarray(pose[1], dtype=float).reshape(3, 3)
+    except (TypeError, ValueError, IndexError) as exc:
+        raise InputError(f"pose must be (position (3,), rotation (3,3)): {exc}",
+                         field=name) from exc
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(r))):
+        raise InputError("pose has non-finite entries", field=name)
+    if np.abs(r.T @ r - np.eye(3)).max() > 1e-6 or np.linalg.det(r) < 0.0:
+        raise InputError("rotation is not a proper rotation matrix", field=name)
+    return p, project_so3(r)
+
+
+def _interp(p0: np.ndarray, r0: np.ndarray, p1: np.ndarray, r1: np.ndarray, t: float) -> Pose:
+    return p0 + t * (p1 - p0), slerp(r0, r1, t)
+
+
+def predict_frames(frames: np.ndarray, ra_old: np.ndarray, ra_new: np.ndarray,
+                   rb_old: np.ndarray | None, rb_new: np.ndarray | None) -> np.ndarray:
+    """Warm start: rotate the frame at s by the clamp increments blended linearly in s."""
+    n1 = frames.shape[0]
+    da = logm(ra_new @ ra_old.T)
+    if rb_old is None or rb_new is None:
+        db = da
+    else:
+        db = logm(rb_new @ rb_old.T)
+    s = np.linspace(0.0, 1.0, n1)[:, None]
+    out = expm((1.0 - s) * da + s * db) @ frames
+    out[0] = ra_new
+    if rb_new is not None:
+        out[-1] = rb_new
+    return out
+
+
+def curvature_at_nodes(disc: Discretization, frames: np.ndarray) -> np.ndarray:
+    """|bending curvature| (N+1,), 1/m: element values averaged onto the nodes."""
+    phi = logm(np.einsum("eji,ejk->eik", frames[:-1], frames[1:]))
+    kap = np.linalg.norm(phi[:, :2], axis=1) / disc.h
+    out = np.empty(disc.n + 1)
+    out[0] = kap[0]
+    out[-1] = kap[-1]
+    out[1:-1] = 0.5 * (kap[:-1] + kap[1:])
+    return out
+
+
+def mid_frames(frames: np.ndarray) -> np.ndarray:
+    """Element mid-frames ``R_e expm(phi_e/2)`` (N,3,3)."""
+    phi = logm(np.einsum("eji,ejk->eik", frames[:-1], frames[1:]))
+    return frames[:-1] @ expm(0.5 * phi)
+
+
+class _Tracker:
+    """Continuation between two clamp configurations with adaptive sub-steps."""
+
+    def __init__(self, disc: Discretization, loads: np.ndarray, opts: PathOptions,
+                 cancel: Callable[[], bool] | None):
+        self.disc = disc
+        self.loads = loads
+        self.opts = opts
+        self.cancel = cancel
+
+    def _clamps(self, a: Pose, b: Pose | None) -> Clamps:
+        if b is None:
+            return Clamps(a[0], a[1], None, None)
+        return Clamps(a[0], a[1], b[0], b[1])
+
+    def run(self, state: RodState, a0: Pose, b0: Pose | None, a1: Pose, b1: Pose | None,
+            along: Callable[[float], tuple[Pose, Pose | None]] | None = None
+            ) -> tuple[StaticResult | None, int, int, bool, list[str], str]:
+        """Follow the clamps from (a0, b0) to (a1, b1), by default interpolated linearly /
+        by slerp, else along ``along(t)``.
+
+        Returns (last result, Newton iterations, sub-steps, snap flag, warnings, reason).
+        """
+        o = self.opts
+        ang = max(rotation_angle(a0[1].T @ a1[1]),
+                  0.0 if b0 is None or b1 is None else rotation_angle(b0[1].T @ b1[1]))
+        dist = max(float(np.linalg.norm(a1[0] - a0[0])),
+                   0.0 if b0 is None or b1 is None else float(np.linalg.norm(b1[0] - b0[0])))
+        nsteps = max(1, int(np.ceil(ang / o.max_rotation_per_step)),
+                     int(np.ceil(dist / (o.max_translation_per_step * self.disc.props.length))))
+        dt_max = 1.0 / nsteps
+        dt = dt_max
+        t = 0.0
+        cur = state
+        cur_a, cur_b = a0, b0
+        iters = 0
+        steps = 0
+        snap = False
+        warnings: list[str] = []
+        last: StaticResult | None = None
+        prev_energy: float | None = None
+        band = None
+        while t < 1.0 - 1e-12:
+            if self.cancel is not None and self.cancel():
+                raise Cancelled("rod path solve cancelled")
+            dt = min(dt, 1.0 - t)
+            tn = t + dt
+            if along is not None:
+                na, nb = along(tn)
+            else:
+                na = _interp(a0[0], a0[1], a1[0], a1[1], tn)
+                nb = None if b0 is None or b1 is None else _interp(b0[0], b0[1], b1[0], b1[1],
+                                                                   tn)
+            new_clamps = self._clamps(na, nb)
+            try:
+                guess = tangent_predictor(self.disc, self.loads, cur, band,
+                                          self._clamps(cur_a, cur_b), new_clamps, o.newton)
+            except GeometryError:
+                guess = predict_frames(cur.frames, cur_a[1], na[1],
+                                       None if cur_b is None else cur_b[1],
+                                       None if nb is None else nb[1])
+            res = newton(self.disc, new_clamps, self.loads, guess, o.newton)
+            iters += res.iterations
+            if res.converged:
+                jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
+                if jump and dt > o.min_step * 4:
+                    dt *= 0.5
+                    continue
+                if jump:
+                    drop = (prev_energy - res.energy) if prev_energy is not None else 0.0
+                    snap = True
+                    warnings.append(
+                        f"snap-through near interpolation t={tn:.4f}: shape jumps for a "
+                        f"small end motion (energy change {-drop:.4g} J)")
+                t = tn
+                cur = res.state
+                cur_a, cur_b = na, nb
+                last = res
+                band = res.hessian_band
+                prev_energy = res.energy
+                steps += 1
+                if res.iterations <= o.easy_iterations:
+                    dt = min(dt * 2.0, dt_max)
+                continue
+            if dt <= o.min_step:
+                reason = (f"no equilibrium found at interpolation t={tn:.4f} with the smallest "
+                          f"sub-step ({res.reason})")
+                return res, iters, steps, snap, warnings, reason
+            dt *= 0.5
+        return last, iters, steps, snap, warnings, ""
+
+    def _jump(self, old: RodState, new: RodState, a_old: Pose, b_old: Pose | None,
+              a_new: Pose, b_new: Pose | None) -> bool:
+        """Large shape change compared with the motion of the clamps."""
+        L = self.disc.props.length
+        motion = float(np.linalg.norm(a_new[0] - a_old[0])) + L * rotation_angle(
+            a_old[1].T @ a_new[1])
+        if b_old is not None and b_new is not None:
+            motion = max(motion, float(np.linalg.norm(b_new[0] - b_old[0]))
+                         + L * rotation_angle(b_old[1].T @ b_new[1]))
+        change = float(np.abs(new.positions - old.positions).max())
+        return change > self.opts.jump_min * L and change > self.opts.jump_ratio * motion
+
+
+def _nan_solution(n: int, free_b: bool, reason: str, res: float, iters: int, steps: int,
+                  snap: bool, over: bool, warnings: list[str]) -> WaypointSolution:
+    nan6 = np.full(6, np.nan)
+    return WaypointSolution(
+        converged=False, reason=reason, residual=res, iterations=iters, substeps=steps,
+        snap_through=snap, overstretch=over, wrench_a=nan6,
+        wrench_b=None if free_b else nan6.copy(), centerline=np.full((n + 1, 3), np.nan),
+        curvature=np.full(n + 1, np.nan), frames=np.full((n, 3, 3), np.nan),
+        energy=float("nan"), warnings=warnings, stable=False)
+
+
+def _first_legs(length: float, a1: Pose, b1: Pose) -> list:
+    """Drive from the straight rod at clamp A to the first waypoint in two legs: along the
+    constant-strain (helical) shapes with end B's target rotation, then linearly."""
+    phi = logm(a1[1].T @ b1[1])
+    e3 = np.array([0.0, 0.0, 1.0])
+
+    def helix(t: float) -> tuple[Pose, Pose]:
+        return a1, (a1[0] + length * (a1[1] @ (jl(t * phi) @ e3)), a1[1] @ expm(t * phi))
+
+    b_straight = helix(0.0)[1]
+    mid = helix(1.0)[1]
+    return [(a1, b_straight, a1, mid, helix), (a1, mid, a1, b1, None)]
+
+
+def solve_path(props: RodProperties, n_elements: int,
+               clamp_a: Sequence[Pose],
+               clamp_b: Sequence[Pose] | None,
+               gravity: Sequence[float] | np.ndarray = (0.0, 0.0, -9.81),
+               progress: Callable[[int, int], None] | None = None,
+               cancel: Callable[[], bool] | None = None,
+               options: PathOptions | None = None) -> list[WaypointSolution]:
+    """Quasi-static rod solution at every waypoint.
+
+    ``clamp_a[k]``/``clamp_b[k]``: (position (3,) m, rotation (3,3)) world at waypoint k;
+    the rotation IS the rod's material frame at that end (d3 = tangent from s=0 to s=L at
+    both ends). ``clamp_b=None``: end B free. ``gravity``: m/s^2, world. Non-converged
+    waypoints carry ``converged=False``, a reason and NaN numbers; the next waypoint is
+    then approached from the last converged one.
+    """
+    disc = Discretization.build(props, n_elements)
+    opts = options or PathOptions()
+    g = np.asarray(gravity, dtype=float).reshape(3)
+    if not np.all(np.isfinite(g)):
+        raise InputError("gravity must be finite", field="gravity")
+    poses_a = [_check_pose(p, f"clamp_a[{k}]") for k, p in enumerate(clamp_a)]
+    if not poses_a:
+        raise InputError("at least one waypoint is required", field="clamp_a")
+    poses_b: list[Pose] | None = None
+    if clamp_b is not None:
+        poses_b = [_check_pose(p, f"clamp_b[{k}]") for k, p in enumerate(clamp_b)]
+        if len(poses_b) != len(poses_a):
+            raise InputError(f"{len(poses_b)} poses for end B but {len(poses_a)} for end A",
+                             field="clamp_b")
+    loads = disc.node_loads(g)
+    L = props.length
+    tracker = _Tracker(disc, loads, opts, cancel)
+    state = straight_state(disc, *poses_a[0])
+    cur_a: Pose = poses_a[0]
+    cur_b: Pose | None = None
+    if poses_b is not None:
+        cur_b = (state.positions[-1].copy(), state.frames[-1].copy())
+    out: list[WaypointSolution] = []
+    total = len(poses_a)
+    for k in range(total):
+        a1 = poses_a[k]
+        b1 = None if poses_b is None else poses_b[k]
+        warnings: list[str] = []
+        over = False
+        if b1 is not None:
+            dist = float(np.linalg.norm(b1[0] - a1[0]))
+            if dist > L * (1.0 + 1e-9):
+                over = True
+                warnings.append(f"overstretch: end distance {dist:.6g} m exceeds cable length "
+                                f"{L:.6g} m")
+        legs: list = [(cur_a, cur_b, a1, b1, None)]
+        if k == 0 and b1 is not None and cur_b is not None:
+            # from straight: first bend/twist along constant-strain shapes to the target end
+            # rotation (no end approach, hence no column buckling), then move the end
+            legs = _first_legs(L, a1, b1)
+        iters = steps = 0
+        snap = False
+        reason = ""
+        res = None
+        st = state
+        for la0, lb0, la1, lb1, along in legs:
+            res, it, ns, sn, w2, reason = tracker.run(st, la0, lb0, la1, lb1, along)
+            iters += it
+            steps += ns
+            snap = snap or sn
+            warnings += w2
+            if reason or res is None:
+                break
+            st = res.state
+        if reason or res is None or not res.converged:
+            out.append(_nan_solution(disc.n, poses_b is None, reason or "not converged",
+                                     np.inf if res is None else res.residual, iters, steps,
+                                     snap, over, warnings))
+        else:
+            state = res.state
+            cur_a, cur_b = a1, b1
+            strain = float(np.abs(res.section_forces).max()) / props.EA
+            if strain > 0.01 and not over:
+                warnings.append(f"large axial strain {strain:.3g}")
+            out.append(WaypointSolution(
+                converged=True, reason="", residual=res.residual, iterations=iters,
+                substeps=steps, snap_through=snap, overstretch=over,
+                wrench_a=res.wrench_a, wrench_b=res.wrench_b,
+                centerline=res.state.positions.copy(),
+                curvature=curvature_at_nodes(disc, res.state.frames),
+                frames=mid_frames(res.state.frames), energy=res.energy, warnings=warnings,
+                stable=res.stable, node_frames=res.state.frames.copy(),
+                section_forces=res.section_forces.copy()))
+        if progress is not None:
+            progress(k + 1, total)
+    return out

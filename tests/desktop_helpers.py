@@ -1,0 +1,78 @@
+"""Helpers of the desktop tests: a small, quick scenario folder."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+SMALL_SCENARIO = """\
+schema = "cablegrasp.scenario/1"
+name = "desktop test"
+
+[settings]
+waypoints = 4
+elements = 20
+gravity = ["0 m/s^2", "0 m/s^2", "-9.81 m/s^2"]
+friction = 0.5
+pressure = "uniform"
+twists = 300
+ls_vertices = 40
+
+[[plugs]]
+name = "box plug"
+mesh = "plug.stl"
+mesh_unit = "mm"
+cci = { position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", "0 deg"] }
+
+[[plugs.surface_pairs]]
+name = "SP1"
+jaw_a = "sp1_a.stl"
+jaw_b = "sp1_b.stl"
+
+[[cables]]
+name = "cable 1"
+type = "HV-50-Cu"
+length = "0.30 m"
+plug_a = "box plug"
+plug_b = "box plug"
+
+[cables.end_a]
+supply = { position = ["0.40 m", "0 m", "0.02 m"], rpy = ["0 deg", "90 deg", "0 deg"] }
+mating = { position = ["0.41 m", "0.1 m", "0.15 m"], rpy = ["0 deg", "90 deg", "0 deg"] }
+removal_height = "60 mm"
+pre_pose_distance = "30 mm"
+
+[cables.end_b]
+supply = { position = ["0 m", "0 m", "0.02 m"], rpy = ["0 deg", "90 deg", "180 deg"] }
+mating = { position = ["0.02 m", "0.1 m", "0.15 m"], rpy = ["0 deg", "90 deg", "180 deg"] }
+"""
+
+
+def write_small_scenario(folder: Path) -> Path:
+    """Box plug (30 × 20 × 50 mm, 12 faces), one patch-file pair, one automatic cable
+    with 4 waypoints and 20 elements (solves in a few seconds)."""
+    import trimesh
+
+    folder.mkdir(parents=True, exist_ok=True)
+    box = trimesh.creation.box(extents=(30.0, 20.0, 50.0))
+    box.apply_translation([0, 0, -25.0])
+    box.export(folder / "plug.stl")
+    box = trimesh.load(folder / "plug.stl")
+    n = box.face_normals
+    box.submesh([n[:, 0] > 0.99], append=True).export(folder / "sp1_a.stl")
+    box.submesh([n[:, 0] < -0.99], append=True).export(folder / "sp1_b.stl")
+    path = folder / "study.toml"
+    path.write_text(SMALL_SCENARIO, encoding="utf-8")
+    return path
+
+
+def has_display() -> bool:
+    """True when Qt renders OpenGL for real (xcb on an X server such as Xvfb)."""
+    platform = os.environ.get("QT_QPA_PLATFORM", "")
+    return bool(os.environ.get("DISPLAY")) and platform in ("", "xcb")
+
+
+needs_display = pytest.mark.skipif(not has_display(), reason="needs an X server (Xvfb) and "
+                                   "the xcb platform for the OpenGL view")

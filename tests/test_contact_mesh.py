@@ -1,0 +1,138 @@
+"""Mesh loading, patch construction and input checks of the contact model."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from solver.contact import Patch, SurfacePairModel, load_mesh, shapes, step_supported
+from solver.errors import InputError
+
+
+def _box_mm() -> trimesh.Trimesh:
+    return trimesh.creation.box(extents=(20.0, 10.0, 30.0))      # millimetres
+
+
+@pytest.mark.parametrize("suffix", [".stl", ".obj", ".ply"])
+def test_load_mesh_formats_and_unit_scale(tmp_path, suffix):
+    path = tmp_path / f"plug{suffix}"
+    _box_mm().export(path)
+    mesh = load_mesh(path, 1e-3, field="plugs[0].mesh")
+    np.testing.assert_allclose(mesh.extents, [0.02, 0.01, 0.03], rtol=1e-9)
+    assert mesh.is_watertight and mesh.volume > 0
+
+
+def test_load_mesh_errors(tmp_path):
+    with pytest.raises(InputError, match="not found") as err:
+        load_mesh(tmp_path / "missing.stl", 1e-3, field="plugs[0].mesh")
+    assert err.value.field == "plugs[0].mesh"
+    bad = tmp_path / "plug.xyz"
+    bad.write_text("nothing")
+    with pytest.raises(InputError, match="unsupported mesh format"):
+        load_mesh(bad, 1e-3)
+    empty = tmp_path / "empty.stl"
+    empty.write_text("solid empty\nendsolid empty\n")
+    with pytest.raises(InputError):
+        load_mesh(empty, 1e-3)
+    good = tmp_path / "ok.stl"
+    _box_mm().export(good)
+    with pytest.raises(InputError, match="unit scale"):
+        load_mesh(good, 0.0)
+
+
+def test_step_needs_cascadio(tmp_path):
+    path = tmp_path / "plug.step"
+    path.write_text("ISO-10303-21;\nEND-ISO-10303-21;\n")
+    if step_supported():
+        pytest.skip("cascadio installed")
+    with pytest.raises(InputError, match="cascadio"):
+        load_mesh(path, 1e-3)
+
+
+def test_patch_from_file_and_faces(tmp_path):
+    box = _box_mm()
+    box.apply_scale(1e-3)
+    # faces of the +x side of the box
+    side = np.flatnonzero(box.face_normals[:, 0] > 0.99)
+    patch = Patch.from_faces(box, side, field="jaw_a_faces")
+    assert patch.area == pytest.approx(0.01 * 0.03, rel=1e-9)
+    np.testing.assert_allclose(patch.normals, np.tile([1.0, 0, 0], (patch.n_elements, 1)))
+    # the same patch as a file in mm, checked against the plug
+    sub = trimesh.Trimesh(patch.vertices * 1e3, patch.faces)
+    path = tmp_path / "sp1_a.stl"
+    sub.export(path)
+    from_file = Patch.from_file(path, 1e-3, field="jaw_a", plug=box)
+    assert from_file.area == pytest.approx(patch.area, rel=1e-9)
+    # a reversed patch file is re-oriented to the plug's outward normals
+    trimesh.Trimesh(patch.vertices * 1e3, patch.faces[:, ::-1]).export(path)
+    flipped = Patch.from_file(path, 1e-3, field="jaw_a", plug=box)
+    assert flipped.normals[:, 0].min() > 0.99 and flipped.notes
+
+
+def test_patch_errors():
+    box = _box_mm()
+    box.apply_scale(1e-3)
+    with pytest.raises(InputError, match="out of range"):
+        Patch.from_faces(box, [0, 99], field="jaw_a_faces")
+    with pytest.raises(InputError, match="empty"):
+        Patch.from_faces(box, [], field="jaw_a_faces")
+    # degenerate: all points on a line
+    with pytest.raises(InputError, match="degenerate"):
+        Patch.from_arrays(np.array([[0, 0, 0], [1e-3, 0, 0], [2e-3, 0, 0.0]]),
+                          np.array([[0, 1, 2]]))
+    # inconsistent winding of two neighbouring triangles
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]) * 1e-3
+    with pytest.raises(InputError, match="inconsistent normals"):
+        Patch.from_arrays(v, np.array([[0, 1, 2], [0, 3, 2]]))
+    # a patch floating 5 mm away from the plug
+    v, f = shapes.rectangle(0.005, 0.005, centre=(0.015, 0, 0), normal=(1, 0, 0))
+    with pytest.raises(InputError, match="does not lie on the plug"):
+        Patch.from_arrays(v, f).on_plug(box)
+
+
+def test_jaws_not_facing():
+    va, fa = shapes.rectangle(0.01, 0.01, centre=(-0.005, 0, 0), normal=(-1, 0, 0))
+    vb, fb = shapes.rectangle(0.01, 0.01, centre=(0, 0.005, 0), normal=(0, 1, 0))
+    with pytest.raises(InputError, match="do not face each other"):
+        SurfacePairModel.build(Patch.from_arrays(va, fa), Patch.from_arrays(vb, fb), 0.5)
+    # normals inverted (pointing into the plug): the jaws would pull
+    pa, pb = shapes.flat_pair()
+    inv_a = Patch.from_arrays(pa.vertices, pa.faces[:, ::-1])
+    inv_b = Patch.from_arrays(pb.vertices, pb.faces[:, ::-1])
+    with pytest.raises(InputError, match="do not face each other"):
+        SurfacePairModel.build(inv_a, inv_b, 0.5)
+    with pytest.raises(InputError, match="friction"):
+        SurfacePairModel.build(pa, pb, -0.1)
+
+
+def test_refinement_keeps_geometry():
+    pa, _ = shapes.cylinder_pair(n_theta=6, n_len=2)
+    fine = pa.refined(0.5e-3)
+    assert fine.max_edge <= 0.5e-3 + 1e-12
+    assert fine.area == pytest.approx(pa.area, rel=1e-12)
+    assert fine.n_elements > 10 * pa.n_elements
+    with pytest.raises(InputError):
+        pa.refined(0.0)
+
+
+def test_hertz_requires_known_model():
+    pa, pb = shapes.flat_pair()
+    with pytest.raises(InputError, match="unknown pressure model"):
+        SurfacePairModel.build(pa, pb, 0.5, pressure="parabolic")
+
+
+def test_cylinder_from_plug_faces_matches_analytic():
+    plug = trimesh.creation.cylinder(radius=0.01, height=0.02, sections=144)
+    c = plug.triangles_center
+    ang = np.degrees(np.arctan2(c[:, 1], c[:, 0]))
+    side = np.abs(plug.face_normals[:, 2]) < 1e-6
+    a_faces = np.flatnonzero(side & (np.abs(ang) < 30))
+    b_faces = np.flatnonzero(side & (np.abs(np.abs(ang) - 180) < 30))
+    pa = Patch.from_faces(plug, a_faces, "jaw_a_faces")
+    pb = Patch.from_faces(plug, b_faces, "jaw_b_faces")
+    model = SurfacePairModel.build(pa, pb, 0.5, n_twists=60)
+    expected = 75 * math.sin(math.pi / 6) / (2 * 0.5 * math.pi / 6)
+    assert model.required_force([0, 0, -75, 0, 0, 0]).force == pytest.approx(expected, rel=5e-3)

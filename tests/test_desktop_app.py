@@ -1,0 +1,199 @@
+"""Desktop application: document, cable table, worker, export, save/open (pytest-qt)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import pytest
+
+os.environ.setdefault("QT_API", "pyside6")
+pytest.importorskip("PySide6")
+pytest.importorskip("pyvistaqt")
+
+from desktop_helpers import write_small_scenario  # noqa: E402
+from PySide6.QtCore import QStandardPaths  # noqa: E402
+
+pytestmark = pytest.mark.gui
+
+RUN_TIMEOUT_MS = 60_000
+
+
+@pytest.fixture(autouse=True)
+def _isolated_paths(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg-data"))
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "xdg-config"))
+    QStandardPaths.setTestModeEnabled(True)
+    yield
+
+
+@pytest.fixture
+def window(qtbot, tmp_path):
+    from desktop.document import ScenarioDocument
+    from desktop.main_window import MainWindow
+
+    w = MainWindow(ScenarioDocument(), ask=False)
+    qtbot.addWidget(w)
+    w.resize(1200, 800)
+    path = write_small_scenario(tmp_path / "study")
+    assert w.open_file(path), w.status.text()
+    yield w
+    if w.worker is not None:
+        w.worker.cancel()
+        w.worker.wait(10_000)
+
+
+def test_open_sample_scenario(window):
+    sc = window.doc.scenario
+    assert sc.name == "desktop test"
+    assert window.cable_table.table.rowCount() == 1
+    assert window.cable_table.cell_text(0, "name") == "cable 1"
+    assert window.plug_view.pair_list.count() == 1
+    assert window.plug_view.mesh is not None and len(window.plug_view.mesh.faces) == 12
+    assert window.scene.slider.maximum() == 4
+    assert not window.doc.dirty
+
+
+def test_invalid_unit_in_cable_table_is_refused(window):
+    table = window.cable_table
+    before = window.doc.scenario
+    table.set_cell(0, "EI1", "3 kg")
+    assert window.doc.scenario == before  # never reaches the scenario
+    reason = table.cell_error(0, "EI1")
+    assert "bending stiffness" in reason and "EI1" in reason
+    table.set_cell(0, "EA", "banana")
+    assert table.cell_error(0, "EA")
+    assert window.doc.scenario == before
+    table.set_cell(0, "EI1", "1.5 N*m^2")
+    assert window.doc.scenario.cables[0].parameters["EI1"] == pytest.approx(1.5)
+    assert dict(window.doc.scenario.cables[0].overrides)["EI1"] == pytest.approx(1.5)
+    assert window.doc.dirty
+    window.doc.undo_stack.undo()
+    assert window.doc.scenario == before
+    window.doc.undo_stack.redo()
+    assert window.doc.scenario.cables[0].parameters["EI1"] == pytest.approx(1.5)
+
+
+def test_choosing_a_type_fills_parameters(window):
+    from solver.library import default_library
+
+    table = window.cable_table
+    table.set_type(0, "HV-50-Al")
+    cable = window.doc.scenario.cables[0]
+    assert cable.type == "HV-50-Al" and cable.overrides == ()
+    assert cable.parameters == default_library().get("HV-50-Al").parameters()
+    assert table.cell_text(0, "EA").endswith("MN")
+
+
+def test_length_with_units_and_trajectory_settings(window):
+    window.cable_table.set_cell(0, "length", "310 mm")
+    assert window.doc.scenario.cables[0].length == pytest.approx(0.31)
+    ed = window.trajectory
+    ed.friction.setText("0.3")
+    ed.friction.editingFinished.emit()
+    assert window.doc.scenario.settings.friction == pytest.approx(0.3)
+    ed.end_a.removal.setText("5 s")
+    ed.end_a.removal.editingFinished.emit()
+    assert ed.end_a.removal.toolTip()  # refused, reason shown
+    assert window.doc.scenario.cables[0].end_a.removal_height == pytest.approx(0.06)
+    ed.end_a.removal.setText("8 cm")
+    ed.end_a.removal.editingFinished.emit()
+    assert window.doc.scenario.cables[0].end_a.removal_height == pytest.approx(0.08)
+
+
+def test_run_in_worker_then_export_excel(window, qtbot, tmp_path):
+    import openpyxl
+
+    with qtbot.waitSignal(window.study_finished, timeout=RUN_TIMEOUT_MS) as blocker:
+        assert window.run_study()
+        assert not window.run_study()  # one at a time
+    res = blocker.args[0]
+    assert res.cables[0].n_waypoints == 4
+    pf = res.cables[0].grippers["a"].pairs[0]
+    assert pf.surface_pair == "SP1" and len(pf.forces) == 5
+    qtbot.waitUntil(lambda: window.worker is None, timeout=10_000)
+    assert window.results.figure.axes  # curves drawn
+    assert window.results.table.rowCount() == 6  # 4 WPs, 5*, mating only
+    window.results.tabs.setCurrentIndex(2)
+    assert window.results.gws_pair.count() == 1
+    assert len(window.results.gws_figure.axes) == 2
+    # clicking waypoint 2 on a curve moves the scene
+    window.results.waypoint_at_click(0, 2)
+    assert window.scene.waypoint() == 2
+    out = tmp_path / "export"
+    written = window.export_to(out)
+    assert (out / "report.xlsx") in written
+    assert any(p.suffix == ".png" for p in written)
+    wb = openpyxl.load_workbook(out / "report.xlsx")
+    assert len(wb.sheetnames) >= 2
+
+
+def test_cancel_stops_the_worker(window, qtbot):
+    window.doc.apply(dataclasses.replace(
+        window.doc.scenario, settings=dataclasses.replace(window.doc.scenario.settings,
+                                                          waypoints=30)), "more waypoints")
+    with qtbot.waitSignal(window.study_cancelled, timeout=RUN_TIMEOUT_MS):
+        window.run_study()
+        window.cancel_study()
+    qtbot.waitUntil(lambda: window.worker is None, timeout=10_000)
+    assert window.result is None
+
+
+def test_save_open_round_trip(window, tmp_path):
+    from solver.scenario import load_scenario
+
+    window.cable_table.set_cell(0, "GJ", "0.25 N*m^2")
+    assert window.doc.dirty
+    target = tmp_path / "elsewhere" / "copy.toml"
+    assert window.save_to(target)
+    assert not window.doc.dirty
+    assert window.recent_files()[0] == str(target.resolve())
+    loaded = load_scenario(target)
+    assert loaded == window.doc.scenario
+    window.cable_table.set_cell(0, "GJ", "0.3 N*m^2")
+    assert window.save_to(target)
+    assert target.with_name("copy.toml.bak").exists()
+    assert window.open_file(target)
+    assert window.doc.scenario.cables[0].parameters["GJ"] == pytest.approx(0.3)
+
+
+def test_autosave_and_recovery_files(window):
+    from desktop.document import pending_recoveries
+    from solver.scenario import load_scenario
+
+    assert window.doc.autosave() is None  # nothing unsaved
+    window.cable_table.set_cell(0, "rho_L", "0.5 kg/m")
+    path = window.doc.autosave()
+    assert path is not None and path.exists()
+    found = pending_recoveries()
+    assert [p for p, _m in found] == [path]
+    assert found[0][1]["original"] == str(window.doc.path)
+    assert load_scenario(path).cables[0].parameters["rho_L"] == pytest.approx(0.5)
+    assert window.save()
+    assert not path.exists()
+
+
+def test_grow_selection_on_box():
+    import trimesh
+
+    from desktop.meshes import grow_selection
+
+    box = trimesh.creation.box(extents=(1, 2, 3))
+    n = box.face_normals
+    face = int(next(i for i in range(len(n)) if n[i, 0] > 0.99))
+    side = grow_selection(box, face, 20.0)
+    assert len(side) == 2 and all(n[f, 0] > 0.99 for f in side)
+    assert len(grow_selection(box, face, 90.0)) == 12
+
+
+def test_screenshot_command(tmp_path, qtbot):
+    """`python -m desktop SCENARIO --screenshot FILE` (no run) writes a PNG."""
+    from PySide6.QtGui import QImage
+
+    from desktop.app import main
+
+    path = write_small_scenario(tmp_path / "s")
+    out = tmp_path / "shot.png"
+    assert main([str(path), "--screenshot", str(out), "--size", "900x600"]) == 0
+    img = QImage(str(out))
+    assert img.width() >= 900 and img.height() >= 600
