@@ -18,10 +18,10 @@ from PySide6.QtWidgets import (
 )
 
 from desktop.document import ScenarioDocument
-from desktop.widgets import INVALID_COLOR, check_quantity
+from desktop.widgets import INVALID_COLOR, check_quantity, display_text
 from solver.library import DISPLAY_UNITS, PARAMETERS, default_library
 from solver.scenario import Cable
-from solver.units import LENGTH, format_quantity
+from solver.units import LENGTH
 
 INLINE = "(inline values)"
 NO_PLUG = "(none)"
@@ -80,7 +80,7 @@ class CableTable(QWidget):
                 for col, key in enumerate(COLUMNS[2:2 + len(QUANTITY_COLUMNS)], start=2):
                     dim, unit = QUANTITY_COLUMNS[key]
                     v = c.length if key == "length" else c.parameters.get(key)
-                    item = QTableWidgetItem("" if v is None else format_quantity(v, unit, 4))
+                    item = QTableWidgetItem("" if v is None else display_text(v, unit, 5))
                     if key != "length" and c.type and key not in dict(c.overrides):
                         item.setToolTip(f"from the library type {c.type}")
                     self.table.setItem(r, col, item)

@@ -7,10 +7,18 @@ from PySide6.QtGui import QColor
 from PySide6.QtWidgets import QLineEdit, QWidget
 
 from solver.errors import InputError
-from solver.units import Dimension, format_quantity, parse_quantity
+from solver.units import Q_, Dimension, parse_quantity
 
 INVALID_COLOR = QColor(255, 200, 200)
 INVALID_STYLE = "QLineEdit { background: #ffc8c8; }"
+
+
+def display_text(value_si: float, unit: str, digits: int = 6) -> str:
+    """A short text of an SI value in ``unit`` (``digits`` significant digits)."""
+    if not unit:
+        return f"{value_si:.{digits}g}"
+    factor = Q_(1.0, unit).to_base_units().magnitude
+    return f"{value_si / factor:.{digits}g} {unit}"
 
 
 def check_quantity(text: str, dim: Dimension, *, positive: bool = False,
@@ -42,6 +50,7 @@ class QuantityEdit(QLineEdit):
         self.positive = positive
         self.nonneg = nonneg
         self._value: float | None = None
+        self._shown = ""
         self.setMinimumWidth(70)
         self.editingFinished.connect(self._on_finished)
 
@@ -49,7 +58,8 @@ class QuantityEdit(QLineEdit):
         """Show ``value_si`` in the display unit (no signal)."""
         self._value = float(value_si)
         self.blockSignals(True)
-        self.setText(format_quantity(value_si, self.unit) if self.unit else f"{value_si:g}")
+        self.setText(display_text(value_si, self.unit))
+        self._shown = self.text()
         self.blockSignals(False)
         self._mark("")
 
@@ -58,13 +68,16 @@ class QuantityEdit(QLineEdit):
         return self._value
 
     def is_valid(self) -> bool:
-        return self.toolTip() == "" or not self.styleSheet()
+        return not self.styleSheet()
 
     def _mark(self, reason: str) -> None:
         self.setStyleSheet(INVALID_STYLE if reason else "")
         self.setToolTip(reason)
 
     def _on_finished(self) -> None:
+        if self.text() == self._shown and self._value is not None:
+            self._mark("")
+            return
         value, reason = check_quantity(self.text(), self.dim, positive=self.positive,
                                        nonneg=self.nonneg)
         self._mark(reason)
@@ -72,4 +85,5 @@ class QuantityEdit(QLineEdit):
             return
         if self._value is None or value != self._value:
             self._value = value
+            self._shown = self.text()
             self.committed.emit(value)

@@ -138,16 +138,21 @@ def deviation_table(report: Callable[[str], None] = print, n_vertices: int = 40)
     cases = []
     pa, pb = shapes.flat_pair()
     cases.append(("flat 20x10 mm, 75 N along the jaws", (pa, pb), [0, 0, -75, 0, 0, 0], 75.0))
+    a, b = 0.02, 0.01
+    d = math.hypot(a, b)
+    tau_rect = MU / (12 * a * b) * (2 * a * b * d + a**3 * math.log((b + d) / a)
+                                    + b**3 * math.log((a + d) / b))
     cases.append(("flat 20x10 mm, 0.5 N*m torsion", (pa, pb), [0, 0, 0, 0.5, 0, 0],
-                  None))
+                  0.5 / (2 * tau_rect)))
     cases.append(("flat 20x10 mm, 40 N + 0.2 N*m tilt", (pa, pb), [0, 40, 0, 0, 0, 0.2],
                   None))
     ca, cb = shapes.cylinder_pair()
     cases.append(("cylinder 2x60 deg, 75 N axial", (ca, cb), [0, 0, -75, 0, 0, 0],
                   CYL_ANALYTIC))
     cases.append(("cylinder 2x60 deg, 0.3 N*m about axis", (ca, cb), [0, 0, 0, 0, 0, 0.3],
-                  None))
-    cases.append(("cylinder 2x60 deg, 30 N lateral (y)", (ca, cb), [0, 30, 0, 0, 0, 0], None))
+                  0.3 * math.sin(ALPHA) / (2 * MU * 0.01 * ALPHA)))
+    cases.append(("cylinder 2x60 deg, 30 N lateral (y)", (ca, cb), [0, 30, 0, 0, 0, 0],
+                  30 / (2 * MU)))
     da, db = shapes.disc_pair()
     cases.append(("discs R5 mm, 0.1 N*m torsion", (da, db), [0, 0, 0, 0.1, 0, 0],
                   0.1 / (2 * 2 / 3 * MU * 0.005)))

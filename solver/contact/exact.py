@@ -49,6 +49,7 @@ class ExactSolution:
     iterations: int
     time_s: float
     certificate: np.ndarray | None = None   # wrench direction (EC, physical) nobody resists
+    dual: np.ndarray | None = None          # optimal dual direction u (scaled coordinates)
 
 
 def characteristic_length(jaws: tuple[JawSurface, JawSurface]) -> float:
@@ -178,10 +179,10 @@ class DualExactSolver:
     """
 
     def __init__(self, jaws: tuple[JawSurface, JawSurface], length: float | None = None,
-                 tol: float = 2e-6, delta0: float = 1e-3, delta_min: float = 1e-6,
-                 max_iter: int = 60, delta_factor: float = 0.01,
+                 tol: float = 2e-6, delta0: float = 1e-2, delta_min: float = 1e-6,
+                 max_iter: int = 60, delta_factor: float = 0.03,
                  primal_dual: bool = True, n_table: int = 0, resid_tol: float = 1e-3,
-                 radius0: float = 0.3):
+                 radius0: float = 0.3, delta_warm: float = 1e-4):
         self.length = characteristic_length(jaws) if length is None else length
         data = [_jaw_data(j, self.length) for j in jaws]
         self.friction = jaws[0].mu > 0
@@ -209,6 +210,7 @@ class DualExactSolver:
         self.primal_dual = primal_dual
         self.resid_tol = resid_tol
         self.radius0 = radius0
+        self.delta_warm = delta_warm
         # start table: exact dual values H(u_k) for well spread unit directions u_k
         rng = np.random.default_rng(11)
         table = rng.standard_normal((n_table, 6))
@@ -278,12 +280,16 @@ class DualExactSolver:
             h = h + np.array([hf[sl].sum() for sl in self.slices])
         return float(np.maximum(h, 0.0).sum())
 
-    def solve(self, x: np.ndarray) -> ExactSolution:
-        """Required force for the wrench x (6,) the jaws must supply (physical units)."""
-        with single_threaded_blas():
-            return self._solve(x)
+    def solve(self, x: np.ndarray, start: np.ndarray | None = None) -> ExactSolution:
+        """Required force for the wrench x (6,) the jaws must supply (physical units).
 
-    def _solve(self, x: np.ndarray) -> ExactSolution:
+        ``start``: optional dual direction (``ExactSolution.dual`` of a previous, similar
+        wrench) to warm-start from; used when it gives a better bound than the default.
+        """
+        with single_threaded_blas():
+            return self._solve(x, start)
+
+    def _solve(self, x: np.ndarray, start: np.ndarray | None = None) -> ExactSolution:
         t0 = time.perf_counter()
         xs = scaled(x, self.length)
         scale = float(np.linalg.norm(xs))
@@ -303,6 +309,11 @@ class DualExactSolver:
             if np.isfinite(ratio[k]) and ratio[k] * self._exact_value(xh) > 1.0:
                 y = zb.T @ (self.table[k] / dots[k])
         delta = self.delta0
+        if start is not None and float(start @ xh) > 0:
+            u0 = np.asarray(start, float) / float(start @ xh)
+            if self._exact_value(u0) < self._exact_value(xh + zb @ y):
+                y = zb.T @ u0
+                delta = self.delta_warm
         d_abs = delta * float(np.linalg.norm(xh + zb @ y))
         it = 0
         status = "max iterations"
@@ -375,4 +386,5 @@ class DualExactSolver:
         gap = abs(f_up - f_low) / f_up
         resid = float(np.linalg.norm(gy)) / nu
         certified = status == "converged" and gap <= self.tol and resid <= self.resid_tol
-        return ExactSolution(0.5 * (f_low + f_up), f_up * sig, status, certified, gap, it, dt)
+        return ExactSolution(0.5 * (f_low + f_up), f_up * sig, status, certified, gap, it, dt,
+                             dual=u)

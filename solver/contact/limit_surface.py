@@ -136,7 +136,7 @@ def fit_limit_surface(jaw: JawSurface, n_twists: int = 600, seed: int = 0,
     ev = np.clip(ev, 1e-8 * max(ev.max(), 1e-300), None)
     ak = (evec * ev) @ evec.T
     resid = np.sqrt(np.einsum("ki,ij,kj->k", y, ak, y)) - 1.0
-    shape_k = (evec / np.sqrt(ev)) @ evec.T               # A_k^{-1/2}
+    shape_k = evec / np.sqrt(ev)                          # principal semi-axes (columns)
     shape_norm = basis @ shape_k
     a_full = basis @ ak @ basis.T
     ls = LimitSurface6D(a_full, shape_norm, np.zeros((6, k)), k, f0, length, centroid,

@@ -127,7 +127,7 @@ def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray,
 
 
 def closest_points(mesh: trimesh.Trimesh, points: np.ndarray,
-                   chunk: int = 256) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                   chunk: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest points on ``mesh`` to ``points`` (k, 3): (closest, distance, triangle id).
 
     Exact point-triangle distances, evaluated only for triangles whose bounding sphere
@@ -138,6 +138,8 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray,
     cen = tri.mean(axis=1)
     rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
     points = np.atleast_2d(np.asarray(points, float))
+    if chunk is None:                      # keep the (points × triangles) block ≈ 2e6 entries
+        chunk = max(1, min(1024, int(2e6 // max(len(tri), 1))))
     best_pt = np.empty_like(points)
     best_d = np.empty(len(points))
     best_t = np.empty(len(points), dtype=np.int64)

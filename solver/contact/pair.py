@@ -116,6 +116,7 @@ class SurfacePairModel:
     length: float
     build_times: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict, repr=False)
+    _last_dual: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def build(cls, patch_a: Patch, patch_b: Patch, mu: float, pressure: str = "uniform",
@@ -260,10 +261,12 @@ class SurfacePairModel:
             reason = f"solver failed: {status}"
         return ForceResult(f, method, reason, status, time.perf_counter() - t0, solver=solver)
 
-    def _exact(self, x: np.ndarray, method: str, t0: float) -> ForceResult:
+    def _exact(self, x: np.ndarray, method: str, t0: float,
+               start: np.ndarray | None = None) -> ForceResult:
         sol: ExactSolution | None = None
         if method == "exact" and self.mu > 0:
-            sol = self._get("dual").solve(x)
+            sol = self._get("dual").solve(x, start)
+            self._last_dual = sol.dual if sol.certified else None
             if sol.certified:
                 return ForceResult(sol.force, method, "", "optimal (dual, certified)",
                                    time.perf_counter() - t0, tuple(sol.jaw_forces), "dual")
@@ -288,9 +291,25 @@ class SurfacePairModel:
         return head
 
     def required_forces(self, wrenches: np.ndarray, method: str = "exact") -> np.ndarray:
-        """Required forces (k,) for external wrenches (k, 6); inf where it cannot hold."""
+        """Required forces (k,) for external wrenches (k, 6); inf where it cannot hold.
+
+        With ``"exact"`` each solve is warm-started from the previous wrench's optimum
+        (waypoints along a trajectory change gradually).
+        """
+        return np.array([r.force for r in self.required_force_results(wrenches, method)])
+
+    def required_force_results(self, wrenches: np.ndarray,
+                               method: str = "exact") -> list[ForceResult]:
+        """:class:`ForceResult` per wrench (k, 6), warm-started like :meth:`required_forces`."""
         w = np.atleast_2d(np.asarray(wrenches, float))
-        return np.array([self.required_force(wi, method).force for wi in w])
+        out = []
+        self._last_dual = None
+        for wi in w:
+            if method == "exact" and np.any(wi) and np.all(np.isfinite(wi)):
+                out.append(self._exact(-wi, method, time.perf_counter(), self._last_dual))
+            else:
+                out.append(self.required_force(wi, method))
+        return out
 
     # ------------------------------------------------------------------ report
     def summary(self) -> dict:

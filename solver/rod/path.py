@@ -18,9 +18,9 @@ import numpy as np
 
 from solver.errors import InputError
 
+from .energy import GeometryError
 from .geometry import expm, jl, logm, project_so3, rotation_angle, slerp
 from .model import Discretization, RodProperties
-from .energy import GeometryError
 from .statics import (
     Clamps,
     RodState,

@@ -17,13 +17,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import LinAlgError, cholesky_banded, cho_solve_banded, eig_banded
+from scipy.linalg import LinAlgError, cho_solve_banded, cholesky_banded
 
 from . import energy as en
-from .geometry import EYE3, expm, logm
+from .geometry import expm, logm
 from .model import Discretization, RodProperties
-
-_DEBUG = False
 
 
 @dataclass
@@ -175,10 +173,24 @@ class _Linear:
     def positive_definite(self) -> bool:
         return self.factor(0.0) is not None
 
-    def min_eig(self) -> tuple[float, np.ndarray]:
-        """Smallest eigenvalue of the scaled Hessian and its (unscaled) eigenvector."""
-        lam, vec = eig_banded(self.scaled, lower=True, select="i", select_range=(0, 0))
-        return float(lam[0]), vec[:, 0] * self.dsc
+    def min_eig(self) -> tuple[float, np.ndarray, float]:
+        """Most negative eigenpair of the scaled Hessian by shifted inverse iteration.
+
+        Returns (eigenvalue estimate, unscaled eigenvector, positive-definite shift found).
+        """
+        tau = 1e-8
+        while self.factor(tau) is None and tau < 1e8:
+            tau *= 4.0
+        cb = self.factor(tau)
+        m = self.scaled.shape[1]
+        v = np.cos(np.arange(m) * 0.7) + 0.1
+        if cb is None:
+            return -tau, v * self.dsc, tau
+        for _ in range(8):
+            v = cho_solve_banded((cb, True), v)
+            v /= np.linalg.norm(v)
+        lam = float(v @ _band_matvec(self.scaled, v))
+        return lam, v * self.dsc, tau
 
     def solve(self, rhs: np.ndarray, shift: float) -> np.ndarray | None:
         """``(H + shift D) d = rhs`` (D the Jacobi diagonal), or None if not PD."""
@@ -195,7 +207,7 @@ def _newton_direction(prob: _Problem, band: np.ndarray, g_full: np.ndarray
     d = lin.solve(-g_full, 0.0)
     if d is not None:
         return d.reshape(-1, 6)[:, 3:], True, 0.0
-    lam, _ = lin.min_eig()
+    lam, _, _ = lin.min_eig()
     shift = 1.5 * max(-lam, 0.0) + 1e-10
     d = lin.solve(-g_full, shift)
     if d is None:
@@ -240,25 +252,34 @@ def _damped_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray
 def _escape_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray,
                  g_red: np.ndarray, energy: float, shift: float, opt: SolverOptions
                  ) -> tuple[np.ndarray, float, float, bool]:
-    """Indefinite Hessian: try shifted Newton steps plus steps of several sizes along the
-    most negative curvature direction, keep the lowest energy (leaves saddles)."""
-    lam, vec = lin.min_eig()
-    shift = max(shift / 4.0, 1.5 * max(-lam, 0.0) + 1e-10)
+    """Indefinite Hessian: shifted Newton step; if that does not decrease the energy (e.g. at
+    a saddle), add steps along the most negative curvature direction and keep the lowest
+    energy, so that saddles and buckling points are left rather than converged to."""
+    lam, vec, tau = lin.min_eig()
+    shift = max(shift / 4.0, tau, 1.5 * max(-lam, 0.0) + 1e-10)
     v_rot = vec.reshape(-1, 6)[:, 3:]
     vmax = max(float(np.abs(v_rot).max()), 1e-300)
     sgn = -1.0 if float(np.sum(g_red * v_rot)) > 0.0 else 1.0
     v_rot = sgn * v_rot / vmax
-    best = (energy, r)
     for _ in range(12):
         d = lin.solve(-g_full, shift)
-        base = np.zeros_like(v_rot) if d is None else d.reshape(-1, 6)[:, 3:]
-        for gamma in (0.0, 0.02, 0.05, 0.1, 0.2, 0.4):
-            for sg in ((1.0,) if gamma == 0.0 else (1.0, -1.0)):
-                dw = _capped(base + sg * gamma * v_rot, opt.max_rotation_step)
-                r_try = prob.update(r, dw, 1.0)
-                e_try = prob.energy(r_try)
-                if e_try < best[0]:
-                    best = (e_try, r_try)
+        if d is None:
+            shift *= 4.0
+            continue
+        base = d.reshape(-1, 6)[:, 3:]
+        dw = _capped(base, opt.max_rotation_step)
+        r_try = prob.update(r, dw, 1.0)
+        e_try = prob.energy(r_try)
+        slope = float(np.sum(g_red * dw))
+        if e_try <= energy + 1e-4 * min(slope, 0.0) and e_try < energy:
+            return r_try, e_try, shift, True
+        best = (e_try, r_try)
+        for gamma in (0.05, -0.05, 0.2, -0.2):
+            dw = _capped(base + gamma * v_rot, opt.max_rotation_step)
+            r_try = prob.update(r, dw, 1.0)
+            e_try = prob.energy(r_try)
+            if e_try < best[0]:
+                best = (e_try, r_try)
         if best[0] < energy:
             return best[1], best[0], shift, True
         shift *= 4.0
@@ -301,8 +322,6 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
         g_red = prob.free_rotation_gradient(g_w)
         res = float(np.abs(g_red).max())
         tol = opt.rtol * (prob.scale + float(np.abs(t).max()) * disc.props.length)
-        if _DEBUG:
-            print(it, res, tol, energy, pd_here, shift)
         if not np.isfinite(res):
             reason = "non-finite residual"
             break
@@ -415,5 +434,5 @@ def solve_static(props: RodProperties, n_elements: int,
     return newton(disc, clamps, loads, state.frames, options)
 
 
-__all__ = ["EYE3", "Clamps", "RodState", "SolverOptions", "StaticResult", "newton",
+__all__ = ["Clamps", "RodState", "SolverOptions", "StaticResult", "newton",
            "solve_static", "straight_state"]

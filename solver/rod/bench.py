@@ -1,0 +1,138 @@
+"""Rod solver benchmark: U-bend path, Newton vs an L-BFGS baseline on the same energy.
+
+``run()`` drives a straight cable (L = 0.5 m, EA = 1e7 N, EI = 1 N*m^2, rho_L = 0.3 kg/m,
+gravity on) into a 180 deg U over 20 waypoints and reports the median wall time per
+waypoint after the first (warm-up) waypoints, Newton iterations per waypoint, and the same
+waypoints solved by scipy L-BFGS-B on the same reduced energy (positions eliminated
+exactly, frames parametrised by body rotation vectors from the same warm start).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+from scipy.optimize import minimize
+
+from . import energy as en
+from .geometry import expm, jl
+from .model import Discretization, RodProperties
+from .path import PathOptions, solve_path
+from .statics import Clamps, RodState, newton, tangent_predictor
+
+PROPS = RodProperties(EA=1e7, EI1=1.0, EI2=1.0, GJ=0.77, rho_L=0.3, length=0.5)
+GRAVITY = np.array([0.0, 0.0, -9.81])
+WAYPOINTS = 20
+WARMUP = 4
+
+
+def ubend_path(k: int = WAYPOINTS, length: float = PROPS.length):
+    """End A fixed (d3 = +z); end B swung over +x into a U with end distance 0.4 L."""
+    a, b = [], []
+    for i in range(k + 1):
+        w = i / k
+        a.append((np.zeros(3), np.eye(3)))
+        b.append(((1 - w) * np.array([0.0, 0.0, length]) + w * np.array([0.4 * length, 0, 0]),
+                  expm(np.array([0.0, np.pi * w, 0.0]))))
+    return a, b
+
+
+def _lbfgs_solve(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.ndarray,
+                 gtol: float) -> tuple[np.ndarray, int]:
+    """Baseline: L-BFGS-B over body rotation vectors of the free frames."""
+    free = slice(1, -1)
+    k = disc.n - 1
+
+    def frames(z: np.ndarray) -> np.ndarray:
+        r = frames0.copy()
+        r[free] = frames0[free] @ expm(z.reshape(k, 3))
+        return r
+
+    def fun(z: np.ndarray) -> tuple[float, np.ndarray]:
+        r = frames(z)
+        try:
+            x, _, sig = en.eliminate_positions(disc, r, clamps.p_a, clamps.p_b, loads)
+        except en.GeometryError:
+            return 1e30, np.zeros_like(z)
+        e = en.total_energy(disc, r, x, loads)
+        _, g_w, _ = en.gradient(disc, r, x, loads, sig)
+        # chain rule through R exp(z): dE/dz = J_r(z)^T g_body, J_r(z) = J_l(-z)
+        jr = jl(-z.reshape(k, 3))
+        gz = np.einsum("eji,ej->ei", jr, g_w[free])
+        return e, gz.ravel()
+
+    out = minimize(fun, np.zeros(3 * k), jac=True, method="L-BFGS-B",
+                   options={"maxiter": 200000, "maxfun": 400000, "gtol": gtol, "ftol": 0.0,
+                            "maxcor": 20})
+    return frames(out.x), int(out.nit)
+
+
+def _baseline(n: int, states: list[RodState], a, b, start: int, count: int
+              ) -> tuple[float, float]:
+    """Median time and iterations of L-BFGS per waypoint, warm started like the Newton."""
+    disc = Discretization.build(PROPS, n)
+    loads = disc.node_loads(GRAVITY)
+    times, its = [], []
+    for k in range(start, start + count):
+        old = Clamps(a[k - 1][0], a[k - 1][1], b[k - 1][0], b[k - 1][1])
+        new = Clamps(a[k][0], a[k][1], b[k][0], b[k][1])
+        tol = 1e-7 * disc.moment_scale
+        t0 = time.perf_counter()
+        guess = tangent_predictor(disc, loads, states[k - 1], None, old, new)
+        frames, nit = _lbfgs_solve(disc, new, loads, guess, tol)
+        times.append(time.perf_counter() - t0)
+        its.append(nit)
+        check = newton(disc, new, loads, frames)   # agreement with the Newton answer
+        if not check.converged:
+            raise RuntimeError("baseline state not near an equilibrium")
+    return float(np.median(times)), float(np.median(its))
+
+
+def run(report: Callable[[str], None] = print,
+        sizes: tuple[int, ...] = (25, 50, 100, 200, 400),
+        baseline_sizes: tuple[int, ...] = (25, 50, 100), baseline_waypoints: int = 3) -> dict:
+    """Run the benchmark; returns a dict of the figures (also reported line by line)."""
+    a, b = ubend_path()
+    results: dict = {"path": f"U-bend, {WAYPOINTS} waypoints, warm-up {WARMUP}", "sizes": {}}
+    report(f"rod benchmark: {results['path']}; EA={PROPS.EA:g} N, EI={PROPS.EI1:g} N*m^2, "
+           f"L={PROPS.length:g} m, gravity on")
+    for n in sizes:
+        t_wp: list[float] = []
+        last = [time.perf_counter()]
+
+        def progress(done: int, total: int, t_wp=t_wp, last=last) -> None:
+            now = time.perf_counter()
+            t_wp.append(now - last[0])
+            last[0] = now
+
+        t0 = time.perf_counter()
+        sols = solve_path(PROPS, n, a, b, GRAVITY, progress=progress, options=PathOptions())
+        total = time.perf_counter() - t0
+        ok = all(s.converged for s in sols)
+        steady = t_wp[WARMUP:]
+        iters = [s.iterations for s in sols[WARMUP:]]
+        entry = {"median_ms_per_waypoint": 1e3 * float(np.median(steady)),
+                 "median_newton_iterations": float(np.median(iters)),
+                 "total_s": total, "all_converged": ok,
+                 "first_waypoint_iterations": sols[1].iterations}
+        if n in baseline_sizes:
+            states = [RodState(s.node_frames, s.centerline) for s in sols]
+            t_b, it_b = _baseline(n, states, a, b, WARMUP, baseline_waypoints)
+            entry["baseline_ms_per_waypoint"] = 1e3 * t_b
+            entry["baseline_iterations"] = it_b
+            entry["speedup"] = t_b / float(np.median(steady))
+        results["sizes"][n] = entry
+        line = (f"  N={n:4d}: {entry['median_ms_per_waypoint']:8.2f} ms/waypoint, "
+                f"{entry['median_newton_iterations']:.0f} Newton it/waypoint, "
+                f"total {total:.2f} s, converged={ok}")
+        if "speedup" in entry:
+            line += (f"; L-BFGS baseline {entry['baseline_ms_per_waypoint']:.1f} ms "
+                     f"({entry['baseline_iterations']:.0f} it, {baseline_waypoints} waypoints)"
+                     f" -> {entry['speedup']:.1f}x")
+        report(line)
+    return results
+
+
+if __name__ == "__main__":
+    run()
