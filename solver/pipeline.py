@@ -142,51 +142,55 @@ def world_to_cci(w_world: np.ndarray, cci_world: Pose) -> np.ndarray:
 def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
                       cancel: CancelFn | None = None) -> dict[tuple[str, str], object]:
     """One contact model per (plug, surface pair) used by a cable."""
-    from solver.contact import SurfacePairModel
+    from solver.contact import SurfacePairModel, load_mesh
 
     used = {n for c in sc.cables for n in (c.plug_a, c.plug_b) if n is not None}
     todo = [(p, sp) for p in sc.plugs if p.name in used for sp in p.surface_pairs]
+    meshes = {}
     models: dict[tuple[str, str], object] = {}
+    s = sc.settings
     for k, (plug, sp) in enumerate(todo):
         if cancel is not None and cancel():
             raise Cancelled()
         if progress:
             progress(k / max(len(todo), 1), f"contact model {plug.name} / {sp.name}")
-        pa, pb = load_pair_patches(sc, plug, sp)
-        s = sc.settings
+        i = sc.plugs.index(plug)
+        if plug.name not in meshes:
+            meshes[plug.name] = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
         try:
+            pa, pb = load_pair_patches(sc, plug, sp, meshes[plug.name])
             models[(plug.name, sp.name)] = SurfacePairModel.build(
                 pa, pb, mu=s.friction, pressure=s.pressure,
                 grasp_axis=None if sp.grasp_axis is None else np.array(sp.grasp_axis),
-                n_twists=s.twists, n_vertices=s.ls_vertices, name=sp.name)
+                n_twists=s.twists, n_vertices=s.ls_vertices, name=sp.name,
+                max_edge=s.element_size if s.element_size is not None else "auto")
         except InputError as exc:
-            i = sc.plugs.index(plug)
             j = plug.surface_pairs.index(sp)
-            raise exc.with_context(file=sc.path, prefix=f"plugs[{i}].surface_pairs[{j}]"
-                                   if not exc.field else None) from None
+            raise exc.with_context(file=sc.path, field=f"plugs[{i}].surface_pairs[{j}]"
+                                   ) from None
     return models
 
 
-def load_pair_patches(sc: Scenario, plug: Plug, sp: SurfacePair):
-    """Both jaw patches of a pair (EC frame, m), refined to settings.element_size."""
+def load_pair_patches(sc: Scenario, plug: Plug, sp: SurfacePair, mesh=None):
+    """Both jaw patches of a pair (EC frame, m), checked to lie on the plug mesh.
+
+    ``mesh``: the plug mesh if already loaded (metres).
+    """
     from solver.contact import Patch, load_mesh
 
     i = sc.plugs.index(plug)
     j = plug.surface_pairs.index(sp)
     where = f"plugs[{i}].surface_pairs[{j}]"
-    mesh = None
+    if mesh is None:
+        mesh = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
     patches = []
     for jaw in ("jaw_a", "jaw_b"):
         f = getattr(sp, jaw)
         if f is not None:
-            patch = Patch.from_file(f, plug.mesh_scale, field=f"{where}.{jaw}")
+            patch = Patch.from_file(f, plug.mesh_scale, field=f"{where}.{jaw}", plug=mesh)
         else:
-            if mesh is None:
-                mesh = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
             patch = Patch.from_faces(mesh, np.array(getattr(sp, f"{jaw}_faces")),
                                      field=f"{where}.{jaw}_faces")
-        if sc.settings.element_size is not None:
-            patch = patch.refined(sc.settings.element_size)
         patches.append(patch)
     return patches
 

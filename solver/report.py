@@ -149,7 +149,7 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
     for p in sc.plugs:
         rows.append([f"plug {p.name}: mesh", p.mesh.name, p.mesh_unit, "scenario"])
         rows.append([f"plug {p.name}: CCI position in EC",
-                     ", ".join(format_quantity(v, "mm", 5) for v in p.cci.position), "",
+                     ", ".join(format_quantity(v, "mm", 5, exact=False) for v in p.cci.position), "",
                      "scenario"])
         for sp in p.surface_pairs:
             ja = sp.jaw_a.name if sp.jaw_a else f"{len(sp.jaw_a_faces)} faces"

@@ -93,8 +93,8 @@ class Settings:
     contact_method: str = "exact"
     safety_factor: float = 2.0
     element_size: float | None = None  # m, refine jaw patches to this edge length
-    twists: int = 2000  # unit twists sampled per jaw for the 6DLS fit
-    ls_vertices: int = 200  # vertices per 6DLS ellipsoid for the hull method
+    twists: int = 600  # unit twists sampled per jaw for the 6DLS fit
+    ls_vertices: int = 40  # vertices per 6DLS ellipsoid (hull / LP methods)
     motion: Motion = field(default_factory=Motion)
 
 

@@ -8,7 +8,7 @@ from solver.units import format_quantity
 
 
 def _q(v: float, unit: str) -> str:
-    return format_quantity(v, unit, digits=4)
+    return format_quantity(v, unit, digits=4, exact=False)
 
 
 def _pose(ps) -> str:

@@ -132,10 +132,11 @@ def parse_vector(value: object, dim: Dimension, n: int, *, field: str | None = N
                  for i, v in enumerate(value))
 
 
-def format_quantity(value_si: float, unit: str, digits: int = 6) -> str:
-    """Format an SI value in ``unit`` as a string that `parse_quantity` reads back exactly.
+def format_quantity(value_si: float, unit: str, digits: int = 6, *, exact: bool = True) -> str:
+    """Format an SI value in ``unit`` with ``digits`` significant digits.
 
-    ``repr`` of the float in the display unit keeps round trips lossless.
+    With ``exact`` (files) the text reads back to the very same float: more digits are
+    written where needed. Without it (display) the short form is kept.
     """
     if not unit:
         return repr(float(value_si))
@@ -146,7 +147,7 @@ def format_quantity(value_si: float, unit: str, digits: int = 6) -> str:
         return float(Q_(x, unit).to(si).magnitude)
 
     text = f"{mag:.{digits}g}"
-    if back(float(text)) != float(value_si):
+    if exact and back(float(text)) != float(value_si):
         # Search the neighbouring floats for one that converts back exactly (deg ↔ rad).
         text = repr(mag)
         for direction in (math.inf, -math.inf):

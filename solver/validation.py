@@ -3,23 +3,39 @@ face indices exist, the jaws of each pair face each other."""
 
 from __future__ import annotations
 
+from solver.errors import InputError
 from solver.scenario import Scenario
 
 
 def validate_geometry(sc: Scenario) -> list[str]:
-    """Load every plug mesh and jaw patch; raise InputError on bad geometry.
-
-    Returns warnings (things that are allowed but worth a look).
-    """
-    from solver.contact import load_mesh
-    from solver.contact.checks import check_pair
+    """Load every plug mesh and jaw patch; raise InputError (naming file and key path) on
+    bad geometry. Returns warnings: things that are allowed but worth a look."""
+    from solver.contact import default_grasp_axis, load_mesh
     from solver.pipeline import load_pair_patches
 
     warnings: list[str] = []
+    used = {n for c in sc.cables for n in (c.plug_a, c.plug_b) if n is not None}
     for i, plug in enumerate(sc.plugs):
-        mesh = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
+        try:
+            mesh = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
+        except InputError as exc:
+            raise exc.with_context(file=plug.mesh) from None
+        if not mesh.is_watertight:
+            warnings.append(f"plugs[{i}].mesh ({plug.mesh.name}) is not watertight")
+        if plug.name not in used:
+            warnings.append(f"plug {plug.name!r} is not used by any cable")
+        if not plug.surface_pairs:
+            warnings.append(f"plug {plug.name!r} has no surface pairs: no grasp forces")
         for j, sp in enumerate(plug.surface_pairs):
-            pa, pb = load_pair_patches(sc, plug, sp)
-            warnings += check_pair(mesh, pa, pb, field=f"plugs[{i}].surface_pairs[{j}]",
-                                   file=sc.path)
+            where = f"plugs[{i}].surface_pairs[{j}]"
+            try:
+                pa, pb = load_pair_patches(sc, plug, sp, mesh)
+                if sp.grasp_axis is None:
+                    default_grasp_axis(pa, pb)
+            except InputError as exc:
+                raise exc.with_context(file=sc.path, field=where) from None
+            for tag, p in (("jaw_a", pa), ("jaw_b", pb)):
+                if p.n_elements < 50:
+                    warnings.append(f"{where}.{tag} has only {p.n_elements} triangles; the "
+                                    "contact model refines it, curvature stays as meshed")
     return warnings

@@ -42,6 +42,13 @@ def test_flat_pair_75N(flat):
     assert flat.required_force([0, 40, 0, 0, 0, 0]).force == pytest.approx(40.0, rel=1e-6)
 
 
+def test_flat_pair_tilt_taken_by_friction_couple(flat):
+    # jaws 10 mm apart: 0.2 N·m about z with 40 N along y puts all 40 N on one jaw
+    res = flat.required_force([0, 40, 0, 0, 0, 0.2])
+    assert res.force == pytest.approx(40 / MU, rel=1e-6)
+    assert min(res.jaw_forces) >= 0
+
+
 def test_flat_pair_pressure_model_does_not_change_translation_capacity():
     model = SurfacePairModel.build(*shapes.flat_pair(), MU, pressure="hertz", n_twists=100)
     assert model.required_force([0, 0, -75, 0, 0, 0]).force == pytest.approx(75.0, rel=1e-6)
@@ -77,7 +84,9 @@ def test_hull_equals_lp_and_bounds(flat, cylinder):
     for model in (flat, cylinder):
         for w in _random_wrenches(6, seed=1):
             lp = model.required_force(w, "lp").force
+            highs = model.required_force(w, "lp-highs").force
             hull = model.required_force(w, "hull").force
+            assert highs == pytest.approx(lp, rel=1e-6)
             socp = model.required_force(w, "socp").force
             assert hull == pytest.approx(lp, rel=1e-6)
             # vertices lie on the ellipsoid: the polytope is inside it → LP ≥ SOCP
@@ -112,7 +121,7 @@ def test_rigid_motion_invariance():
 
 
 def test_zero_wrench_needs_no_force(flat):
-    for method in ("exact", "exact-conic", "lp", "socp", "hull"):
+    for method in ("exact", "exact-conic", "lp", "lp-highs", "socp", "hull"):
         assert flat.required_force(np.zeros(6), method).force == 0.0
 
 
@@ -174,3 +183,39 @@ def test_patch_swap_gives_same_force(cylinder):
 def test_accepts_plain_patch_objects():
     pa, pb = shapes.flat_pair()
     assert isinstance(pa, Patch)
+
+
+def test_warm_started_sequence_matches_cold(cylinder):
+    t = np.linspace(0, 1, 6)[:, None]
+    wrenches = np.hstack([20 * np.sin(3 * t), 10 * np.cos(2 * t), -30 - 40 * t,
+                          0.1 * np.sin(t), 0.05 * t, 0.2 * np.cos(4 * t)])
+    warm = cylinder.required_forces(wrenches)
+    cold = [cylinder.required_force(w, "exact-conic").force for w in wrenches]
+    np.testing.assert_allclose(warm, cold, rtol=1e-5)
+
+
+def test_bench_smoke():
+    from solver.contact import bench
+
+    lines = []
+    out = bench.run(report=lines.append, sizes=(120,), n_wrenches=3)
+    assert out["sizes"] and out["cases"] and lines
+    row = next(iter(out["sizes"].values()))
+    assert row["hull_vs_lp_max_rel"] < 1e-6
+    assert abs(out["cases"]["cylinder 2x60 deg, 75 N axial"]["exact_vs_analytic"]) < 5e-3
+
+
+def test_exact_gws_boundary_points_need_one_newton(cylinder, flat):
+    # a support point of the exact GWS at 1 N lies on its boundary: supplying it needs 1 N
+    rng = np.random.default_rng(4)
+    for model in (cylinder, flat):
+        u = rng.standard_normal((6, 6))
+        u[:, 3:] /= model.length
+        support = sum(np.maximum(j.support(u), 0.0) for j in model.jaws)
+        np.testing.assert_allclose(np.einsum("ki,ki->k", model.exact_support_points(u), u),
+                                   support, rtol=1e-10)
+        pts = model.gws_points("exact", n_directions=8)
+        for p in pts[::2]:
+            if np.linalg.norm(p) < 1e-9:
+                continue
+            assert model.required_force(-p).force == pytest.approx(1.0, rel=1e-5)

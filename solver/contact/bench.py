@@ -46,11 +46,34 @@ def _wrenches(k: int, seed: int = 0) -> np.ndarray:
 
 def _time_evals(model: SurfacePairModel, wrenches: np.ndarray, method: str) -> tuple[float,
                                                                                    np.ndarray]:
+    """Mean wall time per evaluation (s) and the forces."""
     forces = []
     t0 = time.perf_counter()
     for w in wrenches:
         forces.append(model.required_force(w, method).force)
     return (time.perf_counter() - t0) / len(wrenches), np.asarray(forces)
+
+
+def _exact_stats(model: SurfacePairModel, wrenches: np.ndarray) -> dict:
+    """Per-evaluation times of the default exact method, cold and warm-started."""
+    times, via_dual = [], 0
+    for w in wrenches:
+        t0 = time.perf_counter()
+        res = model.required_force(w, "exact")
+        times.append(time.perf_counter() - t0)
+        via_dual += int(res.solver == "dual")
+    t0 = time.perf_counter()
+    model.required_forces(_trajectory(len(wrenches)))
+    warm = (time.perf_counter() - t0) / len(wrenches)
+    return {"mean_s": float(np.mean(times)), "median_s": float(np.median(times)),
+            "fast_path": f"{via_dual}/{len(wrenches)}", "warm_sequence_mean_s": warm}
+
+
+def _trajectory(k: int) -> np.ndarray:
+    """A smooth sequence of k wrenches (like waypoints along a trajectory)."""
+    t = np.linspace(0, 1, k)[:, None]
+    return np.hstack([20 * np.sin(3 * t), 10 * np.cos(2 * t), -30 - 40 * t,
+                      0.1 * np.sin(t), 0.05 * t, 0.2 * np.cos(4 * t)])
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -84,20 +107,18 @@ def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
                "fit_rms": [ls.fit_rms for ls in model.limit_surfaces]}
         n_conic = n_wrenches if m <= 2500 else max(3, n_wrenches // 5)
         t_exact, f_exact = _time_evals(model, wrenches, "exact")
+        stats = _exact_stats(model, wrenches)
         t_conic, f_conic = _time_evals(model, wrenches[:n_conic], "exact-conic")
-        dual = model._get("dual")
-        t_dual = []
-        n_cert = 0
-        for w in wrenches:
-            s = dual.solve(-w)
-            t_dual.append(s.time_s)
-            n_cert += int(s.certified)
         t_lp, f_lp = _time_evals(model, wrenches, "lp")
+        t_highs, f_highs = _time_evals(model, wrenches, "lp-highs")
         t_socp, f_socp = _time_evals(model, wrenches, "socp")
         row.update({
-            "eval_exact_s": t_exact, "eval_exact_median_dual_s": float(np.median(t_dual)),
-            "dual_certified": f"{n_cert}/{len(wrenches)}", "eval_exact_conic_s": t_conic,
-            "eval_lp_s": t_lp, "eval_socp_s": t_socp,
+            "eval_exact_s": t_exact, "eval_exact_median_s": stats["median_s"],
+            "exact_fast_path": stats["fast_path"],
+            "eval_exact_warm_sequence_s": stats["warm_sequence_mean_s"],
+            "eval_exact_conic_s": t_conic,
+            "eval_lp_s": t_lp, "eval_lp_highs_s": t_highs, "eval_socp_s": t_socp,
+            "lp_highs_vs_lp_max_rel": float(np.max(np.abs(_rel(f_highs, f_lp)))),
             "exact_vs_conic_max_rel": float(np.max(np.abs(_rel(f_exact[:n_conic], f_conic)))),
             "lp_vs_exact_median_rel": float(np.median(_rel(f_lp, f_exact))),
             "socp_vs_exact_median_rel": float(np.median(_rel(f_socp, f_exact))),
@@ -106,10 +127,11 @@ def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
                f"{row['elements_s_per_surface'] * 1e3:.1f} ms, 6DLS "
                f"{row['limit_surface_s_per_surface'] * 1e3:.0f} ms per surface; exact set-up "
                f"{bt['dual_s'] * 1e3:.0f} ms, conic set-up {bt['conic_s'] * 1e3:.0f} ms)")
-        report(f"  per evaluation: exact {t_exact * 1e3:.2f} ms (fast dual median "
-               f"{row['eval_exact_median_dual_s'] * 1e3:.2f} ms, certified {n_cert}/"
-               f"{len(wrenches)}), exact-conic {t_conic * 1e3:.1f} ms, LP {t_lp * 1e3:.2f} ms,"
-               f" SOCP {t_socp * 1e3:.2f} ms")
+        report(f"  per evaluation: exact mean {t_exact * 1e3:.2f} ms, median "
+               f"{stats['median_s'] * 1e3:.2f} ms (fast path {stats['fast_path']}, warm-started"
+               f" sequence {stats['warm_sequence_mean_s'] * 1e3:.2f} ms), exact-conic "
+               f"{t_conic * 1e3:.1f} ms, LP {t_lp * 1e3:.2f} ms (HiGHS {t_highs * 1e3:.2f} ms), "
+               f"SOCP {t_socp * 1e3:.2f} ms")
         report(f"  exact vs conic max {row['exact_vs_conic_max_rel']:.1e}; cylinder 75 N axial:"
                f" exact {f_exact[0]:.3f} N vs analytic {CYL_ANALYTIC:.3f} N "
                f"({row['cylinder_exact_vs_analytic_rel'] * 100:+.3f} %)")
@@ -122,12 +144,13 @@ def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
                         "hull_facets": hull.n_facets, "eval_hull_s": t_h,
                         "hull_vs_lp_max_rel": float(np.max(np.abs(_rel(f_h, f_lp)))),
                         "hull_build_over_lp_eval": t_hull / t_lp,
+                        "hull_build_over_lp_highs_eval": t_hull / t_highs,
                         "hull_build_over_socp_eval": t_hull / t_socp})
             report(f"  6-D hull ({model.n_vertices} vertices/jaw): build {t_hull:.2f} s, "
                    f"{len(hull.points)} vertices, {hull.n_facets} facets, eval "
                    f"{t_h * 1e3:.2f} ms; hull = LP to {row['hull_vs_lp_max_rel']:.1e}; hull "
-                   f"build / LP eval = {t_hull / t_lp:.0f}x, / SOCP eval = "
-                   f"{t_hull / t_socp:.0f}x")
+                   f"build / LP eval = {t_hull / t_lp:.0f}x (HiGHS {t_hull / t_highs:.0f}x), / SOCP"
+                   f" eval = {t_hull / t_socp:.0f}x")
         out["sizes"][str(m)] = row
     out["cases"] = deviation_table(report)
     return out
@@ -144,8 +167,9 @@ def deviation_table(report: Callable[[str], None] = print, n_vertices: int = 40)
                                     + b**3 * math.log((a + d) / b))
     cases.append(("flat 20x10 mm, 0.5 N*m torsion", (pa, pb), [0, 0, 0, 0.5, 0, 0],
                   0.5 / (2 * tau_rect)))
+    # 0.2 N*m = 40 N x 5 mm: jaw B's friction takes all 40 N, jaw A's none -> f = 40 N / mu
     cases.append(("flat 20x10 mm, 40 N + 0.2 N*m tilt", (pa, pb), [0, 40, 0, 0, 0, 0.2],
-                  None))
+                  40 / MU))
     ca, cb = shapes.cylinder_pair()
     cases.append(("cylinder 2x60 deg, 75 N axial", (ca, cb), [0, 0, -75, 0, 0, 0],
                   CYL_ANALYTIC))

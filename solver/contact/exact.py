@@ -48,7 +48,7 @@ class ExactSolution:
     gap: float                   # relative gap between bounds (dual solver) or solver gap
     iterations: int
     time_s: float
-    certificate: np.ndarray | None = None   # wrench direction (EC, physical) nobody resists
+    certificate: np.ndarray | None = None   # direction u (pairs with [F, T/ℓ]) nobody resists
     dual: np.ndarray | None = None          # optimal dual direction u (scaled coordinates)
 
 
@@ -160,9 +160,7 @@ class ConicExactSolver:
                                  status == "Solved", float(abs(sol.obj_val - sol.obj_val_dual)),
                                  int(sol.iterations), dt)
         if "PrimalInfeasible" in status:
-            z = np.asarray(sol.z)[:6]
-            u = -z
-            u[3:] /= self.length                 # back to physical pairing [u_F, u_T]
+            u = -np.asarray(sol.z)[:6]           # scaled pairing with [F, T/ℓ]
             nrm = np.linalg.norm(u)
             return ExactSolution(np.inf, np.full(2, np.nan), status, True, np.inf,
                                  int(sol.iterations), dt, u / nrm if nrm > 0 else None)
@@ -180,28 +178,34 @@ class DualExactSolver:
 
     def __init__(self, jaws: tuple[JawSurface, JawSurface], length: float | None = None,
                  tol: float = 2e-6, delta0: float = 1e-2, delta_min: float = 1e-6,
-                 max_iter: int = 60, delta_factor: float = 0.03,
-                 primal_dual: bool = True, n_table: int = 0, resid_tol: float = 1e-3,
-                 radius0: float = 0.3, delta_warm: float = 1e-4):
+                 max_iter: int = 80, delta_factor: float = 0.03,
+                 primal_dual: bool = True, resid_tol: float = 1e-3,
+                 radius0: float = 0.3, delta_warm: float = 1e-3, stage_tol: float = 0.1):
         self.length = characteristic_length(jaws) if length is None else length
         data = [_jaw_data(j, self.length) for j in jaws]
         self.friction = jaws[0].mu > 0
         self.normals = np.stack([d.normal for d in data])
         b = np.concatenate([d.B for d in data])
-        self.b0 = np.ascontiguousarray(b[:, 0])
-        self.b1 = np.ascontiguousarray(b[:, 1])
+        self.m = m = len(b)
+        self.bcat = np.ascontiguousarray(np.concatenate([b[:, 0], b[:, 1]]))   # (2M, 6)
         self.muc = np.concatenate([d.mu_c for d in data])
         ma = len(data[0].mu_c)
-        self.slices = (slice(0, ma), slice(ma, len(self.muc)))
+        self.ind = np.zeros((2, m))                 # jaw membership of each element
+        self.ind[0, :ma] = 1.0
+        self.ind[1, ma:] = 1.0
+        self.ind2 = np.concatenate([self.ind, self.ind], axis=1)
         iu = np.triu_indices(6)
-        self._iu = iu
+        b0, b1 = b[:, 0], b[:, 1]
 
         def sym(p: np.ndarray, q: np.ndarray) -> np.ndarray:
             return p[:, iu[0]] * q[:, iu[1]]
 
         self.prod = np.ascontiguousarray(np.concatenate(
-            [sym(self.b0, self.b0), sym(self.b0, self.b1) + sym(self.b1, self.b0),
-             sym(self.b1, self.b1)]))
+            [sym(b0, b0), sym(b0, b1) + sym(b1, b0), sym(b1, b1)]))
+        full = np.zeros((6, 6), dtype=np.int64)
+        full[iu] = np.arange(21)
+        full = np.where(np.triu(np.ones((6, 6), bool)), full, full.T)
+        self._idx36 = full.ravel()
         self.tol = tol
         self.delta0 = delta0
         self.delta_min = delta_min
@@ -211,73 +215,55 @@ class DualExactSolver:
         self.resid_tol = resid_tol
         self.radius0 = radius0
         self.delta_warm = delta_warm
-        # start table: exact dual values H(u_k) for well spread unit directions u_k
-        rng = np.random.default_rng(11)
-        table = rng.standard_normal((n_table, 6))
-        self.table = table / np.linalg.norm(table, axis=1, keepdims=True)
-        self.table_h = np.array([self._exact_value(t) for t in self.table]) if n_table else None
-
-    def _unpack(self, h21: np.ndarray) -> np.ndarray:
-        h = np.zeros((6, 6))
-        h[self._iu] = h21
-        return h + np.triu(h, 1).T
+        self.stage_tol = stage_tol
 
     # smoothed objective -------------------------------------------------------------
     def _eval(self, u: np.ndarray, delta: float, order: int,
-              w_dual: tuple[np.ndarray, np.ndarray] | None = None):
+              w_dual: np.ndarray | None = None):
         """Smoothed objective, gradient and (primal-dual) Hessian at u (scaled coords).
 
-        With ``w_dual`` (the dual friction directions w ≈ z/s per element) the Hessian of
-        each norm term is the symmetrised primal-dual form (I − sym(w zᵀ)/s)/s of
-        Chan-Golub-Mulet, positive definite for |w| ≤ 1; otherwise the primal Hessian.
-        Returns (value, gradient, hessian, jaw weights d1, (z0, z1, s)).
+        With ``w_dual`` (2, M), the dual friction directions w ≈ z/s per element, the
+        Hessian of each norm term is the symmetrised primal-dual form (I − sym(w zᵀ)/s)/s
+        of Chan-Golub-Mulet, positive definite for |w| ≤ 1; otherwise the primal Hessian.
+        Returns (value, gradient, hessian, jaw weights d1, (z (2, M), s (M,))).
         """
         dd = delta * delta
-        hn = self.normals @ u
-        z0 = z1 = s = None
+        h = self.normals @ u
+        z = s = None
         if self.friction:
-            z0 = self.b0 @ u
-            z1 = self.b1 @ u
-            s = np.sqrt(z0 * z0 + z1 * z1 + dd)
-            hf = self.muc * s
-            h = hn + np.array([hf[sl].sum() for sl in self.slices])
-        else:
-            h = hn
+            z = (self.bcat @ u).reshape(2, self.m)
+            s = np.sqrt((z * z).sum(axis=0) + dd)
+            h = h + self.ind @ (self.muc * s)
         q = np.sqrt(h * h + dd)
         total = float(0.5 * (h + q).sum())
         if order == 0:
-            return total, None, None, None, (z0, z1, s)
+            return total, None, None, None, (z, s)
         d1 = 0.5 * (1.0 + h / q)
-        gh = self.normals.copy()
+        gh = self.normals
         if self.friction:
             w = self.muc / s
-            wz0, wz1 = w * z0, w * z1
-            for j, sl in enumerate(self.slices):
-                gh[j] += wz0[sl] @ self.b0[sl] + wz1[sl] @ self.b1[sl]
+            gh = gh + (self.ind2 * (z * w).ravel()) @ self.bcat
         grad = d1 @ gh
         if order == 1:
-            return total, grad, None, d1, (z0, z1, s)
+            return total, grad, None, d1, (z, s)
         d2 = 0.5 * dd / q**3
         hess = (gh.T * d2) @ gh
         if self.friction:
-            scale = w.copy()
-            for j, sl in enumerate(self.slices):
-                scale[sl] *= d1[j]
-            if w_dual is None:
-                a0, a1 = z0 / s, z1 / s
-            else:
-                a0, a1 = w_dual
-            r0, r1 = z0 / s, z1 / s
-            coef = np.concatenate([scale * (1.0 - a0 * r0), -0.5 * scale * (a0 * r1 + a1 * r0),
-                                   scale * (1.0 - a1 * r1)])
-            hess = hess + self._unpack(coef @ self.prod)
-        return total, grad, hess, d1, (z0, z1, s)
+            scale = w * (d1 @ self.ind)
+            r = z / s
+            a = r if w_dual is None else w_dual
+            ar = a * r
+            coef = np.concatenate([scale * (1.0 - ar[0]),
+                                   -0.5 * scale * (a[0] * r[1] + a[1] * r[0]),
+                                   scale * (1.0 - ar[1])])
+            hess = hess + (coef @ self.prod)[self._idx36].reshape(6, 6)
+        return total, grad, hess, d1, (z, s)
 
     def _exact_value(self, u: np.ndarray) -> float:
         h = self.normals @ u
         if self.friction:
-            hf = self.muc * np.hypot(self.b0 @ u, self.b1 @ u)
-            h = h + np.array([hf[sl].sum() for sl in self.slices])
+            z = (self.bcat @ u).reshape(2, self.m)
+            h = h + self.ind @ (self.muc * np.sqrt((z * z).sum(axis=0)))
         return float(np.maximum(h, 0.0).sum())
 
     def solve(self, x: np.ndarray, start: np.ndarray | None = None) -> ExactSolution:
@@ -301,13 +287,6 @@ class DualExactSolver:
         q_full, _ = np.linalg.qr(np.column_stack([xh, np.eye(6)]))
         zb = q_full[:, 1:6]
         y = np.zeros(5)
-        if self.table_h is not None and len(self.table_h):
-            dots = self.table @ xh
-            ratio = np.where((dots > 1e-3) & (self.table_h > 0),
-                             dots / np.maximum(self.table_h, 1e-300), -np.inf)
-            k = int(np.argmax(ratio))
-            if np.isfinite(ratio[k]) and ratio[k] * self._exact_value(xh) > 1.0:
-                y = zb.T @ (self.table[k] / dots[k])
         delta = self.delta0
         if start is not None and float(start @ xh) > 0:
             u0 = np.asarray(start, float) / float(start @ xh)
@@ -319,8 +298,10 @@ class DualExactSolver:
         status = "max iterations"
         eye = np.eye(5)
         radius = self.radius0
-        val, grad, hess, _, (z0, z1, s) = self._eval(xh + zb @ y, d_abs, 2)
-        wd = (z0 / s, z1 / s) if self.friction else None
+        delta_min = self.delta_min
+        stalled = False
+        val, grad, hess, _, (z, s) = self._eval(xh + zb @ y, d_abs, 2)
+        wd = z / s if self.friction else None
         while it < self.max_iter:
             it += 1
             gy = zb.T @ grad
@@ -331,12 +312,21 @@ class DualExactSolver:
             except np.linalg.LinAlgError:
                 step = -np.linalg.lstsq(hy, gy, rcond=None)[0]
             dec = float(-gy @ step)
-            final = delta <= self.delta_min
-            if dec <= (1e-16 if final else 0.1 * delta) * max(val, 1e-300):
+            final = delta <= delta_min
+            if dec <= (1e-16 if final else self.stage_tol * delta) * max(val, 1e-300) \
+                    or stalled:
                 if final:
-                    status = "converged"
-                    break
-                delta = max(delta * self.delta_factor, self.delta_min)
+                    u_now = xh + zb @ y
+                    ev, nu_now = self._exact_value(u_now), float(grad @ xh)
+                    if nu_now > 0 and ev > 0 and abs(ev - nu_now) / ev > 0.5 * self.tol \
+                            and delta > 1e-3 * self.delta_min:
+                        delta_min = delta * self.delta_factor      # one more stage
+                        stalled = False
+                    else:
+                        status = "converged"
+                        break
+                delta = max(delta * self.delta_factor, delta_min)
+                stalled = False
                 d_abs = delta * float(np.linalg.norm(xh + zb @ y))
                 val, grad, hess, _, _ = self._eval(xh + zb @ y, d_abs, 2, wd)
                 continue
@@ -350,26 +340,27 @@ class DualExactSolver:
             tstep = min(1.0, radius * unorm / snorm) if snorm > 0 else 1.0
             t_first = tstep
             v_try = self._eval(xh + zb @ (y + tstep * step), d_abs, 0)[0]
-            while not v_try <= val - 0.25 * tstep * dec and tstep > 1e-10:
+            while not v_try <= val - 0.25 * tstep * dec and tstep > 1e-8:
                 curv = v_try - val + tstep * dec
                 t_new = 0.5 * dec * tstep * tstep / curv if curv > 0 else 0.5 * tstep
                 tstep = min(max(t_new, 0.02 * tstep), 0.5 * tstep)
                 v_try = self._eval(xh + zb @ (y + tstep * step), d_abs, 0)[0]
+            # line search failed (rounding level): end the stage
+            stalled = tstep <= 1e-8
+            if stalled:
+                continue
             if tstep == t_first:
                 radius = min(radius * 2.0, 1e6)
             else:
                 radius = max(tstep * snorm / max(unorm, 1e-300), 1e-8)
             if self.friction and self.primal_dual:
-                du = zb @ step
-                dz0, dz1 = self.b0 @ du, self.b1 @ du
-                a0, a1 = wd if wd is not None else (z0 / s, z1 / s)
-                proj = (z0 * dz0 + z1 * dz1) / s
-                n0 = a0 + (dz0 - a0 * proj) / s + (z0 / s - a0)
-                n1 = a1 + (dz1 - a1 * proj) / s + (z1 / s - a1)
-                nrm = np.maximum(np.hypot(n0, n1), 1.0)
-                wd = (n0 / nrm, n1 / nrm)
+                dz = (self.bcat @ (zb @ step)).reshape(2, self.m)
+                a = wd if wd is not None else z / s
+                proj = (z * dz).sum(axis=0) / s
+                nw = a + (dz - a * proj) / s + (z / s - a)
+                wd = nw / np.maximum(np.sqrt((nw * nw).sum(axis=0)), 1.0)
             y = y + tstep * step
-            val, grad, hess, _, (z0, z1, s) = self._eval(xh + zb @ y, d_abs, 2, wd)
+            val, grad, hess, _, (z, s) = self._eval(xh + zb @ y, d_abs, 2, wd)
             if val < 1e-9 or np.linalg.norm(y) > 1e9:
                 status = "near cannot-hold"
                 break
@@ -385,6 +376,6 @@ class DualExactSolver:
         f_up = scale / nu
         gap = abs(f_up - f_low) / f_up
         resid = float(np.linalg.norm(gy)) / nu
-        certified = status == "converged" and gap <= self.tol and resid <= self.resid_tol
+        certified = gap <= self.tol and resid <= self.resid_tol
         return ExactSolution(0.5 * (f_low + f_up), f_up * sig, status, certified, gap, it, dt,
                              dual=u)

@@ -28,13 +28,20 @@ from scipy.spatial import ConvexHull, QhullError
 
 
 def sphere_points(dim: int, n: int, seed: int = 0) -> np.ndarray:
-    """n deterministic, well spread unit vectors in R^dim (±axes first, then random)."""
+    """n deterministic, well spread unit vectors in R^dim.
+
+    The ±axes first, then (n ≤ 400) a greedy farthest-point selection from random
+    candidates, or (n > 400) random directions.
+    """
     if dim == 0:
         return np.zeros((0, 0))
     axes = np.concatenate([np.eye(dim), -np.eye(dim)])
     if n <= len(axes):
         return axes[:n]
     rng = np.random.default_rng(seed)
+    if n > 400:                      # many points: random directions are spread enough
+        rest = rng.standard_normal((n - len(axes), dim))
+        return np.concatenate([axes, rest / np.linalg.norm(rest, axis=1, keepdims=True)])
     cand = rng.standard_normal((20 * (n - len(axes)), dim))
     cand /= np.linalg.norm(cand, axis=1, keepdims=True)
     pts = list(axes)
@@ -176,6 +183,62 @@ class EllipsoidSOCP:
         self.q = np.zeros(nvar)
         self.q[0] = 1.0
         self.cones = cones
+        s = clarabel.DefaultSettings()
+        s.verbose = False
+        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = tol
+        s.presolve_enable = False
+        self.settings = s
+        self._solver: clarabel.DefaultSolver | None = None
+        self.last_dual: np.ndarray | None = None
+
+    def solve(self, x: np.ndarray) -> tuple[float, str]:
+        """Gauge of x (physical EC wrench) in the ellipsoid GWS; ``last_dual`` keeps the
+        optimal dual direction (scaled coordinates [u_F, ℓu_T]) for warm starts."""
+        xs = _scale(x, self.length)
+        nx = float(np.linalg.norm(xs))
+        if nx == 0:
+            return 0.0, "zero wrench"
+        b = np.zeros(self.A.shape[0])
+        b[:6] = xs / nx
+        if self._solver is None:
+            self._solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones,
+                                                  self.settings)
+        else:
+            self._solver.update(b=b)
+        sol = self._solver.solve()
+        status = str(sol.status)
+        self.last_dual = None
+        if "Infeasible" in status:
+            return np.inf, status
+        if "Solved" in status:
+            self.last_dual = -np.asarray(sol.z)[:6]
+            return float(sol.x[0]) * nx, status
+        return np.nan, status
+
+
+class VertexLP:
+    """The vertex LP of :func:`lp_gauge` built once for clarabel (only b changes per call).
+
+    Same problem and answer as the HiGHS LP and the hull, without linprog's per-call
+    set-up cost: variables [f, α, β] ≥ 0, Σα ≤ f, Σβ ≤ f, α·V_A + β·V_B = x.
+    """
+
+    def __init__(self, va: np.ndarray, vb: np.ndarray, length: float, tol: float = 1e-10):
+        self.length = length
+        a, b = _scale(va, length), _scale(vb, length)
+        na, nb = len(a), len(b)
+        nvar = 1 + na + nb
+        eq = np.concatenate([np.zeros((6, 1)), a.T, b.T], axis=1)
+        ub = np.zeros((2, nvar))
+        ub[:, 0] = -1.0
+        ub[0, 1:1 + na] = 1.0
+        ub[1, 1 + na:] = 1.0
+        nn = np.concatenate([np.zeros((nvar - 1, 1)), -np.eye(nvar - 1)], axis=1)
+        self.A = sp.csc_matrix(np.concatenate([eq, ub, nn]))
+        self.P = sp.csc_matrix((nvar, nvar))
+        self.q = np.zeros(nvar)
+        self.q[0] = 1.0
+        self.cones = [clarabel.ZeroConeT(6), clarabel.NonnegativeConeT(2 + nvar - 1)]
         s = clarabel.DefaultSettings()
         s.verbose = False
         s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = tol

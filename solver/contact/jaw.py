@@ -125,25 +125,36 @@ class JawSurface:
         v + ω × rᵢ (zero where the element does not slip). Torque about the EC origin.
         Vectorised over twists × elements, in chunks of ``chunk`` twist-element pairs.
         """
-        twists = np.atleast_2d(twists)
+        twists = np.atleast_2d(np.asarray(twists, float))
+        jac = self.point_velocity_map()                        # (6, 3m)
         out = np.empty((len(twists), 6))
         step = max(1, chunk // max(self.m, 1))
+        n = self.n[None]
         for s in range(0, len(twists), step):
-            tw = twists[s:s + step]
-            vel = tw[:, None, :3] + np.cross(tw[:, None, 3:], self.r[None])
-            vt = vel - np.einsum("kmi,mi->km", vel, self.n)[..., None] * self.n[None]
-            nrm = np.linalg.norm(vt, axis=2)
-            scale = np.where(nrm > 1e-14 * (1 + nrm.max()), self.mu * self.c / np.where(
-                nrm > 0, nrm, 1.0), 0.0)
-            f = -vt * scale[..., None]
-            out[s:s + step, :3] = f.sum(axis=1)
-            out[s:s + step, 3:] = np.cross(self.r[None], f).sum(axis=1)
+            vel = (twists[s:s + step] @ jac).reshape(-1, self.m, 3)      # v + ω × rᵢ
+            vt = vel - (vel * n).sum(axis=2)[..., None] * n
+            nrm = np.sqrt((vt * vt).sum(axis=2))
+            tiny = 1e-14 * (1.0 + nrm.max())
+            scale = np.where(nrm > tiny, self.mu * self.c / np.maximum(nrm, tiny), 0.0)
+            f = -(vt * scale[..., None]).reshape(len(vel), -1)
+            out[s:s + step] = f @ jac.T                                  # Σ [fᵢ, rᵢ × fᵢ]
         return out
+
+    def point_velocity_map(self) -> np.ndarray:
+        """J (6, 3m): twist [v, ω] (row) → point velocities v + ω × rᵢ, element-major.
+
+        Its transpose maps element forces fᵢ to the wrench Σ [fᵢ, rᵢ × fᵢ].
+        """
+        m = self.m
+        jac = np.zeros((6, m, 3))
+        jac[:3] = np.eye(3)[:, None, :]
+        jac[3:] = np.transpose(skew(self.r), (1, 0, 2))          # (ω × r)ₖ = Σⱼ ωⱼ [r]×ⱼₖ
+        return jac.reshape(6, 3 * m)
 
     def slip_support(self, twists: np.ndarray) -> np.ndarray:
         """μ Σ cᵢ |v_t,i| for twists (k, 6): the dissipation −ξ·w(ξ) of each twist."""
-        twists = np.atleast_2d(twists)
-        vel = twists[:, None, :3] + np.cross(twists[:, None, 3:], self.r[None])
-        vn = np.einsum("kmi,mi->km", vel, self.n)
-        vt = np.sqrt(np.clip(np.einsum("kmi,kmi->km", vel, vel) - vn**2, 0.0, None))
+        twists = np.atleast_2d(np.asarray(twists, float))
+        vel = (twists @ self.point_velocity_map()).reshape(len(twists), self.m, 3)
+        vn = (vel * self.n[None]).sum(axis=2)
+        vt = np.sqrt(np.clip((vel * vel).sum(axis=2) - vn**2, 0.0, None))
         return self.mu * vt @ self.c

@@ -8,7 +8,8 @@ force capacity) and L the RMS distance of the elements from c. Twists are normal
 
 The fit works in the span of the samples: a flat patch has a 3-D friction set (in-plane
 force and torsion), so the ellipsoid has rank k ≤ 6. It is stored as
-E = {Ĺ z : |z| ≤ 1} (Ĺ 6×k, normalised) and as A = (ĹĹᵀ)⁺ (pseudo-inverse if k < 6).
+E = {Ĺ z : |z| ≤ 1} (Ĺ 6×k, normalised; its columns are the principal semi-axes) and as
+A = (ĹĹᵀ)⁺ (pseudo-inverse if k < 6).
 The fit is linear least squares of yᵀA_k y = 1 over the k(k+1)/2 unique entries of A_k
 (y = sample coordinates in the span), followed by projection onto positive definite
 matrices (eigenvalues clipped at 1e-8·max).
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solver.contact.blas import single_threaded_blas
 from solver.contact.jaw import JawSurface
 
 
@@ -107,6 +109,12 @@ def fit_limit_surface(jaw: JawSurface, n_twists: int = 600, seed: int = 0,
 
     Returns (limit surface, twists (k, 6), wrenches (k, 6) in EC coordinates).
     """
+    with single_threaded_blas():
+        return _fit(jaw, n_twists, seed, twists)
+
+
+def _fit(jaw: JawSurface, n_twists: int, seed: int,
+         twists: np.ndarray | None) -> tuple[LimitSurface6D, np.ndarray, np.ndarray]:
     tw = sample_twists(jaw, n_twists, seed) if twists is None else np.atleast_2d(twists)
     w = jaw.friction_wrenches(tw)
     length = patch_length(jaw)

@@ -126,35 +126,52 @@ def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray,
     return out
 
 
-def closest_points(mesh: trimesh.Trimesh, points: np.ndarray,
-                   chunk: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest points on ``mesh`` to ``points`` (k, 3): (closest, distance, triangle id).
 
-    Exact point-triangle distances, evaluated only for triangles whose bounding sphere
-    can beat the distance to the nearest triangle centroid (vectorised, no spatial index
-    package needed).
+    Exact point-triangle distances. A k-d tree of the triangle centroids gives an upper
+    bound ``ub`` from the nearest few triangles; then every triangle whose bounding sphere
+    could beat it (|p − c| − r ≤ ub) is evaluated exactly. Triangles are grouped by
+    bounding radius (factors of 2) with one tree per group, so big triangles do not widen
+    the search around every point.
     """
+    from scipy.spatial import cKDTree
+
     tri = np.asarray(mesh.triangles)
     cen = tri.mean(axis=1)
     rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
     points = np.atleast_2d(np.asarray(points, float))
-    if chunk is None:                      # keep the (points × triangles) block ≈ 2e6 entries
-        chunk = max(1, min(1024, int(2e6 // max(len(tri), 1))))
+    n = len(points)
+    k = min(8, len(tri))
+    _, near = cKDTree(cen).query(points, k=k)
+    near = near.reshape(n, k)
+    pi = np.repeat(np.arange(n), k)
+    q = _closest_on_triangles(points[pi], *(tri[near.ravel(), j] for j in range(3)))
+    ub = np.linalg.norm(q - points[pi], axis=1).reshape(n, k).min(axis=1)
+    group = np.floor(np.log2(np.maximum(rad, 1e-300) / max(rad.max(), 1e-300))).clip(-30)
+    pis, tis = [], []
+    for gval in np.unique(group):
+        ids = np.flatnonzero(group == gval)
+        r_max = rad[ids].max()
+        balls = cKDTree(cen[ids]).query_ball_point(points, ub + r_max * (1 + 1e-12) + 1e-15)
+        counts = np.fromiter(map(len, balls), dtype=np.int64, count=n)
+        if counts.sum() == 0:
+            continue
+        pis.append(np.repeat(np.arange(n), counts))
+        tis.append(ids[np.concatenate([np.asarray(b, dtype=np.int64) for b in balls])])
+    pi = np.concatenate(pis)
+    ti = np.concatenate(tis)
+    q = _closest_on_triangles(points[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])
+    d = np.linalg.norm(q - points[pi], axis=1)
+    order = np.lexsort((d, pi))
+    first = np.ones(len(order), bool)
+    first[1:] = pi[order][1:] != pi[order][:-1]
+    sel = order[first]
     best_pt = np.empty_like(points)
-    best_d = np.empty(len(points))
-    best_t = np.empty(len(points), dtype=np.int64)
-    for s in range(0, len(points), chunk):
-        p = points[s:s + chunk]
-        dc = np.linalg.norm(p[:, None, :] - cen[None], axis=2)          # (k, n)
-        ub = dc.min(axis=1)
-        pi, ti = np.nonzero(dc - rad[None] <= ub[:, None] * (1 + 1e-12) + 1e-15)
-        q = _closest_on_triangles(p[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])
-        d = np.linalg.norm(q - p[pi], axis=1)
-        order = np.lexsort((d, pi))
-        first = np.ones(len(order), bool)
-        first[1:] = pi[order][1:] != pi[order][:-1]
-        sel = order[first]
-        best_pt[s + pi[sel]] = q[sel]
-        best_d[s + pi[sel]] = d[sel]
-        best_t[s + pi[sel]] = ti[sel]
+    best_d = np.empty(n)
+    best_t = np.empty(n, dtype=np.int64)
+    best_pt[pi[sel]] = q[sel]
+    best_d[pi[sel]] = d[sel]
+    best_t[pi[sel]] = ti[sel]
     return best_pt, best_d, best_t

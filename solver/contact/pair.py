@@ -12,7 +12,8 @@ Methods of :meth:`SurfacePairModel.required_force`:
   fast dual solver with its own optimality check, falling back to the clarabel SOCP.
 - ``"exact-conic"``: the clarabel SOCP of the exact model only.
 - ``"hull"``: the paper's route: 6DLS ellipsoids → vertices → 6-D hull → facet scaling.
-- ``"lp"``: the same vertex model as an LP (agrees with ``"hull"``).
+- ``"lp"``: the same vertex model as an LP (agrees with ``"hull"``), clarabel, built once;
+  ``"lp-highs"``: the same LP through scipy's linprog/HiGHS.
 - ``"socp"``: the 6DLS ellipsoids without linearisation (clarabel).
 """
 
@@ -30,13 +31,20 @@ from solver.contact.exact import (
     ExactSolution,
     characteristic_length,
 )
-from solver.contact.gws import EllipsoidSOCP, HullGWS, jaw_vertices, lp_gauge, sphere_points
+from solver.contact.gws import (
+    EllipsoidSOCP,
+    HullGWS,
+    VertexLP,
+    jaw_vertices,
+    lp_gauge,
+    sphere_points,
+)
 from solver.contact.jaw import JawSurface
 from solver.contact.limit_surface import LimitSurface6D, fit_limit_surface
 from solver.contact.patches import Patch
 from solver.errors import InputError
 
-METHODS = ("exact", "exact-conic", "lp", "socp", "hull")
+METHODS = ("exact", "exact-conic", "lp", "lp-highs", "socp", "hull")
 
 
 @dataclass
@@ -68,7 +76,7 @@ class ForceResult:
                 "solver": self.solver}
 
 
-DEFAULT_TARGET_ELEMENTS = 800
+DEFAULT_TARGET_ELEMENTS = 300
 
 
 def auto_refined(patch: Patch, target_elements: int = DEFAULT_TARGET_ELEMENTS) -> Patch:
@@ -177,6 +185,8 @@ class SurfacePairModel:
             elif key == "hull":
                 va, vb = self._get("vertices")
                 obj = HullGWS.build(va, vb, self.length)
+            elif key == "lp":
+                obj = VertexLP(*self._get("vertices"), self.length)
             elif key == "socp":
                 obj = EllipsoidSOCP(tuple(j.normal_wrench() for j in self.jaws),
                                     tuple(ls.shape for ls in self.limit_surfaces), self.length)
@@ -210,19 +220,29 @@ class SurfacePairModel:
             return self.exact_support_points(u)
         raise ValueError(f"unknown method {method!r}; use 'hull' or 'exact'")
 
-    def exact_support_points(self, u: np.ndarray) -> np.ndarray:
-        """Support points (k, 6) of the exact GWS at 1 N in directions u (k, 6)."""
-        u = np.atleast_2d(u)
+    def exact_support_points(self, u: np.ndarray, chunk: int = 1_000_000) -> np.ndarray:
+        """Support points (k, 6) of the exact GWS at 1 N in directions u (k, 6).
+
+        u pairs with [F, T] (N, N·m). Per jaw the maximiser of u·w over its set: every
+        element's friction along the tangential part of u_F − rᵢ × u_T at its limit, and the
+        jaw's scale 1 where its support value is positive, else 0. Chunked over
+        directions × elements.
+        """
+        u = np.atleast_2d(np.asarray(u, float))
         out = np.zeros((len(u), 6))
         for j in self.jaws:
-            h = j.support(u)
-            vel = u[:, None, :3] - np.cross(j.r[None], u[:, None, 3:])
-            vt = vel - np.einsum("kmi,mi->km", vel, j.n)[..., None] * j.n[None]
-            nrm = np.linalg.norm(vt, axis=2)
-            t = np.where(nrm[..., None] > 0, vt / np.where(nrm > 0, nrm, 1)[..., None], 0.0)
-            f = j.c[None, :, None] * (-j.n[None] + j.mu * t)
-            w = np.concatenate([f.sum(1), np.cross(j.r[None], f).sum(1)], axis=1)
-            out += np.where((h > 0)[:, None], w, 0.0)
+            jac = j.point_velocity_map()                       # u_F − rᵢ × u_T = J u
+            step = max(1, chunk // max(j.m, 1))
+            for s in range(0, len(u), step):
+                us = u[s:s + step]
+                vel = (us @ jac).reshape(len(us), j.m, 3)
+                vt = vel - (vel * j.n[None]).sum(axis=2)[..., None] * j.n[None]
+                nrm = np.sqrt((vt * vt).sum(axis=2))
+                t = vt / np.where(nrm > 0, nrm, 1.0)[..., None]
+                f = (j.c[None, :, None] * (-j.n[None] + j.mu * t)).reshape(len(us), -1)
+                w = f @ jac.T
+                h = np.einsum("ki,ki->k", w, us)
+                out[s:s + step] += np.where((h > 0)[:, None], w, 0.0)
         return out
 
     # ------------------------------------------------------------------ forces
@@ -248,6 +268,9 @@ class SurfacePairModel:
             f = self.hull().gauge(x)
             status, solver = "ok", "qhull"
         elif method == "lp":
+            f, status = self._get("lp").solve(x)
+            solver = "clarabel"
+        elif method == "lp-highs":
             va, vb = self.vertices()
             f, status = lp_gauge(va, vb, x, self.length)
             solver = "highs"
@@ -265,19 +288,24 @@ class SurfacePairModel:
                start: np.ndarray | None = None) -> ForceResult:
         sol: ExactSolution | None = None
         if method == "exact" and self.mu > 0:
+            if start is None:            # start from the 6DLS ellipsoid model's optimum
+                socp = self._get("socp")
+                socp.solve(x)
+                start = socp.last_dual
             sol = self._get("dual").solve(x, start)
             self._last_dual = sol.dual if sol.certified else None
             if sol.certified:
                 return ForceResult(sol.force, method, "", "optimal (dual, certified)",
-                                   time.perf_counter() - t0, tuple(sol.jaw_forces), "dual")
+                                   time.perf_counter() - t0,
+                                   tuple(float(v) for v in sol.jaw_forces), "dual")
         sol = self._get("conic").solve(x)
         dt = time.perf_counter() - t0
         if math.isinf(sol.force):
             return ForceResult(np.inf, method, self._cannot_hold_reason(sol.certificate),
                                sol.status, dt, (math.nan, math.nan), "clarabel")
         reason = "" if math.isfinite(sol.force) else f"solver failed: {sol.status}"
-        return ForceResult(sol.force, method, reason, sol.status, dt, tuple(sol.jaw_forces),
-                           "clarabel")
+        return ForceResult(sol.force, method, reason, sol.status, dt,
+                           tuple(float(v) for v in sol.jaw_forces), "clarabel")
 
     def _cannot_hold_reason(self, direction: np.ndarray | None) -> str:
         head = "cannot hold: no grasp force suffices"
@@ -285,9 +313,11 @@ class SurfacePairModel:
             head += (" - without friction (μ = 0) the jaws only press along their normals, "
                      "and the load has a component the pressure cannot balance")
         if direction is not None:
-            d = ", ".join(f"{v:+.3f}" for v in direction)
-            head += (f"; no contact wrench has a component along the load's direction "
-                     f"u = [{d}] (EC frame, u·[F, T] with T in N·m)")
+            f = ", ".join(f"{v:+.2f}" for v in direction[:3])
+            t = ", ".join(f"{v:+.2f}" for v in direction[3:])
+            head += (f"; the load has a component along the wrench direction [{f} | {t}] "
+                     f"(EC frame, force | moment/ℓ, ℓ = {self.length * 1e3:.3g} mm) that no "
+                     "contact wrench of the jaws can balance")
         return head
 
     def required_forces(self, wrenches: np.ndarray, method: str = "exact") -> np.ndarray:

@@ -53,6 +53,10 @@ class ElementTerms:
     g_dx: np.ndarray     # (m, 3) dE/d(x_{e+1}-x_e) = sectional force, world, N
     jli: np.ndarray      # (m, 3, 3) J_l^{-1}(phi)
     phi: np.ndarray      # (m, 3) relative rotation vector = h * kappa
+    u: np.ndarray | None = None      # (m, 3) A^T dx / h
+    sig: np.ndarray | None = None    # (m, 3) stress resultant C Gamma (material), N
+    dmat: np.ndarray | None = None   # (m, 3, 3) d Gamma / d phi
+    g_phi: np.ndarray | None = None  # (m, 3) dE/dphi
 
 
 def element_terms(a: np.ndarray, b: np.ndarray, dx: np.ndarray, disc: Discretization,
@@ -93,7 +97,8 @@ def element_terms(a: np.ndarray, b: np.ndarray, dx: np.ndarray, disc: Discretiza
     g_wa = _tmv(dg_wa, hs) - _tmv(jli, mu)
     g_wb = _tmv(dg_wb, hs) + _tmv(jri, mu)
     g_dx = _mv(a, _tmv(jli, sig))
-    return ElementTerms(energy, g_wa, g_wb, g_dx, jli, phi)
+    g_phi = _tmv(d, hs) + mu
+    return ElementTerms(energy, g_wa, g_wb, g_dx, jli, phi, u, sig, d, g_phi)
 
 
 def check_geometry(r: np.ndarray, limit: float = 2.5) -> None:
@@ -104,15 +109,9 @@ def check_geometry(r: np.ndarray, limit: float = 2.5) -> None:
         raise GeometryError("relative rotation across an element too large")
 
 
-def eliminate_positions(disc: Discretization, r: np.ndarray, p_a: np.ndarray,
-                        p_b: np.ndarray | None, loads: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact minimiser of the energy over the positions for fixed frames.
-
-    Force balance along the rod gives the sectional force ``t_e = t_0 - sum_{i=1..e} f_i``;
-    the chords follow from the constitutive law, ``t_0`` from the end condition (end B
-    clamped at ``p_b``, or free: ``t_{N-1} = f_N``). Returns ``(X, t)``, (N+1,3) and (N,3).
-    """
+def _chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``P_e = A_e J_l(phi_e)``, stress-free chords, element compliances and load sums."""
     h = disc.h
     a = r[:-1]
     phi = logm(np.einsum("eji,ejk->eik", a, r[1:]))
@@ -121,20 +120,82 @@ def eliminate_positions(disc: Discretization, r: np.ndarray, p_a: np.ndarray,
     s = h * np.einsum("eik,k,ejk->eij", p, 1.0 / disc.axial, p)
     cum = np.zeros((disc.n, 3))
     cum[1:] = np.cumsum(loads[1:disc.n], axis=0)
+    return p, chord0, s, cum, phi
+
+
+def _positions(disc: Discretization, p: np.ndarray, chord0: np.ndarray, s: np.ndarray,
+               t: np.ndarray, p_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    dx = chord0 + np.einsum("eij,ej->ei", s, t)
+    x = np.empty((disc.n + 1, 3))
+    x[0] = p_a
+    x[1:] = p_a + np.cumsum(dx, axis=0)
+    sig = np.einsum("eji,ej->ei", p, t)
+    return x, sig
+
+
+def eliminate_positions(disc: Discretization, r: np.ndarray, p_a: np.ndarray,
+                        p_b: np.ndarray | None, loads: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact minimiser of the energy over the positions for fixed frames.
+
+    Force balance along the rod gives the sectional force ``t_e = t_0 - sum_{i=1..e} f_i``;
+    the chords follow from the constitutive law, ``t_0`` from the end condition (end B
+    clamped at ``p_b``, or free: ``t_{N-1} = f_N``). Returns ``(X, t, sig)``, (N+1,3), (N,3)
+    and the material stress resultants (N,3).
+    """
+    return eliminate_from_chords(disc, _chord_terms(disc, r, loads), p_a, p_b, loads)
+
+
+def chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray) -> tuple:
+    """Frame-dependent chord data, shared by :func:`eliminate_from_chords`,
+    :func:`positions_from_chords` and :func:`reduced_energy`."""
+    return _chord_terms(disc, r, loads)
+
+
+def eliminate_from_chords(disc: Discretization, ct: tuple, p_a: np.ndarray,
+                          p_b: np.ndarray | None, loads: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`eliminate_positions` from precomputed :func:`chord_terms`."""
+    p, chord0, s, cum = ct[:4]
     if p_b is None:
         t0 = loads[1:].sum(axis=0)
     else:
         rhs = (p_b - p_a) - chord0.sum(axis=0) + np.einsum("eij,ej->i", s, cum)
         t0 = np.linalg.solve(s.sum(axis=0), rhs)
     t = t0 - cum
-    dx = chord0 + np.einsum("eij,ej->ei", s, t)
-    x = np.empty((disc.n + 1, 3))
-    x[0] = p_a
-    x[1:] = p_a + np.cumsum(dx, axis=0)
+    x, sig = _positions(disc, p, chord0, s, t, p_a)
     if p_b is not None:
         x[-1] = p_b
-    sig = np.einsum("eji,ej->ei", p, t)
     return x, t, sig
+
+
+def positions_for_force(disc: Discretization, r: np.ndarray, p_a: np.ndarray,
+                        t0: np.ndarray, loads: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions for fixed frames and a given sectional force ``t_0`` of the first element
+    (mixed formulation): force balance and the constitutive law hold exactly, the chords
+    are summed from clamp A, and end B's position is whatever results (the closure gap is
+    an equation of the Newton iteration, not re-solved). Returns ``(X, t, sig)``."""
+    return positions_from_chords(disc, _chord_terms(disc, r, loads), p_a, t0)
+
+
+def positions_from_chords(disc: Discretization, ct: tuple, p_a: np.ndarray, t0: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`positions_for_force` from precomputed :func:`chord_terms`."""
+    p, chord0, s, cum = ct[:4]
+    t = np.asarray(t0, dtype=float) - cum
+    x, sig = _positions(disc, p, chord0, s, t, p_a)
+    return x, t, sig
+
+
+def reduced_energy(disc: Discretization, ct: tuple, x: np.ndarray, t: np.ndarray,
+                   loads: np.ndarray) -> float:
+    """Energy of a state whose positions follow from the forces ``t`` (constitutive law
+    exact): ``sum 1/2 t.S t + 1/2 phi.K phi / h - sum f.x`` (no strain cancellation)."""
+    s, phi = ct[2], ct[4]
+    stretch = 0.5 * float(np.einsum("ei,eij,ej->", t, s, t))
+    bend = 0.5 * float(np.sum(phi * phi * disc.bend)) / disc.h
+    return stretch + bend - float(np.sum(loads * x))
 
 
 def total_energy(disc: Discretization, r: np.ndarray, x: np.ndarray, loads: np.ndarray) -> float:
@@ -157,6 +218,109 @@ def gradient(disc: Discretization, r: np.ndarray, x: np.ndarray, loads: np.ndarr
     g_w[:-1] += et.g_wa
     g_w[1:] += et.g_wb
     return g_x, g_w, et
+
+
+def _outer(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Batched ``p q^T``."""
+    return p[..., :, None] * q[..., None, :]
+
+
+def _dlog_parts(phi: np.ndarray, v: np.ndarray, bt: np.ndarray, dbt: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """``(S, O)`` with ``d(J_l^{-1}(+-phi) v)/dphi = S +- O`` for a fixed vector ``v``."""
+    pv = np.sum(phi * v, axis=-1)
+    th2 = np.sum(phi * phi, axis=-1)
+    p2v = phi * pv[..., None] - th2[..., None] * v
+    odd = (dbt[..., None, None] * _outer(p2v, phi)
+           + bt[..., None, None] * (pv[..., None, None] * EYE3 + _outer(phi, v)
+                                    - 2.0 * _outer(v, phi)))
+    return 0.5 * hat(v), odd
+
+
+def _delta(th: np.ndarray) -> np.ndarray:
+    """``gamma'(th)/th`` with ``gamma = beta'(th)/th`` (second derivative of J_l^{-1})."""
+    th2 = th * th
+    small = th < 0.5
+    ts = np.where(small, 1.0, th)
+    half = 0.5 * ts
+    cot = np.cos(half) / np.sin(half)
+    closed = (32.0 - 6.0 * ts * cot - 6.0 * ts**2 / (1.0 - np.cos(ts))
+              - ts**3 * cot / np.sin(half) ** 2) / (4.0 * ts**6)
+    series = (1.0 / 3780.0 + th2 / 50400.0 + th2**2 / 997920.0
+              + 691.0 * th2**3 / 16345929600.0)
+    return np.where(small, series, closed)
+
+
+def element_hessians_analytic(disc: Discretization, r: np.ndarray, et: ElementTerms
+                              ) -> np.ndarray:
+    """Exact element Hessians (N, 9, 9) in the element variables ``(w_a, w_b, dx)``.
+
+    The element energy depends on the frames and the chord only through ``phi = log(A^T B)``
+    and ``u = A^T dx / h``; the Hessian is ``J^T H_y J + T`` with ``H_y`` the (analytic)
+    second derivatives in ``y = (phi, u)``, ``J`` the first derivatives of ``y`` w.r.t. the
+    body increments and the chord, and ``T`` the derivative of ``J^T`` contracted with the
+    gradient. The rotation block is symmetrised (removes the skew connection term of the
+    body parametrisation), as the finite-difference version does. ``et`` must be the full
+    (not energy-only) terms at ``r``.
+    """
+    h = disc.h
+    cc = disc.axial
+    a = r[:-1]
+    phi, u, sig, d, jli = et.phi, et.u, et.sig, et.dmat, et.jli
+    th2 = np.sum(phi * phi, axis=-1)
+    th = np.sqrt(th2)
+    bt, dbt = beta(th)
+    dl = _delta(th)
+    jri = transpose(jli)
+    g_phi = et.g_phi
+    g_u = h * _tmv(jli, sig)
+    # H_y: second derivatives in (phi, u)
+    su = np.sum(sig * u, axis=-1)
+    sp_ = np.sum(sig * phi, axis=-1)
+    pu = np.sum(phi * u, axis=-1)
+    q = sp_ * pu - th2 * su
+    wv = sig * pu[..., None] + u * sp_[..., None] - 2.0 * su[..., None] * phi
+    f2 = (dl[..., None, None] * q[..., None, None] * _outer(phi, phi)
+          + dbt[..., None, None] * (_outer(phi, wv) + _outer(wv, phi) + q[..., None, None] * EYE3)
+          + bt[..., None, None] * (_outer(sig, u) + _outer(u, sig) - 2.0 * su[..., None, None] * EYE3))
+    cd = cc[:, None] * d                               # C D
+    cj = cc[:, None] * jli                             # C J_l^{-1}
+    h_pp = h * (transpose(d) @ cd + f2) + np.diag(disc.bend) / h
+    s_sig, o_sig = _dlog_parts(phi, sig, bt, dbt)
+    h_up = h * (jri @ cd - (s_sig - o_sig))
+    h_uu = h * (jri @ cj)
+    # J: phi rows [-Jli, Jri, 0], u rows [hat(u), 0, A^T/h]
+    uu = hat(u)
+    at = transpose(a) / h
+    # H_y J, block rows phi / u, block columns (w_a, w_b, dx)
+    hpj_a = -h_pp @ jli + transpose(h_up) @ uu
+    hpj_b = h_pp @ jri
+    huj_a = -h_up @ jli + h_uu @ uu
+    huj_b = h_up @ jri
+    huj_x = h_uu @ at
+    out = np.empty((disc.n, 9, 9))
+    nj = -jri                                          # (-Jli)^T
+    out[:, 0:3, 0:3] = nj @ hpj_a + transpose(uu) @ huj_a
+    out[:, 0:3, 3:6] = nj @ hpj_b + transpose(uu) @ huj_b
+    out[:, 3:6, 0:3] = jli @ hpj_a
+    out[:, 3:6, 3:6] = jli @ hpj_b
+    out[:, 6:9, 0:3] = a @ huj_a / h
+    out[:, 6:9, 3:6] = a @ huj_b / h
+    out[:, 6:9, 6:9] = a @ huj_x / h
+    # T: derivative of J^T (at fixed gradient) along the body increments
+    s_g, o_g = _dlog_parts(phi, g_phi, bt, dbt)
+    dga = s_g - o_g                                    # d(-J_l^{-T} g_phi)/dphi
+    dgb = s_g + o_g                                    # d(J_r^{-T} g_phi)/dphi
+    gh = hat(g_u)
+    out[:, 0:3, 0:3] += -dga @ jli + gh @ uu
+    out[:, 0:3, 3:6] += dga @ jri
+    out[:, 3:6, 0:3] += -dgb @ jli
+    out[:, 3:6, 3:6] += dgb @ jri
+    out[:, 6:9, 0:3] += -(a @ gh) / h
+    out[:, 0:6, 6:9] = transpose(out[:, 6:9, 0:6])
+    rot = out[:, :6, :6]
+    out[:, :6, :6] = 0.5 * (rot + transpose(rot))
+    return out
 
 
 _PERT = None

@@ -12,7 +12,7 @@ along the rod (frames at arc length s rotated by the interpolated clamp incremen
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -151,11 +151,13 @@ class _Tracker:
         return Clamps(a[0], a[1], b[0], b[1])
 
     def run(self, state: RodState, a0: Pose, b0: Pose | None, a1: Pose, b1: Pose | None,
-            along: Callable[[float], tuple[Pose, Pose | None]] | None = None
+            along: Callable[[float], tuple[Pose, Pose | None]] | None = None,
+            band: np.ndarray | None = None
             ) -> tuple[StaticResult | None, int, int, bool, list[str], str]:
         """Follow the clamps from (a0, b0) to (a1, b1), by default interpolated linearly /
         by slerp, else along ``along(t)``.
 
+        ``band``: Hessian band at ``state`` (from its solve) if known, for the predictor.
         Returns (last result, Newton iterations, sub-steps, snap flag, warnings, reason).
         """
         o = self.opts
@@ -176,7 +178,6 @@ class _Tracker:
         warnings: list[str] = []
         last: StaticResult | None = None
         prev_energy: float | None = None
-        band = None
         while t < 1.0 - 1e-12:
             if self.cancel is not None and self.cancel():
                 raise Cancelled("rod path solve cancelled")
@@ -190,13 +191,15 @@ class _Tracker:
                                                                    tn)
             new_clamps = self._clamps(na, nb)
             try:
-                guess = tangent_predictor(self.disc, self.loads, cur, band,
-                                          self._clamps(cur_a, cur_b), new_clamps, o.newton)
+                guess, force = tangent_predictor(self.disc, self.loads, cur, band,
+                                                 self._clamps(cur_a, cur_b), new_clamps,
+                                                 o.newton, return_force=True)
             except GeometryError:
                 guess = predict_frames(cur.frames, cur_a[1], na[1],
                                        None if cur_b is None else cur_b[1],
                                        None if nb is None else nb[1])
-            res = newton(self.disc, new_clamps, self.loads, guess, o.newton)
+                force = None
+            res = newton(self.disc, new_clamps, self.loads, guess, o.newton, force)
             iters += res.iterations
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
@@ -220,9 +223,23 @@ class _Tracker:
                     dt = min(dt * 2.0, dt_max)
                 continue
             if dt <= o.min_step:
-                reason = (f"no equilibrium found at interpolation t={tn:.4f} with the smallest "
-                          f"sub-step ({res.reason})")
-                return res, iters, steps, snap, warnings, reason
+                # last attempt at the smallest sub-step: a larger Newton budget (leaving an
+                # unstable straight state can need many negative-curvature steps)
+                patient = replace(o.newton, max_iterations=4 * o.newton.max_iterations)
+                res = newton(self.disc, new_clamps, self.loads, guess, patient, force)
+                iters += res.iterations
+                if not res.converged:
+                    reason = (f"no equilibrium found at interpolation t={tn:.4f} with the "
+                              f"smallest sub-step ({res.reason})")
+                    return res, iters, steps, snap, warnings, reason
+                t = tn
+                cur = res.state
+                cur_a, cur_b = na, nb
+                last = res
+                band = res.hessian_band
+                prev_energy = res.energy
+                steps += 1
+                continue
             dt *= 0.5
         return last, iters, steps, snap, warnings, ""
 
@@ -297,6 +314,7 @@ def solve_path(props: RodProperties, n_elements: int,
     L = props.length
     tracker = _Tracker(disc, loads, opts, cancel)
     state = straight_state(disc, *poses_a[0])
+    band = None
     cur_a: Pose = poses_a[0]
     cur_b: Pose | None = None
     if poses_b is not None:
@@ -324,8 +342,9 @@ def solve_path(props: RodProperties, n_elements: int,
         reason = ""
         res = None
         st = state
+        st_band = band
         for la0, lb0, la1, lb1, along in legs:
-            res, it, ns, sn, w2, reason = tracker.run(st, la0, lb0, la1, lb1, along)
+            res, it, ns, sn, w2, reason = tracker.run(st, la0, lb0, la1, lb1, along, st_band)
             iters += it
             steps += ns
             snap = snap or sn
@@ -333,12 +352,14 @@ def solve_path(props: RodProperties, n_elements: int,
             if reason or res is None:
                 break
             st = res.state
+            st_band = res.hessian_band
         if reason or res is None or not res.converged:
             out.append(_nan_solution(disc.n, poses_b is None, reason or "not converged",
                                      np.inf if res is None else res.residual, iters, steps,
                                      snap, over, warnings))
         else:
             state = res.state
+            band = res.hessian_band
             cur_a, cur_b = a1, b1
             strain = float(np.abs(res.section_forces).max()) / props.EA
             if strain > 0.01 and not over:

@@ -31,8 +31,10 @@ class SolverOptions:
     rtol: float = 1e-10
     max_iterations: int = 40
     max_rotation_step: float = 0.6      # rad, per node and Newton step
-    fd_step: float = 1e-5               # rad, finite-difference step of the Hessian
+    fd_step: float = 1e-5               # rad, finite-difference step (analytic_hessian off)
     central_differences: bool = True
+    analytic_hessian: bool = True       # exact element Hessians (else finite differences)
+    mixed: bool = True                  # keep the end force as a Newton unknown (clamped B)
     line_search_min: float = 1.0 / 256
 
 
@@ -97,6 +99,27 @@ def _band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
     return y
 
 
+@dataclass
+class _Eval:
+    """Positions, forces and gradient at one iterate (``gap``: end-B closure, mixed only)."""
+
+    x: np.ndarray
+    t: np.ndarray
+    sig: np.ndarray
+    gap: np.ndarray | None
+    g_x: np.ndarray
+    g_w: np.ndarray
+    et: en.ElementTerms
+
+
+def element_hessians(disc: Discretization, r: np.ndarray, x: np.ndarray, et: en.ElementTerms,
+                     opt: SolverOptions) -> np.ndarray:
+    """Element Hessians: analytic by default, finite differences on request."""
+    if opt.analytic_hessian:
+        return en.element_hessians_analytic(disc, r, et)
+    return en.element_hessians(disc, r, x, et, opt.fd_step, opt.central_differences)
+
+
 class _Problem:
     """Fixed data of one static solve (discretisation, clamps, loads)."""
 
@@ -120,12 +143,37 @@ class _Problem:
         c = self.clamps
         return en.eliminate_positions(self.disc, r, c.p_a, c.p_b, self.loads)
 
+    def evaluate(self, r: np.ndarray, t0: np.ndarray | None, ct: tuple | None = None
+                 ) -> _Eval:
+        """State quantities at frames ``r``: exact position elimination (``t0`` None) or the
+        mixed state with sectional force ``t0`` of the first element (clamped end B)."""
+        c = self.clamps
+        if ct is None:
+            en.check_geometry(r)
+            ct = en.chord_terms(self.disc, r, self.loads)
+        if t0 is None or c.free_b:
+            x, t, sig = en.eliminate_from_chords(self.disc, ct, c.p_a, c.p_b, self.loads)
+            gap = None
+        else:
+            x, t, sig = en.positions_from_chords(self.disc, ct, c.p_a, t0)
+            gap = c.p_b - x[-1]
+        g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig)
+        return _Eval(x, t, sig, gap, g_x, g_w, et)
+
     def energy(self, r: np.ndarray) -> float:
+        return self.energy_chords(r)[0]
+
+    def energy_chords(self, r: np.ndarray) -> tuple[float, tuple | None]:
+        """Exact reduced energy (positions eliminated) and the chord data, (inf, None) for
+        an invalid geometry."""
         try:
-            x, _, _ = self.positions(r)
+            en.check_geometry(r)
         except en.GeometryError:
-            return np.inf
-        return en.total_energy(self.disc, r, x, self.loads)
+            return np.inf, None
+        c = self.clamps
+        ct = en.chord_terms(self.disc, r, self.loads)
+        x, t, _ = en.eliminate_from_chords(self.disc, ct, c.p_a, c.p_b, self.loads)
+        return en.reduced_energy(self.disc, ct, x, t, self.loads), ct
 
     def free_rotation_gradient(self, g_w: np.ndarray) -> np.ndarray:
         return g_w[1:] if self.clamps.free_b else g_w[1:-1]
@@ -252,62 +300,103 @@ def _damped_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray
 def _escape_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray,
                  g_red: np.ndarray, energy: float, shift: float, opt: SolverOptions
                  ) -> tuple[np.ndarray, float, float, bool]:
-    """Indefinite Hessian: shifted Newton step; if that does not decrease the energy (e.g. at
-    a saddle), add steps along the most negative curvature direction and keep the lowest
-    energy, so that saddles and buckling points are left rather than converged to."""
+    """Indefinite Hessian (e.g. a compressed straight column): leave the saddle along the
+    most negative curvature direction ``v``. The exact reduced energy is scanned along
+    ``+-alpha v`` for geometrically spaced amplitudes (largest rotation ``alpha`` from the
+    step cap down to ~1e-3 of it), and the shifted Newton step is tried alone and combined
+    with the best mode amplitude; the lowest energy below the current one is taken. The
+    scan finds the mode amplitude that absorbs the end shortening in one step, instead of
+    many small escape steps."""
     lam, vec, tau = lin.min_eig()
     shift = max(shift / 4.0, tau, 1.5 * max(-lam, 0.0) + 1e-10)
     v_rot = vec.reshape(-1, 6)[:, 3:]
     vmax = max(float(np.abs(v_rot).max()), 1e-300)
-    sgn = -1.0 if float(np.sum(g_red * v_rot)) > 0.0 else 1.0
-    v_rot = sgn * v_rot / vmax
+    v_rot = v_rot / vmax
+    if float(np.sum(g_red * v_rot)) > 0.0:
+        v_rot = -v_rot
+    best = (energy, r)
+    best_alpha = 0.0
+    alpha = opt.max_rotation_step
+    for _ in range(11):
+        for sgn in (1.0, -1.0):
+            r_try = prob.update(r, v_rot, sgn * alpha)
+            e_try = prob.energy(r_try)
+            if e_try < best[0]:
+                best = (e_try, r_try)
+                best_alpha = sgn * alpha
+        alpha *= 0.5
     for _ in range(12):
         d = lin.solve(-g_full, shift)
         if d is None:
             shift *= 4.0
             continue
         base = d.reshape(-1, 6)[:, 3:]
-        dw = _capped(base, opt.max_rotation_step)
-        r_try = prob.update(r, dw, 1.0)
-        e_try = prob.energy(r_try)
-        slope = float(np.sum(g_red * dw))
-        if e_try <= energy + 1e-4 * min(slope, 0.0) and e_try < energy:
-            return r_try, e_try, shift, True
-        best = (e_try, r_try)
-        for gamma in (0.05, -0.05, 0.2, -0.2):
+        for gamma in {0.0, best_alpha, 0.5 * best_alpha}:
             dw = _capped(base + gamma * v_rot, opt.max_rotation_step)
             r_try = prob.update(r, dw, 1.0)
             e_try = prob.energy(r_try)
             if e_try < best[0]:
                 best = (e_try, r_try)
-        if best[0] < energy:
-            return best[1], best[0], shift, True
-        shift *= 4.0
+        break
+    if best[0] < energy:
+        return best[1], best[0], shift, True
     return r, energy, shift, False
 
 
+def _clamp_increments(prob: _Problem, gap: np.ndarray | None) -> np.ndarray | None:
+    """Prescribed increments of all dofs closing the end-B gap (mixed state), else None."""
+    if gap is None:
+        return None
+    zc = np.zeros(6 * (prob.disc.n + 1))
+    zc[-6:-3] = gap
+    return zc
+
+
+def _linear_step(full_band: np.ndarray, lin: _Linear, prob: _Problem, g_all: np.ndarray,
+                 zc: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """Undamped Newton step of the (mixed) linearised equilibrium with the clamp increments
+    ``zc`` prescribed: returns (all-dof increment, increment of the end-B reaction force)."""
+    rhs = g_all if zc is None else g_all + _band_matvec(full_band, zc)
+    d = lin.solve(-rhs[prob.lo:prob.hi], 0.0)
+    if d is None:
+        return None
+    dz = np.zeros_like(g_all) if zc is None else zc.copy()
+    dz[prob.lo:prob.hi] += d
+    df = _band_matvec(full_band, dz)[-6:-3]
+    return dz, df
+
+
 def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.ndarray,
-           options: SolverOptions | None = None) -> StaticResult:
+           options: SolverOptions | None = None, force0: np.ndarray | None = None
+           ) -> StaticResult:
     """Minimise the energy from the initial frames ``frames0`` (ends are overwritten).
 
-    Levenberg-Marquardt-damped Newton on the reduced problem: the shift (relative to the
-    Jacobi diagonal) is raised when a step does not decrease the energy and lowered after
-    good steps; an indefinite Hessian gets at least 1.5x its most negative eigenvalue.
-    Near a saddle (small residual, indefinite Hessian) a step along the most negative
-    curvature direction is added.
+    Mixed Newton (clamped end B): the iterate is (frames, sectional force ``t_0``), the
+    positions follow from force balance and the constitutive law summed from clamp A, and
+    the end-B closure gap is prescribed in the linearised equilibrium; the Newton update of
+    the end force comes from the linearised reaction, so a small frame error never turns
+    into a large false axial force (error x EA). ``force0``: initial ``t_0`` (e.g. from the
+    tangent predictor); None starts from the exact position elimination. Steps are accepted
+    on the exact reduced energy (positions eliminated). If the undamped step fails or the
+    Hessian is indefinite, the iterate is reset to the exact elimination and
+    Levenberg-Marquardt damping / negative-curvature escape steps are used; a solution is
+    only accepted when the Hessian there is positive definite (a stable equilibrium).
     """
     opt = options or SolverOptions()
     prob = _Problem(disc, clamps, loads)
     r = frames0.copy()
     prob.fix_ends(r)
     nan6 = np.full(6, np.nan)
+    t0 = None
+    if force0 is not None and opt.mixed and not clamps.free_b:
+        t0 = np.asarray(force0, dtype=float).copy()
     try:
-        x, t, sig = prob.positions(r)
+        ev = prob.evaluate(r, t0)
     except en.GeometryError as exc:
         return StaticResult(False, f"initial state invalid: {exc}", np.inf, 0,
                             RodState(r, np.full((disc.n + 1, 3), np.nan)), np.nan, nan6,
                             None if clamps.free_b else nan6, False)
-    energy = en.total_energy(disc, r, x, loads)
+    energy = prob.energy(r)
     pd_here: bool | None = None   # Hessian positive definite at the current iterate?
     full_band = None
     nneg = 0
@@ -317,32 +406,62 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
     shift = 0.0
     converged = False
     sl = slice(1, None) if clamps.free_b else slice(1, -1)
+    length = disc.props.length
+    roundoff = 1e-13 * (abs(energy) + prob.scale * length) if np.isfinite(energy) else 0.0
     while True:
-        g_x, g_w, et = en.gradient(disc, r, x, loads, sig)
-        g_red = prob.free_rotation_gradient(g_w)
+        g_red = prob.free_rotation_gradient(ev.g_w)
         res = float(np.abs(g_red).max())
-        tol = opt.rtol * (prob.scale + float(np.abs(t).max()) * disc.props.length)
+        tol = opt.rtol * (prob.scale + float(np.abs(ev.t).max()) * length)
         if not np.isfinite(res):
             reason = "non-finite residual"
             break
         if res <= tol and pd_here:
-            converged = True
-            break
+            if ev.gap is None:
+                converged = True
+                break
+            ev = prob.evaluate(r, None)       # close the gap exactly, then re-check
+            continue
         if it >= opt.max_iterations:
             reason = f"no convergence in {opt.max_iterations} Newton iterations"
             break
         it += 1
-        h9 = en.element_hessians(disc, r, x, et, opt.fd_step, opt.central_differences)
+        h9 = element_hessians(disc, r, ev.x, ev.et, opt)
         full_band = en.assemble_band(disc, h9)
         lin = _Linear(_reduced_band(prob, full_band))
         pd = lin.positive_definite
         pd_here = pd
-        if res <= tol and pd:
+        if res <= tol and pd and ev.gap is None:
             continue
-        g_full = np.concatenate([g_x, g_w], axis=1)[sl].ravel()
+        g_all = np.concatenate([ev.g_x, ev.g_w], axis=1).ravel()
+        if pd and shift == 0.0:
+            step = _linear_step(full_band, lin, prob, g_all, _clamp_increments(prob, ev.gap))
+            if step is not None:
+                dz, df = step
+                dw = dz.reshape(-1, 6)[sl, 3:]
+                big = float(np.abs(dw).max())
+                scale = min(1.0, opt.max_rotation_step / big) if big > 0.0 else 1.0
+                r_try = prob.update(r, dw, scale)
+                e_try, ct = prob.energy_chords(r_try)
+                if e_try <= energy + roundoff:
+                    t_try = None
+                    if not clamps.free_b and opt.mixed:
+                        t_try = ev.t[0] + scale * df
+                    try:
+                        ev = prob.evaluate(r_try, t_try, ct)
+                        r, energy = r_try, e_try
+                        pd_here = scale == 1.0
+                        continue
+                    except en.GeometryError:
+                        pass
+        if ev.gap is not None:
+            # fall back to the exact elimination at the same frames
+            ev = prob.evaluate(r, None)
+            pd_here = None
+            continue
+        g_full = g_all.reshape(-1, 6)[sl].ravel()
         if pd:
             r_try, e_try, shift, accepted = _damped_step(prob, lin, r, g_full, g_red, energy,
-                                                          shift, opt)
+                                                          max(shift, 1e-10), opt)
         else:
             nneg += 1
             r_try, e_try, shift, accepted = _escape_step(prob, lin, r, g_full, g_red, energy,
@@ -353,39 +472,39 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
                 break
             reason = f"no descent step found (residual {res:.3e} N*m)"
             break
-        pd_here = pd_here and shift == 0.0
+        pd_here = False
         shift = 0.0 if shift < 1e-9 else shift / 8.0
         r = r_try
-        x, t, sig = prob.positions(r)
+        ev = prob.evaluate(r, None)
         energy = e_try
-    g_x, g_w, _ = en.gradient(disc, r, x, loads, sig)
-    w_a, w_b = wrenches(prob, r, g_x, g_w)
-    state = RodState(r, x)
+    w_a, w_b = wrenches(prob, r, ev.g_x, ev.g_w)
+    state = RodState(r, ev.x)
     if not converged:
         return StaticResult(False, reason, res, it, state, energy, nan6,
-                            None if clamps.free_b else nan6, False, nneg, t, full_band)
-    return StaticResult(True, "", res, it, state, energy, w_a, w_b, True, nneg, t, full_band)
+                            None if clamps.free_b else nan6, False, nneg, ev.t, full_band)
+    return StaticResult(True, "", res, it, state, energy, w_a, w_b, True, nneg, ev.t,
+                        full_band)
 
 
 def tangent_predictor(disc: Discretization, loads: np.ndarray, state: RodState,
                       band: np.ndarray | None, old_clamps: Clamps, new_clamps: Clamps,
-                      options: SolverOptions | None = None) -> np.ndarray:
+                      options: SolverOptions | None = None, return_force: bool = False):
     """First-order (Euler) prediction of the frames after a clamp motion.
 
     Solves the linearised equilibrium ``H_ff dz_f = -(g_f + H_fc dz_c)`` at the old
     equilibrium, with ``dz_c`` the prescribed clamp increments, so the predicted frames
-    are consistent with the moved ends to first order (no spurious huge axial force after
-    position elimination). ``band``: full Hessian band at ``state`` if known.
+    are consistent with the moved ends to first order. ``band``: full Hessian band at
+    ``state`` if known. With ``return_force`` also returns the predicted sectional force
+    ``t_0`` of the first element (linearised reaction; None for a free end B or when the
+    Hessian is not positive definite), the start of the mixed Newton iteration.
     """
     opt = options or SolverOptions()
     r = state.frames
     prob = _Problem(disc, old_clamps, loads)
-    x_el, _, sig = prob.positions(r)
-    g_x, g_w, et = en.gradient(disc, r, x_el, loads, sig)
+    ev = prob.evaluate(r, None)
     full_band = band
     if full_band is None:
-        full_band = en.assemble_band(
-            disc, en.element_hessians(disc, r, x_el, et, opt.fd_step, opt.central_differences))
+        full_band = en.assemble_band(disc, element_hessians(disc, r, ev.x, ev.et, opt))
     ndof = 6 * (disc.n + 1)
     zc = np.zeros(ndof)
     zc[0:3] = new_clamps.p_a - old_clamps.p_a
@@ -393,20 +512,25 @@ def tangent_predictor(disc: Discretization, loads: np.ndarray, state: RodState,
     if not old_clamps.free_b:
         zc[-6:-3] = new_clamps.p_b - old_clamps.p_b
         zc[-3:] = logm(old_clamps.r_b.T @ new_clamps.r_b)
-    hz = _band_matvec(full_band, zc)
-    g_all = np.concatenate([g_x, g_w], axis=1).ravel()
-    rhs = (g_all + hz)[prob.lo:prob.hi]
-    band = _reduced_band(prob, full_band)
-    dw, pd, _ = _newton_direction(prob, band, rhs)
+    g_all = np.concatenate([ev.g_x, ev.g_w], axis=1).ravel()
+    lin = _Linear(_reduced_band(prob, full_band))
+    step = _linear_step(full_band, lin, prob, g_all, zc)
     out = r.copy()
-    if pd:
-        step = float(np.abs(dw).max())
-        if step > opt.max_rotation_step:
-            dw = dw * (opt.max_rotation_step / step)
-        out = prob.update(r, dw, 1.0)
+    force = None
+    if step is not None:
+        dz, df = step
+        sl = slice(1, None) if old_clamps.free_b else slice(1, -1)
+        dw = dz.reshape(-1, 6)[sl, 3:]
+        big = float(np.abs(dw).max())
+        scale = min(1.0, opt.max_rotation_step / big) if big > 0.0 else 1.0
+        out = prob.update(r, dw, scale)
+        if not old_clamps.free_b and scale == 1.0:
+            force = ev.t[0] + df
     out[0] = new_clamps.r_a
     if not new_clamps.free_b:
         out[-1] = new_clamps.r_b
+    if return_force:
+        return out, force
     return out
 
 
