@@ -149,7 +149,8 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
     for p in sc.plugs:
         rows.append([f"plug {p.name}: mesh", p.mesh.name, p.mesh_unit, "scenario"])
         rows.append([f"plug {p.name}: CCI position in EC",
-                     ", ".join(format_quantity(v, "mm", 5, exact=False) for v in p.cci.position), "",
+                     ", ".join(format_quantity(v, "mm", 5, exact=False)
+                               for v in p.cci.position), "",
                      "scenario"])
         for sp in p.surface_pairs:
             ja = sp.jaw_a.name if sp.jaw_a else f"{len(sp.jaw_a_faces)} faces"
@@ -167,8 +168,8 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
                 src = "scenario (inline value)"
             else:
                 ps = lib.get(c.type).sources.get(key)
-                src = f"library {c.type}: {ps.source}" + (f" — {ps.note}" if ps and ps.note
-                                                          else "")
+                note = f" — {ps.note}" if ps and ps.note else ""
+                src = f"library {c.type}: {ps.source}{note}"
             rows.append([f"cable {c.name}: {key}", val, unit.replace("^2", "²").replace(
                 "*", "·"), src])
         rows.append([f"cable {c.name}: trajectory", c.trajectory_kind, "", "scenario"])

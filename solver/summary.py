@@ -63,7 +63,8 @@ def scenario_summary(sc: Scenario) -> str:
         elif kind == "explicit waypoints":
             lines.append(f"    trajectory: explicit, {len(c.waypoints)} waypoints")
         else:
-            lines.append(f"    cable wrenches from table {c.wrench_table.name} (rod model bypassed)")
+            lines.append(f"    cable wrenches from table {c.wrench_table.name} "
+                         "(rod model bypassed)")
     if sc.scene:
         lines += ["", f"Scene objects: {len(sc.scene)} (" + ", ".join(o.name for o in sc.scene)
                   + ")"]

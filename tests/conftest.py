@@ -62,8 +62,8 @@ SCENARIO_TEXT = """\
 
     [[plugs.surface_pairs]]
     name = "SP2"
-    jaw_a_faces = [0, 1]
-    jaw_b_faces = [2, 3]
+    jaw_a_faces = [1, 5]
+    jaw_b_faces = [7, 9]
     grasp_axis = [0, 2, 0]
 
     [[cables]]

@@ -125,3 +125,22 @@ def test_wrench_is_energy_gradient_wrt_clamp_pose():
             e.append(res.energy)
         fd[j] = -(e[0] - e[1]) / (2 * eps)
     assert np.abs(fd - base.wrench_b).max() < 1e-5 * np.abs(base.wrench_b).max()
+
+
+def test_analytic_hessian_matches_finite_differences():
+    """Exact element Hessians agree with central differences of the analytic gradient,
+    also for large relative rotations (closed-form branch) and off-equilibrium chords."""
+    from solver.rod import energy as en
+    from solver.rod.geometry import expm
+    from solver.rod.model import Discretization
+
+    disc = Discretization.build(PROPS, 12)
+    rng = np.random.default_rng(3)
+    r = A0[1] @ expm(rng.normal(size=(13, 3)) * 0.5)
+    x = np.cumsum(r[:, :, 2] * disc.h * 1.001, axis=0) + rng.normal(size=(13, 3)) * 1e-4
+    _, _, et = en.gradient(disc, r, x, disc.node_loads(np.array([0.0, 0.0, -9.81])))
+    h_fd = en.element_hessians(disc, r, x, et, 1e-5, True)
+    h_an = en.element_hessians_analytic(disc, r, et)
+    assert np.abs(h_an - h_fd).max() < 1e-8 * np.abs(h_fd).max()
+    rot = np.abs(h_an - h_fd)[:, :6, :6].max()
+    assert rot < 1e-7 * np.abs(h_fd[:, :6, :6]).max()

@@ -130,3 +130,13 @@ def test_bad_inputs():
         solve_path(props, 10, [(np.zeros(3), I3)] * 2, [(np.zeros(3), I3)])
     with pytest.raises(InputError):
         solve_path(props, 10, [(np.zeros(3), 2 * I3)], None)
+
+
+def test_mixed_newton_few_iterations_on_ubend():
+    """Mixed Newton (end force kept as unknown) needs only a few iterations per waypoint."""
+    from solver.rod import bench
+
+    a, b = bench.ubend_path(10)
+    sols = solve_path(bench.PROPS, 40, a, b, bench.GRAVITY)
+    assert all(s.converged and s.stable for s in sols)
+    assert np.median([s.iterations for s in sols[3:]]) <= 5

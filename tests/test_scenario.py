@@ -26,7 +26,7 @@ def test_loads_every_feature(scenario_dir):
     assert plug.cci.position[2] == pytest.approx(-0.05)
     assert plug.cci.rpy[0] == pytest.approx(math.pi)
     sp1, sp2 = plug.surface_pairs
-    assert sp1.jaw_a.name == "sp1_a.stl" and sp2.jaw_a_faces == (0, 1)
+    assert sp1.jaw_a.name == "sp1_a.stl" and sp2.jaw_a_faces == (1, 5)
     assert sp2.grasp_axis == (0.0, 1.0, 0.0)
     c1, c2, c3 = sc.cables
     assert c1.parameters["EA"] == pytest.approx(5e6) and c1.trajectory_kind == "automatic"
@@ -110,7 +110,7 @@ def test_toml_syntax_error_gives_line(scenario_dir):
     ('length = "0.30 m"', 'length = "-0.3 m"', "cables[0].length"),
     ('mesh_unit = "mm"', 'mesh_unit = "kg"', "plugs[0].mesh_unit"),
     ('grasp_axis = [0, 2, 0]', 'grasp_axis = [0, 0, 0]', "plugs[0].surface_pairs[1].grasp_axis"),
-    ('jaw_a_faces = [0, 1]', 'jaw_a_faces = [0, -1]', "plugs[0].surface_pairs[1].jaw_a_faces"),
+    ('jaw_a_faces = [1, 5]', 'jaw_a_faces = [1, -1]', "plugs[0].surface_pairs[1].jaw_a_faces"),
 ])
 def test_field_errors(scenario_dir, old, new, field):
     msg = one_line_error(edit(scenario_dir / "study.toml", old, new))

@@ -282,7 +282,8 @@ def element_hessians_analytic(disc: Discretization, r: np.ndarray, et: ElementTe
     wv = sig * pu[..., None] + u * sp_[..., None] - 2.0 * su[..., None] * phi
     f2 = (dl[..., None, None] * q[..., None, None] * _outer(phi, phi)
           + dbt[..., None, None] * (_outer(phi, wv) + _outer(wv, phi) + q[..., None, None] * EYE3)
-          + bt[..., None, None] * (_outer(sig, u) + _outer(u, sig) - 2.0 * su[..., None, None] * EYE3))
+          + bt[..., None, None] * (_outer(sig, u) + _outer(u, sig)
+                                   - 2.0 * su[..., None, None] * EYE3))
     cd = cc[:, None] * d                               # C D
     cj = cc[:, None] * jli                             # C J_l^{-1}
     h_pp = h * (transpose(d) @ cd + f2) + np.diag(disc.bend) / h

@@ -198,6 +198,7 @@ class _Linear:
     """Jacobi-scaled banded Hessian on the free dofs with shifted Cholesky solves."""
 
     def __init__(self, band: np.ndarray):
+        self.band = band
         diag = np.abs(band[0])
         self.dsc = 1.0 / np.sqrt(np.where(diag > 0.0, diag, 1.0))
         m = band.shape[1]
@@ -239,6 +240,33 @@ class _Linear:
             v /= np.linalg.norm(v)
         lam = float(v @ _band_matvec(self.scaled, v))
         return lam, v * self.dsc, tau
+
+    def rotation_mode(self) -> np.ndarray:
+        """Lowest eigenvector of the rotation Schur complement (positions eliminated) in the
+        Euclidean metric of the rotation dofs, by inverse iteration with a rotation-only
+        diagonal shift that makes the matrix positive definite. Under compression this is
+        the lowest buckling mode (the Jacobi-scaled eigenvector can be a short wave).
+        Returns the rotation part (k, 3)."""
+        m = self.band.shape[1]
+        rot = (np.arange(m) % 6) >= 3
+        scale = float(np.abs(self.band[0][rot]).max())
+        tau = 1e-10 * scale
+        cb = None
+        while tau < 1e8 * scale:
+            mat = self.band.copy()
+            mat[0, rot] += tau
+            try:
+                cb = cholesky_banded(mat, lower=True)
+                break
+            except LinAlgError:
+                tau *= 4.0
+        v = np.where(rot, np.cos(np.arange(m) * 0.37) + 0.2, 0.0)
+        if cb is None:
+            return v.reshape(-1, 6)[:, 3:]
+        for _ in range(10):
+            v = np.where(rot, cho_solve_banded((cb, True), v), 0.0)
+            v /= np.linalg.norm(v)
+        return v.reshape(-1, 6)[:, 3:]
 
     def solve(self, rhs: np.ndarray, shift: float) -> np.ndarray | None:
         """``(H + shift D) d = rhs`` (D the Jacobi diagonal), or None if not PD."""
@@ -309,22 +337,24 @@ def _escape_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray
     many small escape steps."""
     lam, vec, tau = lin.min_eig()
     shift = max(shift / 4.0, tau, 1.5 * max(-lam, 0.0) + 1e-10)
-    v_rot = vec.reshape(-1, 6)[:, 3:]
-    vmax = max(float(np.abs(v_rot).max()), 1e-300)
-    v_rot = v_rot / vmax
-    if float(np.sum(g_red * v_rot)) > 0.0:
-        v_rot = -v_rot
     best = (energy, r)
     best_alpha = 0.0
-    alpha = opt.max_rotation_step
-    for _ in range(11):
-        for sgn in (1.0, -1.0):
-            r_try = prob.update(r, v_rot, sgn * alpha)
-            e_try = prob.energy(r_try)
-            if e_try < best[0]:
-                best = (e_try, r_try)
-                best_alpha = sgn * alpha
-        alpha *= 0.5
+    v_rot = vec.reshape(-1, 6)[:, 3:]
+    for mode in (lin.rotation_mode(), v_rot):
+        vmax = max(float(np.abs(mode).max()), 1e-300)
+        mode = mode / vmax
+        if float(np.sum(g_red * mode)) > 0.0:
+            mode = -mode
+        alpha = opt.max_rotation_step
+        for _ in range(11):
+            for sgn in (1.0, -1.0):
+                r_try = prob.update(r, mode, sgn * alpha)
+                e_try = prob.energy(r_try)
+                if e_try < best[0]:
+                    best = (e_try, r_try)
+                    best_alpha = sgn * alpha
+                    v_rot = mode
+            alpha *= 0.5
     for _ in range(12):
         d = lin.solve(-g_full, shift)
         if d is None:
