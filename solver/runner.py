@@ -87,7 +87,10 @@ def summary_table(res: StudyResult) -> str:
 
 
 def run_command(args) -> int:
+    from solver.validation import validate_geometry
+
     sc = load_scenario(args.scenario)
+    warnings = validate_geometry(sc)  # bad geometry fails here, before any progress output
     out: Path = args.out
     if not args.force:
         check_not_open(out)
@@ -111,5 +114,7 @@ def run_command(args) -> int:
             if not s.converged]
     for name, wp, why in warn:
         print(f"warning: {name} WP {wp}: rod solution did not converge: {why}")
+    for w in warnings:
+        print(f"warning: {w}")
     print(f"wrote {len(written)} files into {out}")
     return 0

@@ -139,4 +139,4 @@ def test_mixed_newton_few_iterations_on_ubend():
     a, b = bench.ubend_path(10)
     sols = solve_path(bench.PROPS, 40, a, b, bench.GRAVITY)
     assert all(s.converged and s.stable for s in sols)
-    assert np.median([s.iterations for s in sols[3:]]) <= 5
+    assert np.median([s.iterations for s in sols[3:]]) <= 7   # 2 sub-steps per waypoint

@@ -1,0 +1,186 @@
+"""End to end through `python -m solver run`: files, formats, exact answers, errors."""
+
+import csv
+import json
+import math
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from openpyxl import load_workbook
+
+from solver.cli import main
+from solver.results_io import CSV_HEADER
+
+ROOT = Path(__file__).resolve().parent.parent
+
+BOX_STUDY = """\
+    schema = "cablegrasp.scenario/1"
+    name = '{name}'
+
+    [settings]
+    friction = 0.5
+    elements = 20
+    gravity = [0, 0, 0]
+
+    [[plugs]]
+    name = "box"
+    mesh = "plug.stl"
+    mesh_unit = "mm"
+    cci = {{ position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", "0 deg"] }}
+
+    [[plugs.surface_pairs]]
+    name = "SP1"
+    jaw_a = "sp1_a.stl"
+    jaw_b = "sp1_b.stl"
+
+    [[cables]]
+    name = "measured"
+    type = "HV-50-Cu"
+    length = "0.3 m"
+    plug_a = "box"
+    wrench_table = "table.csv"
+
+    [[cables]]
+    name = "free cable"
+    EA = "5 MN"
+    EI1 = "0.5 N*m^2"
+    EI2 = "0.5 N*m^2"
+    GJ = "0.35 N*m^2"
+    rho_L = "0.62 kg/m"
+    length = "0.5 m"
+{waypoints}
+"""
+
+
+def u_bend_waypoints(n: int = 6, L: float = 0.5) -> str:
+    """End B swung from straight into a 180° U (ends facing the same way) in n steps."""
+    out = []
+    for k in range(n):
+        phi = math.pi * k / (n - 1)  # total bend angle
+        if phi == 0:
+            pb = (0.0, 0.0, L)
+        else:
+            r = L / phi
+            pb = (r * (1 - math.cos(phi)), 0.0, r * math.sin(phi))
+        # EC_B: CCI_B = EC_B (no plug); material frame at s=L is CCI_B·Rot_x(π):
+        # d3 at the end of an arc bent about y by phi is (sin phi, 0, cos phi).
+        roll_pitch = (180.0, math.degrees(phi), 0.0)
+        out.append(textwrap.dedent(f"""\
+            [[cables.waypoints]]
+            end_a = {{ position = [0, 0, 0], rpy = ["0 deg", "0 deg", "0 deg"] }}
+            end_b = {{ position = [{pb[0]!r}, 0, {pb[2]!r}], rpy = ["{roll_pitch[0]} deg", \
+"{roll_pitch[1]!r} deg", "0 deg"] }}
+            """))
+    return "\n".join(out)
+
+
+@pytest.fixture
+def box_study(scenario_dir: Path) -> Path:
+    # cable wrenches in the CCI frame: 75 N along the jaw planes through the contact centre
+    # (0, 0, -25 mm) in EC, once along EC z and once along EC y (a couple 75 N × 25 mm).
+    (scenario_dir / "table.csv").write_text(
+        "waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n"
+        "1,a,0,0,0,0,0,0\n"
+        "2,a,0,0,75,0,0,0\n"
+        "3,a,0,75,0,1.875,0,0\n"
+        "4,a,0,0,0,0,0,0.5\n")
+    text = textwrap.dedent(BOX_STUDY).format(name="=HYPERLINK(\"x\")", waypoints=u_bend_waypoints())
+    path = scenario_dir / "box.toml"
+    path.write_text(text)
+    return path
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == CSV_HEADER
+    return [dict(zip(rows[0], r, strict=True)) for r in rows[1:]]
+
+
+def test_run_writes_every_file_with_exact_answers(box_study, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(box_study), "--out", str(out), "--quiet"]) == 0
+    stdout = capsys.readouterr().out
+    assert "recommended: SP1" in stdout
+    rows = read_csv(out / "grasp_forces.csv")
+    meas = {r["waypoint"]: r for r in rows if r["cable"] == "measured"}
+    assert set(meas) == {"1", "2", "3", "4", "5*", "mating-only"}
+    f = {k: float(v["required_force_N"]) for k, v in meas.items()}
+    assert f["1"] == 0.0
+    assert f["2"] == pytest.approx(75.0, rel=1e-4)  # F/(2μ)
+    assert f["3"] == pytest.approx(75.0, rel=1e-4)
+    assert f["mating-only"] == pytest.approx(75.0, rel=1e-4)
+    assert f["4"] > 0
+    # N+1*: cable wrench at N plus the mating wrench moved into the CCI frame (CCI z = -EC z)
+    w5 = [float(meas["5*"][c]) for c in CSV_HEADER[5:11]]
+    np.testing.assert_allclose(w5, [0, 0, 75, 0, 0, 0.5], atol=1e-9)
+    wm = [float(meas["mating-only"][c]) for c in CSV_HEADER[5:11]]
+    np.testing.assert_allclose(wm, [0, 0, 75, 0, 0, 0], atol=1e-9)
+    # the end without a plug: surface pair '-', empty force, one row per waypoint
+    free = [r for r in rows if r["cable"] == "free cable"]
+    assert {r["surface_pair"] for r in free} == {"-"}
+    assert {r["required_force_N"] for r in free} == {""}
+    assert [r["waypoint"] for r in free if r["gripper"] == "a"] == [str(i) for i in range(1, 7)]
+    # U-bend of a free cable (no plugs): the end moment at the final 180° arc is EI·π/L
+    last = [r for r in free if r["gripper"] == "a" and r["waypoint"] == "6"][0]
+    T = np.array([float(last[c]) for c in ("Tx_Nm", "Ty_Nm", "Tz_Nm")])
+    F = np.array([float(last[c]) for c in ("Fx_N", "Fy_N", "Fz_N")])
+    assert np.linalg.norm(T) == pytest.approx(0.5 * math.pi / 0.5, rel=1e-3)
+    assert np.linalg.norm(F) < 1e-3
+
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["method"] == "exact"
+    rod = doc["cables"][1]["rod"]
+    assert len(rod) == 6 and all(r["converged"] for r in rod)
+    assert len(rod[-1]["centerline_m"]) == 21
+    sp = doc["cables"][0]["grippers"]["a"]["surface_pairs"]["SP1"]
+    assert sp["required_force_N"][1] == pytest.approx(75.0, rel=1e-4)
+    assert "SP1" in doc["contact_models"]["box"]
+    assert doc["provenance"]["sha256"]
+
+    wb = load_workbook(out / "report.xlsx")
+    assert wb.sheetnames[:2] == ["Summary", "Inputs"]
+    assert {"Assumptions", "Provenance"} <= set(wb.sheetnames)
+    summary = wb["Summary"]
+    assert summary["B2"].value == '=HYPERLINK("x")' and summary["B2"].data_type == "s"
+    assert (out / "plots" / "measured.png").stat().st_size > 10_000
+
+
+def test_report_open_elsewhere_is_not_overwritten(box_study, tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.xlsx").write_bytes(b"user's open report")
+    (out / ".~lock.report.xlsx#").write_text("lock")
+    assert main(["run", str(box_study), "--out", str(out), "--quiet"]) == 2
+    assert "open in another program" in capsys.readouterr().err
+    assert (out / "report.xlsx").read_bytes() == b"user's open report"
+    assert main(["run", str(box_study), "--out", str(out), "--quiet", "--force"]) == 0
+    assert (out / "report.xlsx").read_bytes() != b"user's open report"
+
+
+def test_failure_leaves_nothing_half_written(box_study, tmp_path, monkeypatch, capsys):
+    import solver.report
+
+    def boom(*a, **k):
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(solver.report, "write_report", boom)
+    out = tmp_path / "out"
+    assert main(["run", str(box_study), "--out", str(out), "--quiet"]) == 1
+    assert "internal error" in capsys.readouterr().err
+    assert list(out.iterdir()) == []
+
+
+def test_bad_input_in_run_exit_2(box_study, tmp_path):
+    text = box_study.read_text().replace('name = "SP1"', 'name = "SP1"\ngrasp_axis = [0, 0, 1]')
+    box_study.write_text(text)
+    r = subprocess.run([sys.executable, "-m", "solver", "run", str(box_study), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT,
+                       timeout=300)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert "plugs[0].surface_pairs[0]" in r.stderr
