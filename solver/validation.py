@@ -10,7 +10,10 @@ from solver.scenario import Scenario
 def validate_geometry(sc: Scenario) -> list[str]:
     """Load every plug mesh and jaw patch; raise InputError (naming file and key path) on
     bad geometry. Returns warnings: things that are allowed but worth a look."""
-    from solver.contact import default_grasp_axis, load_mesh
+    import numpy as np
+
+    from solver.contact import load_mesh
+    from solver.contact.pair import build_jaws
     from solver.pipeline import load_pair_patches
 
     warnings: list[str] = []
@@ -30,8 +33,8 @@ def validate_geometry(sc: Scenario) -> list[str]:
             where = f"plugs[{i}].surface_pairs[{j}]"
             try:
                 pa, pb = load_pair_patches(sc, plug, sp, mesh)
-                if sp.grasp_axis is None:
-                    default_grasp_axis(pa, pb)
+                axis = None if sp.grasp_axis is None else np.array(sp.grasp_axis)
+                build_jaws(pa, pb, sc.settings.friction, sc.settings.pressure, axis)
             except InputError as exc:
                 raise exc.with_context(file=sc.path, field=where) from None
             for tag, p in (("jaw_a", pa), ("jaw_b", pb)):

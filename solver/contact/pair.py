@@ -109,6 +109,28 @@ def _check_facing(patch_a: Patch, patch_b: Patch, g: np.ndarray) -> None:
                          field=patch_b.field)
 
 
+def build_jaws(patch_a: Patch, patch_b: Patch, mu: float, pressure: str,
+               grasp_axis: np.ndarray | None = None
+               ) -> tuple[np.ndarray, JawSurface, JawSurface]:
+    """Grasp axis (unit, EC frame, jaw A pushes along +g) and both jaws' element models.
+
+    Raises InputError when the jaws do not face each other along the axis.
+    """
+    if grasp_axis is None:
+        g = default_grasp_axis(patch_a, patch_b)
+    else:
+        g = np.asarray(grasp_axis, float).ravel()
+        if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) == 0:
+            raise InputError("grasp_axis must be a non-zero 3-vector", field="grasp_axis")
+        g = g / np.linalg.norm(g)
+        if float(patch_a.mean_inward_normal() @ g) < 0:
+            g = -g
+    _check_facing(patch_a, patch_b, g)
+    ja = JawSurface.build(patch_a, g, mu, pressure, "A")
+    jb = JawSurface.build(patch_b, -g, mu, pressure, "B")
+    return g, ja, jb
+
+
 @dataclass
 class SurfacePairModel:
     """Contact model of one surface pair (EC frame, SI units). Build with :meth:`build`."""
@@ -149,18 +171,7 @@ class SurfacePairModel:
         elif max_edge is not None:
             patch_a, patch_b = patch_a.refined(float(max_edge)), patch_b.refined(float(max_edge))
         t0 = time.perf_counter()
-        if grasp_axis is None:
-            g = default_grasp_axis(patch_a, patch_b)
-        else:
-            g = np.asarray(grasp_axis, float).ravel()
-            if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) == 0:
-                raise InputError("grasp_axis must be a non-zero 3-vector", field="grasp_axis")
-            g = g / np.linalg.norm(g)
-            if float(patch_a.mean_inward_normal() @ g) < 0:
-                g = -g
-        _check_facing(patch_a, patch_b, g)
-        ja = JawSurface.build(patch_a, g, mu, pressure, "A")
-        jb = JawSurface.build(patch_b, -g, mu, pressure, "B")
+        g, ja, jb = build_jaws(patch_a, patch_b, mu, pressure, grasp_axis)
         t1 = time.perf_counter()
         la = fit_limit_surface(ja, n_twists, seed)[0]
         lb = fit_limit_surface(jb, n_twists, seed + 1)[0]
