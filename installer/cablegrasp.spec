@@ -1,0 +1,243 @@
+# -*- mode: python ; coding: utf-8 -*-
+"""PyInstaller spec of the CableGrasp one-folder desktop bundle (issue 7).
+
+Build with ``installer/build.sh`` (Linux) or ``installer/build.ps1`` (Windows), which run
+``python -m PyInstaller installer/cablegrasp.spec --distpath installer/dist
+--workpath installer/build``. Result::
+
+    installer/dist/cablegrasp/
+        cablegrasp[.exe]          desktop app      (desktop.app:main)
+        cablegrasp-solver[.exe]   headless solver  (solver.cli:main)
+        _internal/                one shared Python runtime, libraries and data
+            resources/cables/     cable library           -> solver.library.RESOURCES
+            resources/plugs/hv50/ plug + jaw-patch meshes  (the sample's ../../resources/...)
+            samples/battery_modules/  reference study incl. scene/*.stl -> solver.bench
+
+Why ``_internal/resources`` and ``_internal/samples``: solver/library.py locates the cable
+library as ``Path(__file__).resolve().parent.parent / "resources"`` and solver/bench.py the
+sample as ``RESOURCES.parent / "samples"``. In a frozen app ``solver.library.__file__`` is
+``_internal/solver/library.pyc`` (the module itself lives in the executable's archive;
+the path is virtual but its parents are real), so data placed at ``_internal/resources`` and
+``_internal/samples`` resolves with the source unchanged (tests/test_installer.py checks it).
+
+Two Analysis objects, one COLLECT: the solver executable gets its own, much smaller Python
+archive (no Qt/VTK), the desktop executable the full one; their binaries and data are merged
+(and de-duplicated) into the single ``_internal`` folder.
+"""
+
+import os
+import sys
+from pathlib import Path
+
+from PyInstaller.utils.hooks import collect_submodules
+
+ROOT = Path(SPECPATH).resolve().parent  # noqa: F821  (SPECPATH is set by PyInstaller)
+IS_WIN = sys.platform == "win32"
+# strip debug symbols from the shared libraries on Linux (Windows DLLs have none to strip;
+# strip.exe there would damage them). Saves ~10 % here and changes no behaviour.
+STRIP = not IS_WIN and os.environ.get("CABLEGRASP_NO_STRIP", "") == ""
+
+
+def tree(src: Path, dest: str) -> list[tuple[str, str]]:
+    """Every file under ``src`` as a (file, destination folder) data entry; no caches."""
+    out = []
+    for path in sorted(src.rglob("*")):
+        if path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc":
+            rel = path.parent.relative_to(src)
+            out.append((str(path), str(Path(dest) / rel)))
+    return out
+
+
+# --------------------------------------------------------------------------- data
+DATAS = (
+    tree(ROOT / "resources" / "cables", "resources/cables")
+    + tree(ROOT / "resources" / "plugs" / "hv50", "resources/plugs/hv50")
+    + tree(ROOT / "samples" / "battery_modules", "samples/battery_modules")
+)
+
+# --------------------------------------------------------------------------- hidden imports
+# PyInstaller follows imports inside function bodies too, so the solver's lazy imports
+# (trimesh, clarabel, openpyxl, scipy.optimize/sparse/spatial/linalg, matplotlib) are found
+# statically; these entries are what static analysis cannot see.
+SOLVER_HIDDEN = (
+    # all of our own modules, so that a module only reached through a string or a new lazy
+    # import (e.g. the benchmark modules solver.rod.bench / solver.contact.bench) is never
+    # missing from a bundle
+    collect_submodules("solver")
+    + [
+        # clarabel is a compiled extension (clarabel/clarabel.abi3.so) re-exported by its
+        # __init__; list it so the extension is collected even if the re-export changes
+        "clarabel",
+        "clarabel.clarabel",
+        # openpyxl writes charts via submodules it imports by name at save time
+        "openpyxl.chart",
+        "openpyxl.styles",
+    ]
+)
+DESKTOP_HIDDEN = SOLVER_HIDDEN + collect_submodules("desktop") + [
+    # matplotlib's Qt backend: results_view imports backend_qtagg; the hook config below
+    # keeps only Agg (report plots) + QtAgg (the embedded charts)
+    "matplotlib.backends.backend_qtagg",
+    "matplotlib.backends.backend_agg",
+    # pyvista's VTK render window / interactor modules are loaded by name through
+    # pyvista.plotting; vtkRenderingOpenGL2 registers the OpenGL factory overrides and
+    # vtkInteractionStyle / vtkRenderingFreeType the default interactor and text actors
+    "vtkmodules.vtkRenderingOpenGL2",
+    "vtkmodules.vtkInteractionStyle",
+    "vtkmodules.vtkRenderingFreeType",
+    "vtkmodules.vtkRenderingUI",
+    # qtpy resolves its binding at import time from QT_API (desktop sets "pyside6");
+    # pyvistaqt uses qtpy.QtOpenGLWidgets.QOpenGLWidget for the render widget
+    "qtpy.QtOpenGLWidgets",
+    "PySide6.QtOpenGL",
+    "PySide6.QtOpenGLWidgets",
+    # matplotlib.backends.qt_compat does `from PySide6 import ..., QtSvg`
+    "PySide6.QtSvg",
+]
+
+# --------------------------------------------------------------------------- exclusions
+# Packages present in the build environment that CableGrasp never imports at run time.
+# Each is reachable only through an optional `try: import` somewhere in the dependency
+# tree, so PyInstaller would otherwise collect it (IPython alone drags in ~40 MB).
+NEVER_IMPORTED = [
+    # GUI toolkits other than PySide6 (qtpy and matplotlib probe them)
+    "tkinter", "_tkinter", "PyQt5", "PyQt6", "PySide2",
+    # interactive / notebook tooling (matplotlib, pyvista.jupyter and trimesh probe them)
+    "IPython", "ipykernel", "ipywidgets", "jupyter_client", "jupyter_core", "notebook",
+    "matplotlib_inline", "jedi", "parso", "trame", "trame_client", "trame_server",
+    "trame_vtk", "nest_asyncio",
+    # test and build tooling of this repository
+    "pytest", "_pytest", "pytestqt", "pytest_xvfb", "pytest_benchmark", "hypothesis",
+    "ruff", "setuptools", "pkg_resources", "distutils", "PyInstaller",
+    # heavy optional backends that trimesh / scipy / pint probe but we never use
+    "torch", "tensorflow", "jax", "cupy", "dask", "pandas", "sympy", "numba",
+    "xarray", "sparse", "h5py", "netCDF4", "babel",
+    # pyvista's example downloads fetch from the internet; the app loads local meshes only
+    # (pyvista imports pyvista.examples, which imports pooch: pooch stays, its optional
+    # download backends go)
+    "paramiko", "tqdm",
+]
+
+# Qt modules the app never imports (it uses QtCore, QtGui, QtWidgets, QtOpenGL,
+# QtOpenGLWidgets; matplotlib's Qt backend also imports QtSvg). pyside6-essentials ships
+# these bindings; excluding them also drops their Qt libraries, plugins and translations.
+# (QtWebEngine, Qt3D, QtMultimedia, QtCharts... are not in pyside6-essentials at all;
+# listed so a build in an environment with full PySide6 stays lean.)
+QT_UNUSED = [f"PySide6.{m}" for m in (
+    "QtNetwork", "QtQml", "QtQuick", "QtQuickWidgets", "QtQuickControls2", "QtQuickTest",
+    "QtQmlFeatures", "QtSql", "QtTest", "QtDesigner", "QtHelp", "QtUiTools", "QtXml",
+    "QtConcurrent", "QtDBus", "QtPrintSupport", "QtSvgWidgets", "QtLabsStyleKit",
+    "QtWebEngineCore", "QtWebEngineWidgets", "QtWebEngineQuick", "QtWebChannel",
+    "QtWebSockets", "Qt3DCore", "Qt3DRender", "Qt3DInput", "Qt3DLogic", "Qt3DAnimation",
+    "Qt3DExtras", "QtMultimedia", "QtMultimediaWidgets", "QtCharts", "QtDataVisualization",
+    "QtGraphs", "QtPdf", "QtPdfWidgets", "QtPositioning", "QtLocation", "QtBluetooth",
+    "QtSerialPort", "QtSensors", "QtSpatialAudio", "QtTextToSpeech", "QtRemoteObjects",
+    "QtScxml", "QtStateMachine", "QtHttpServer", "QtNfc", "QtAxContainer",
+)]
+
+# The headless solver must never pull in the GUI stack (solver/__init__ promises "never
+# imports Qt"); excluding it here keeps cablegrasp-solver's archive small.
+GUI_STACK = ["desktop", "PySide6", "shiboken6", "qtpy", "pyvista", "pyvistaqt", "vtk",
+             "vtkmodules", "pyvista_validation", "scooby", "pooch",
+             "matplotlib.backends.backend_qtagg", "matplotlib.backends.backend_qt"]
+
+# Files dropped from the collected TOC after analysis (destination path prefixes, '/').
+DROP_PREFIXES = (
+    # Qt's own UI translations (~15 MB): the app is English-only
+    "PySide6/Qt/translations/",
+    # Linux framebuffer / KMS / VNC platform plugins and their integration libraries: a
+    # designer's desktop runs X11 (or Wayland via XWayland/xcb); keep xcb, wayland,
+    # offscreen (used by --screenshot without a display) and minimal
+    "PySide6/Qt/plugins/platforms/libqeglfs", "PySide6/Qt/plugins/platforms/libqlinuxfb",
+    "PySide6/Qt/plugins/platforms/libqvnc", "PySide6/Qt/plugins/platforms/libqvkkhrdisplay",
+    "PySide6/Qt/plugins/platforms/libqminimalegl", "PySide6/Qt/plugins/egldeviceintegrations/",
+    # QML tooling, SQL drivers, network/TLS plugins: no QML, SQL or network access
+    "PySide6/Qt/plugins/qmltooling/", "PySide6/Qt/plugins/sqldrivers/",
+    "PySide6/Qt/plugins/tls/", "PySide6/Qt/plugins/networkinformation/",
+    "PySide6/Qt/plugins/designer/",
+)
+DROP_NAMES = (
+    # Qt libraries only the dropped plugins above need
+    "libQt6EglFSDeviceIntegration", "libQt6EglFsKmsSupport", "libQt6EglFsKmsGbmSupport",
+    "libQt6Qml", "libQt6Quick", "libQt6Sql", "libQt6Network", "libQt6Test",
+    "libQt6Designer", "libQt6Help", "libQt6Pdf", "libQt6VirtualKeyboard",
+)
+
+
+def keep(entry) -> bool:
+    dest = entry[0].replace("\\", "/")
+    if dest.startswith(DROP_PREFIXES):
+        return False
+    name = dest.rsplit("/", 1)[-1]
+    return not name.startswith(DROP_NAMES)
+
+
+def lean(analysis) -> None:
+    """Filter an Analysis' binaries and data in place (see DROP_PREFIXES / DROP_NAMES)."""
+    analysis.binaries = [e for e in analysis.binaries if keep(e)]
+    analysis.datas = [e for e in analysis.datas if keep(e)]
+
+
+COMMON = dict(
+    pathex=[str(ROOT)],
+    datas=DATAS,
+    runtime_hooks=[],
+    noarchive=False,
+)
+
+# --------------------------------------------------------------------------- solver
+a_solver = Analysis(  # noqa: F821  (PyInstaller spec globals)
+    [str(ROOT / "installer" / "entry_solver.py")],
+    hiddenimports=SOLVER_HIDDEN,
+    # the report's plots use Agg only (solver/plots.py: matplotlib.use("Agg"))
+    hooksconfig={"matplotlib": {"backends": ["Agg"]}},
+    excludes=NEVER_IMPORTED + GUI_STACK,
+    **COMMON,
+)
+lean(a_solver)
+pyz_solver = PYZ(a_solver.pure)  # noqa: F821
+exe_solver = EXE(  # noqa: F821
+    pyz_solver,
+    a_solver.scripts,
+    [],
+    exclude_binaries=True,
+    name="cablegrasp-solver",
+    console=True,  # a command-line tool: keep stdout/stderr (also on Windows)
+    strip=STRIP,
+    upx=False,  # UPX-packed Qt/VTK libraries break or trigger virus scanners
+)
+
+# --------------------------------------------------------------------------- desktop
+a_desktop = Analysis(  # noqa: F821
+    [str(ROOT / "installer" / "entry_desktop.py")],
+    hiddenimports=DESKTOP_HIDDEN,
+    hooksconfig={"matplotlib": {"backends": ["Agg", "QtAgg"]}},
+    excludes=NEVER_IMPORTED + QT_UNUSED,
+    **COMMON,
+)
+lean(a_desktop)
+pyz_desktop = PYZ(a_desktop.pure)  # noqa: F821
+exe_desktop = EXE(  # noqa: F821
+    pyz_desktop,
+    a_desktop.scripts,
+    [],
+    exclude_binaries=True,
+    name="cablegrasp",
+    # Windows: a windowed app without a console window. --screenshot/--help output then
+    # goes nowhere; use cablegrasp-solver for scripted runs. No effect on Linux.
+    console=not IS_WIN,
+    strip=STRIP,
+    upx=False,
+)
+
+coll = COLLECT(  # noqa: F821
+    exe_desktop,
+    exe_solver,
+    a_desktop.binaries,
+    a_desktop.datas,
+    a_solver.binaries,
+    a_solver.datas,
+    strip=STRIP,
+    upx=False,
+    name="cablegrasp",
+)
