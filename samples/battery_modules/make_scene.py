@@ -211,8 +211,12 @@ VARIANTS = {
                                      "HV-50-Cu", True),
 }
 
-DELAYS = {  # cable index → (gripper, from, to, delay in s), the adapted variant
-    0: [("a", 5, 12, 0.08)],
+# The adapted variant (paper section 4.3: a delay of gripper 1 over WPs 5–12 for cable 1).
+# The paper's 0.08 s belongs to its own timing; here waypoints are 0.29 s apart and a delay
+# of gripper a over WPs 5–12 lowers cable 1's peak by: 0.08 s → 0 %, 0.5 s → 6 %,
+# 1.0 s → 22 % (SP1; measured with the rod and exact contact models). We use 1.0 s.
+DELAYS = {  # cable index → (gripper, from, to, delay in s)
+    0: [("a", 5, 12, 1.0)],
     2: [("b", 11, 12, 0.2)],
 }
 

@@ -1,0 +1,127 @@
+"""Geometric initial guess fitting the clamps without axial strain.
+
+A step that starts from an (almost) straight rod and moves the ends towards each other is
+predicted badly by the tangent predictor: to first order the bending deflection does not
+shorten the rod, so the whole end approach goes into axial strain (a force of
+``EA * dL / L``, far beyond the buckling load) and Newton has to find the bent state from
+a nearly singular one. :func:`hermite_frames` instead builds a state that already fits the
+new clamps at the cable length: the cubic Hermite centre line between the clamp points
+with the clamp tangents d3, its end-tangent magnitude chosen such that the curve has
+arc length L, sampled at equal arc length; frames by parallel transport along it from
+clamp A plus a twist growing linearly in s that matches clamp B's frame (the number of
+full turns taken from the previous state).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import EYE3, hat, logm
+
+_SAMPLES_PER_ELEMENT = 24
+
+
+def _hermite(p_a: np.ndarray, t_a: np.ndarray, p_b: np.ndarray, t_b: np.ndarray,
+             m: float, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points and derivatives d/du of the cubic Hermite curve with end derivatives m t."""
+    u = u[:, None]
+    u2 = u * u
+    u3 = u2 * u
+    pts = ((2 * u3 - 3 * u2 + 1) * p_a + (u3 - 2 * u2 + u) * m * t_a
+           + (-2 * u3 + 3 * u2) * p_b + (u3 - u2) * m * t_b)
+    der = ((6 * u2 - 6 * u) * (p_a - p_b) + (3 * u2 - 4 * u + 1) * m * t_a
+           + (3 * u2 - 2 * u) * m * t_b)
+    return pts, der
+
+
+def _arc_length(p_a, t_a, p_b, t_b, m: float, u: np.ndarray) -> np.ndarray:
+    """Cumulative arc length at the parameters ``u`` (trapezoid rule on the speed)."""
+    _, der = _hermite(p_a, t_a, p_b, t_b, m, u)
+    speed = np.linalg.norm(der, axis=1)
+    out = np.zeros(u.size)
+    out[1:] = np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))
+    return out
+
+
+def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotations (k,3,3) taking unit vectors ``a`` to ``b`` about ``a x b`` (parallel
+    transport of a frame between two tangents)."""
+    v = np.cross(a, b)
+    c = np.sum(a * b, axis=-1)
+    vv = hat(v)
+    k = 1.0 / (1.0 + np.maximum(c, -1.0 + 1e-12))
+    return EYE3 + vv + k[:, None, None] * (vv @ vv)
+
+
+def hermite_frames(n: int, length: float, p_a: np.ndarray, r_a: np.ndarray,
+                   p_b: np.ndarray, r_b: np.ndarray, twist_hint: float = 0.0
+                   ) -> np.ndarray | None:
+    """Node frames (n+1,3,3) of the strain-free Hermite guess, or None when the clamp
+    points are at least ``length`` apart (nothing to absorb by bending) or no Hermite curve
+    of that length is found.
+
+    ``twist_hint``: total twist angle (rad) of the previous state; the guess takes the
+    twist angle matching clamp B's frame that is closest to it.
+    """
+    p_a = np.asarray(p_a, dtype=float)
+    p_b = np.asarray(p_b, dtype=float)
+    t_a = r_a[:, 2]
+    t_b = r_b[:, 2]
+    dist = float(np.linalg.norm(p_b - p_a))
+    if dist >= length * (1.0 - 1e-9):
+        return None
+    u = np.linspace(0.0, 1.0, _SAMPLES_PER_ELEMENT * n + 1)
+
+    def excess(m: float) -> float:
+        return float(_arc_length(p_a, t_a, p_b, t_b, m, u)[-1]) - length
+
+    lo, hi = 0.0, length
+    f_lo = excess(lo)
+    if f_lo >= 0.0:
+        return None
+    while excess(hi) < 0.0:
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e3 * length:
+            return None
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if excess(mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-13 * length:
+            break
+    m = 0.5 * (lo + hi)
+    s = _arc_length(p_a, t_a, p_b, t_b, m, u)
+    s_nodes = np.linspace(0.0, s[-1], n + 1)
+    u_nodes = np.interp(s_nodes, s, u)
+    u_nodes[0], u_nodes[-1] = 0.0, 1.0
+    _, der = _hermite(p_a, t_a, p_b, t_b, m, u_nodes)
+    tan = der / np.linalg.norm(der, axis=1, keepdims=True)
+    tan[0], tan[-1] = t_a, t_b
+    steps = _min_rotation(tan[:-1], tan[1:])
+    frames = np.empty((n + 1, 3, 3))
+    frames[0] = r_a
+    for i in range(n):
+        frames[i + 1] = steps[i] @ frames[i]
+    # twist about the end tangent that takes the transported frame onto clamp B's frame
+    q = frames[-1].T @ r_b
+    psi = float(np.arctan2(q[1, 0], q[0, 0]))
+    psi += 2.0 * np.pi * np.round((twist_hint - psi) / (2.0 * np.pi))
+    ang = psi * s_nodes / s_nodes[-1]
+    c, sn = np.cos(ang), np.sin(ang)
+    rz = np.zeros((n + 1, 3, 3))
+    rz[:, 0, 0] = c
+    rz[:, 0, 1] = -sn
+    rz[:, 1, 0] = sn
+    rz[:, 1, 1] = c
+    rz[:, 2, 2] = 1.0
+    frames = frames @ rz
+    frames[-1] = r_b
+    return frames
+
+
+def total_twist(frames: np.ndarray) -> float:
+    """Sum of the element twist angles (rad) of a frame sequence."""
+    phi = logm(np.einsum("eji,ejk->eik", frames[:-1], frames[1:]))
+    return float(phi[:, 2].sum())
