@@ -113,9 +113,13 @@ NEVER_IMPORTED = [
     "torch", "tensorflow", "jax", "cupy", "dask", "pandas", "sympy", "numba",
     "xarray", "sparse", "h5py", "netCDF4", "babel",
     # pyvista's example downloads fetch from the internet; the app loads local meshes only
-    # (pyvista imports pyvista.examples, which imports pooch: pooch stays, its optional
-    # download backends go)
-    "paramiko", "tqdm",
+    # (pyvista imports pyvista.examples, which imports pooch: pooch stays, the HTTP stack it
+    # imports lazily for downloads goes; requests would also drag in cryptography, ~15 MB)
+    "requests", "urllib3", "cryptography", "OpenSSL", "paramiko", "tqdm",
+    # optional: scipy._lib._ccallback tries cffi; trimesh's glTF export validates with
+    # jsonschema; matplotlib.cbook probes PyGObject (gi) for the GTK backends
+    "cffi", "pycparser", "jsonschema", "jsonschema_specifications", "referencing", "rpds",
+    "gi",
 ]
 
 # Qt modules the app never imports (it uses QtCore, QtGui, QtWidgets, QtOpenGL,
@@ -155,6 +159,10 @@ DROP_PREFIXES = (
     "PySide6/Qt/plugins/qmltooling/", "PySide6/Qt/plugins/sqldrivers/",
     "PySide6/Qt/plugins/tls/", "PySide6/Qt/plugins/networkinformation/",
     "PySide6/Qt/plugins/designer/",
+    # the GTK3 platform theme would bundle the build machine's GTK/cairo/atk/pango (~25 MB)
+    # and crash against a different host GTK theme engine; Qt's own Fusion style is used
+    # instead (the xdg-desktop-portal theme, for native file dialogs, stays)
+    "PySide6/Qt/plugins/platformthemes/libqgtk3",
 )
 DROP_NAMES = (
     # Qt libraries only the dropped plugins above need

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from openpyxl import Workbook
 from openpyxl.chart import LineChart, Reference
+from openpyxl.chart.axis import ChartLines
 from openpyxl.styles import Alignment, Font, PatternFill
 from openpyxl.utils import get_column_letter
 
@@ -72,6 +73,15 @@ def _sheet_name(name: str, used: set[str]) -> str:
     return cand
 
 
+def _print_setup(ws) -> None:
+    """Landscape, one page wide: readable on paper and in PDF exports."""
+    ws.page_setup.orientation = "landscape"
+    ws.page_setup.paperSize = ws.PAPERSIZE_A4
+    ws.sheet_properties.pageSetUpPr.fitToPage = True
+    ws.page_setup.fitToWidth = 1
+    ws.page_setup.fitToHeight = 0
+
+
 def write_report(res: StudyResult, path: Path) -> None:
     wb = Workbook()
     _summary_sheet(wb.active, res)
@@ -81,6 +91,8 @@ def write_report(res: StudyResult, path: Path) -> None:
         _cable_sheet(wb.create_sheet(_sheet_name(cab.name, used)), cab, res)
     _assumptions_sheet(wb.create_sheet("Assumptions"), res)
     _provenance_sheet(wb.create_sheet("Provenance"), res)
+    for ws in wb.worksheets:
+        _print_setup(ws)
     wb.save(path)
 
 
@@ -159,8 +171,8 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
                          "", "scenario"])
     for c in sc.cables:
         over = dict(c.overrides)
-        rows.append([f"cable {c.name}: type", c.type or "inline", "-", "scenario"])
-        rows.append([f"cable {c.name}: length", c.length, "m", "scenario"])
+        rows.append([f"{c.name}: type", c.type or "inline", "-", "scenario"])
+        rows.append([f"{c.name}: length", c.length, "m", "scenario"])
         for key in PARAMETERS:
             unit = DISPLAY_UNITS[key]
             val = float(format_quantity(c.parameters[key], unit, 9).split()[0])
@@ -170,20 +182,25 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
                 ps = lib.get(c.type).sources.get(key)
                 note = f" — {ps.note}" if ps and ps.note else ""
                 src = f"library {c.type}: {ps.source}{note}"
-            rows.append([f"cable {c.name}: {key}", val, unit.replace("^2", "²").replace(
+            rows.append([f"{c.name}: {key}", val, unit.replace("^2", "²").replace(
                 "*", "·"), src])
-        rows.append([f"cable {c.name}: trajectory", c.trajectory_kind, "", "scenario"])
+        rows.append([f"{c.name}: trajectory", c.trajectory_kind, "", "scenario"])
         for dl in c.delays:
-            rows.append([f"cable {c.name}: delay gripper {dl.gripper}, WP {dl.from_waypoint}–"
+            rows.append([f"{c.name}: delay gripper {dl.gripper}, WP {dl.from_waypoint}–"
                          f"{dl.to_waypoint}", dl.delay, "s", "scenario"])
     for i, row in enumerate(rows, start=2):
         _row(ws, i, row, fmt="0.######")
-    _widths(ws, {1: 48, 2: 22, 3: 9, 4: 90})
+        for col in (1, 2, 3):
+            ws.cell(row=i, column=col).alignment = Alignment(vertical="top")
+        ws.cell(row=i, column=4).alignment = Alignment(wrap_text=True, vertical="top")
+        if len(str(row[3])) > 70:
+            ws.row_dimensions[i].height = 15 * (1 + len(str(row[3])) // 70)
+    _widths(ws, {1: 44, 2: 22, 3: 9, 4: 75})
     ws.freeze_panes = "A2"
 
 
 def _cable_sheet(ws, cab, res: StudyResult) -> None:
-    _text(ws, 1, 1, f"Cable {cab.name}").font = TITLE
+    _text(ws, 1, 1, cab.name).font = TITLE
     labels = cab.labels()
     n = cab.n_waypoints
     r = 3
@@ -207,34 +224,25 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
             vals = [labels[k], t, *[float(x) for x in w]]
             vals += [float(pf.forces[k]) for pf in gr.pairs]
             _row(ws, first + k, vals, fmt="0.000")
+            for j in range(len(gr.pairs)):
+                ws.cell(row=first + k, column=9 + j).number_format = "0.0"
         last = first + count - 1
         r = last + 1
         if gr.pairs:
             _row(ws, r, ["mating only", "", *[float(x) for x in gr.mating_cci],
                          *[float(pf.mating_only) for pf in gr.pairs]], fmt="0.000")
             r += 1
-            # Chart data must be numeric: copy forces into hidden helper columns with
-            # 'cannot hold' / n/a as gaps.
-            base_col = 30
-            _text(ws, first - 1, base_col, "WP")
-            for j, pf in enumerate(gr.pairs):
-                _text(ws, first - 1, base_col + 1 + j, pf.surface_pair)
-            for k in range(count):
-                _text(ws, first + k, base_col, labels[k])
-                for j, pf in enumerate(gr.pairs):
-                    v = float(pf.forces[k])
-                    ws.cell(row=first + k, column=base_col + 1 + j,
-                            value=v if math.isfinite(v) else None)
-            for col in range(base_col, base_col + 1 + len(gr.pairs)):
-                ws.column_dimensions[get_column_letter(col)].hidden = True
             ch = LineChart()
-            ch.title = f"{cab.name} — gripper {g}: required grasp force"
+            ch.title = f"{cab.name}, gripper {g}"
             ch.y_axis.title = "required force per jaw [N]"
             ch.x_axis.title = f"waypoint ({labels[-1]} = mounted + mating force)"
-            ch.height, ch.width = 7.5, 16
-            data = Reference(ws, min_col=base_col + 1, max_col=base_col + len(gr.pairs),
-                             min_row=first - 1, max_row=last)
-            cats = Reference(ws, min_col=base_col, min_row=first, max_row=last)
+            ch.height, ch.width = 8, 17
+            ch.y_axis.number_format = "0"
+            ch.y_axis.majorGridlines = ChartLines()
+            # Chart straight from the table: 'cannot hold' / 'n/a' cells are gaps.
+            data = Reference(ws, min_col=9, max_col=8 + len(gr.pairs), min_row=first - 1,
+                             max_row=last)
+            cats = Reference(ws, min_col=1, min_row=first, max_row=last)
             ch.add_data(data, titles_from_data=True)
             ch.set_categories(cats)
             ch.x_axis.delete = False

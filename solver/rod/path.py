@@ -21,6 +21,7 @@ from solver.errors import InputError
 from .energy import GeometryError
 from .geometry import expm, jl, logm, project_so3, rotation_angle, slerp
 from .model import Discretization, RodProperties
+from .shape import hermite_frames, total_twist
 from .statics import (
     Clamps,
     RodState,
@@ -47,6 +48,9 @@ class PathOptions:
     easy_iterations: int = 4                 # steps converging this fast enlarge the step
     jump_ratio: float = 8.0                  # shape change / end motion flagging a jump
     jump_min: float = 0.02                   # minimum shape change (of L) flagged as jump
+    shape_guess: bool = True                 # try the strain-free guess when Newton struggles
+    predictor_iterations: int = 12           # Newton budget from the predictor before that
+    connect_tol: float = 1e-6                # reverse-step test: position match, of L
 
 
 @dataclass
@@ -199,8 +203,22 @@ class _Tracker:
                                        None if cur_b is None else cur_b[1],
                                        None if nb is None else nb[1])
                 force = None
-            res = newton(self.disc, new_clamps, self.loads, guess, o.newton, force)
+            alt = o.shape_guess and nb is not None and float(
+                np.linalg.norm(nb[0] - na[0])) < self.disc.props.length * (1.0 - 1e-9)
+            first = o.newton
+            if alt and o.predictor_iterations < o.newton.max_iterations:
+                first = replace(o.newton, max_iterations=o.predictor_iterations)
+            res = newton(self.disc, new_clamps, self.loads, guess, first, force)
             iters += res.iterations
+            if not res.converged and alt:
+                shaped, it2 = self._shape_step(cur, cur_a, cur_b, na, nb)
+                iters += it2
+                if shaped is not None:
+                    res = shaped
+                elif first is not o.newton and res.iterations >= first.max_iterations:
+                    # the old continuation with the full budget (same as without the guess)
+                    res = newton(self.disc, new_clamps, self.loads, guess, o.newton, force)
+                    iters += res.iterations
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
                 if jump and dt > o.min_step * 4:
@@ -242,6 +260,45 @@ class _Tracker:
                 continue
             dt *= 0.5
         return last, iters, steps, snap, warnings, ""
+
+    def _shape_step(self, cur: RodState, a_old: Pose, b_old: Pose, a_new: Pose, b_new: Pose
+                    ) -> tuple[StaticResult | None, int]:
+        """Newton from the strain-free guess fitting the new clamps (:mod:`shape`), used when
+        Newton from the tangent predictor does not converge quickly (typically: leaving a
+        straight rod while the ends approach). Accepted only if stable and connected to the
+        previous state ``cur``: Newton from the new equilibrium with the tangent predictor
+        back to the old clamps must return to ``cur``. Returns (result or None, iterations).
+        """
+        o = self.opts
+        disc = self.disc
+        soft = 0 if disc.props.EI1 <= disc.props.EI2 else 1
+        frames = hermite_frames(disc.n, disc.props.length, a_new[0], a_new[1], b_new[0],
+                                b_new[1], total_twist(cur.frames), soft)
+        if frames is None:
+            return None, 0
+        new_clamps = self._clamps(a_new, b_new)
+        budget = replace(o.newton, max_iterations=max(o.newton.max_iterations // 2,
+                                                      o.predictor_iterations))
+        res = newton(disc, new_clamps, self.loads, frames, budget, None)
+        its = res.iterations
+        if not res.converged or not res.stable:
+            return None, its
+        old_clamps = self._clamps(a_old, b_old)
+        try:
+            back, force = tangent_predictor(disc, self.loads, res.state, res.hessian_band,
+                                            new_clamps, old_clamps, o.newton,
+                                            return_force=True)
+        except GeometryError:
+            return None, its
+        quick = replace(o.newton, max_iterations=o.predictor_iterations)
+        ret = newton(disc, old_clamps, self.loads, back, quick, force)
+        its += ret.iterations
+        if not ret.converged:
+            return None, its
+        dev = float(np.abs(ret.state.positions - cur.positions).max())
+        if dev > o.connect_tol * disc.props.length:
+            return None, its
+        return res, its
 
     def _jump(self, old: RodState, new: RodState, a_old: Pose, b_old: Pose | None,
               a_new: Pose, b_new: Pose | None) -> bool:

@@ -18,29 +18,45 @@ import numpy as np
 
 from .geometry import EYE3, hat, logm
 
-_SAMPLES_PER_ELEMENT = 24
+_SAMPLES_PER_ELEMENT = 8
 
 
-def _hermite(p_a: np.ndarray, t_a: np.ndarray, p_b: np.ndarray, t_b: np.ndarray,
-             m: float, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points and derivatives d/du of the cubic Hermite curve with end derivatives m t."""
+def _curve(p_a: np.ndarray, t_a: np.ndarray, p_b: np.ndarray, t_b: np.ndarray, m: float,
+           bump: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points and derivatives d/du of the cubic Hermite curve with end derivatives m t plus
+    the bump ``16 u^2 (1-u)^2 bump`` (zero value and slope at both ends)."""
     u = u[:, None]
     u2 = u * u
     u3 = u2 * u
+    w = 16.0 * u2 * (1.0 - u) ** 2
+    dw = 32.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
     pts = ((2 * u3 - 3 * u2 + 1) * p_a + (u3 - 2 * u2 + u) * m * t_a
-           + (-2 * u3 + 3 * u2) * p_b + (u3 - u2) * m * t_b)
+           + (-2 * u3 + 3 * u2) * p_b + (u3 - u2) * m * t_b + w * bump)
     der = ((6 * u2 - 6 * u) * (p_a - p_b) + (3 * u2 - 4 * u + 1) * m * t_a
-           + (3 * u2 - 2 * u) * m * t_b)
+           + (3 * u2 - 2 * u) * m * t_b + dw * bump)
     return pts, der
 
 
-def _arc_length(p_a, t_a, p_b, t_b, m: float, u: np.ndarray) -> np.ndarray:
+def _arc_length(p_a, t_a, p_b, t_b, m: float, bump: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Cumulative arc length at the parameters ``u`` (trapezoid rule on the speed)."""
-    _, der = _hermite(p_a, t_a, p_b, t_b, m, u)
+    _, der = _curve(p_a, t_a, p_b, t_b, m, bump, u)
     speed = np.linalg.norm(der, axis=1)
     out = np.zeros(u.size)
     out[1:] = np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))
     return out
+
+
+def _bisect(f, lo: float, hi: float, tol: float) -> float:
+    """Root of the increasing function ``f`` in [lo, hi] (f(lo) < 0 <= f(hi))."""
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if f(mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < tol:
+            break
+    return 0.5 * (lo + hi)
 
 
 def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -54,50 +70,64 @@ def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def hermite_frames(n: int, length: float, p_a: np.ndarray, r_a: np.ndarray,
-                   p_b: np.ndarray, r_b: np.ndarray, twist_hint: float = 0.0
+                   p_b: np.ndarray, r_b: np.ndarray, twist_hint: float = 0.0, soft_axis: int = 0
                    ) -> np.ndarray | None:
     """Node frames (n+1,3,3) of the strain-free Hermite guess, or None when the clamp
     points are at least ``length`` apart (nothing to absorb by bending) or no Hermite curve
     of that length is found.
 
     ``twist_hint``: total twist angle (rad) of the previous state; the guess takes the
-    twist angle matching clamp B's frame that is closest to it.
+    twist angle matching clamp B's frame that is closest to it. ``soft_axis``: 0 if the
+    rod bends most easily about d1 (EI1 <= EI2), else 1; for parallel clamp tangents the
+    middle is lifted perpendicular to it.
     """
     p_a = np.asarray(p_a, dtype=float)
     p_b = np.asarray(p_b, dtype=float)
     t_a = r_a[:, 2]
     t_b = r_b[:, 2]
-    dist = float(np.linalg.norm(p_b - p_a))
+    chord = p_b - p_a
+    dist = float(np.linalg.norm(chord))
     if dist >= length * (1.0 - 1e-9):
         return None
     u = np.linspace(0.0, 1.0, _SAMPLES_PER_ELEMENT * n + 1)
+    zero = np.zeros(3)
 
-    def excess(m: float) -> float:
-        return float(_arc_length(p_a, t_a, p_b, t_b, m, u)[-1]) - length
+    def excess(m: float, bump: np.ndarray) -> float:
+        return float(_arc_length(p_a, t_a, p_b, t_b, m, bump, u)[-1]) - length
 
-    lo, hi = 0.0, length
-    f_lo = excess(lo)
-    if f_lo >= 0.0:
-        return None
-    while excess(hi) < 0.0:
-        lo, hi = hi, 2.0 * hi
-        if hi > 1e3 * length:
-            return None
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if excess(mid) < 0.0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-13 * length:
-            break
-    m = 0.5 * (lo + hi)
-    s = _arc_length(p_a, t_a, p_b, t_b, m, u)
+    tol = 1e-11 * length
+    if excess(dist, zero) >= 0.0:
+        # the clamp tangents alone give enough length: shorten the end derivatives
+        m = _bisect(lambda mm: excess(mm, zero), 0.0, dist, tol)
+        bump = zero
+    else:
+        # lift the middle (shape of the clamped-clamped buckling mode) towards the side the
+        # clamp tangents point to, else along the soft bending direction
+        m = dist
+        side = t_a - t_b
+        side = side - (side @ chord) * chord / dist**2
+        if float(np.linalg.norm(side)) < 1e-6:
+            side = r_a[:, 1] if soft_axis == 0 else r_a[:, 0]
+            side = side - (side @ chord) * chord / dist**2
+            if float(np.linalg.norm(side)) < 1e-6:
+                return None
+        side = side / np.linalg.norm(side)
+        hi = length
+        while excess(m, hi * side) < 0.0:
+            hi *= 2.0
+            if hi > 1e3 * length:
+                return None
+        amp = _bisect(lambda a: excess(m, a * side), 0.0, hi, tol)
+        bump = amp * side
+    s = _arc_length(p_a, t_a, p_b, t_b, m, bump, u)
     s_nodes = np.linspace(0.0, s[-1], n + 1)
     u_nodes = np.interp(s_nodes, s, u)
     u_nodes[0], u_nodes[-1] = 0.0, 1.0
-    _, der = _hermite(p_a, t_a, p_b, t_b, m, u_nodes)
-    tan = der / np.linalg.norm(der, axis=1, keepdims=True)
+    _, der = _curve(p_a, t_a, p_b, t_b, m, bump, u_nodes)
+    speed = np.linalg.norm(der, axis=1, keepdims=True)
+    if float(speed.min()) <= 1e-9 * length:
+        return None
+    tan = der / speed
     tan[0], tan[-1] = t_a, t_b
     steps = _min_rotation(tan[:-1], tan[1:])
     frames = np.empty((n + 1, 3, 3))
