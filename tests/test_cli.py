@@ -26,7 +26,8 @@ def test_check_prints_summary(scenario_dir, capsys):
     assert main(["check", str(scenario_dir / "study.toml")]) == 0
     out = capsys.readouterr().out
     for text in ("box plug", "surface pair SP1", "cable 1", "HV-50-Cu", "EI1 = 0.5 N*m^2",
-                 "automatic, 15 waypoints", "explicit, 2 waypoints", "cable wrenches from table wrenches.csv",
+                 "automatic, 15 waypoints", "explicit, 2 waypoints",
+                 "cable wrenches from table wrenches.csv",
                  "OK: scenario is valid"):
         assert text in out, text
 

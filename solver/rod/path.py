@@ -50,6 +50,7 @@ class PathOptions:
     jump_min: float = 0.02                   # minimum shape change (of L) flagged as jump
     shape_guess: bool = True                 # try the strain-free guess when Newton struggles
     predictor_iterations: int = 12           # Newton budget from the predictor before that
+    predictor_negative_steps: int = 2        # ... and its budget of negative-curvature steps
     connect_tol: float = 1e-6                # reverse-step test: position match, of L
 
 
@@ -207,7 +208,8 @@ class _Tracker:
                 np.linalg.norm(nb[0] - na[0])) < self.disc.props.length * (1.0 - 1e-9)
             first = o.newton
             if alt and o.predictor_iterations < o.newton.max_iterations:
-                first = replace(o.newton, max_iterations=o.predictor_iterations)
+                first = replace(o.newton, max_iterations=o.predictor_iterations,
+                                max_negative_steps=o.predictor_negative_steps)
             res = newton(self.disc, new_clamps, self.loads, guess, first, force)
             iters += res.iterations
             if not res.converged and alt:
@@ -215,7 +217,9 @@ class _Tracker:
                 iters += it2
                 if shaped is not None:
                     res = shaped
-                elif first is not o.newton and res.iterations >= first.max_iterations:
+                elif first is not o.newton and (res.iterations >= first.max_iterations
+                                                or res.negative_curvature_steps
+                                                >= o.predictor_negative_steps):
                     # the old continuation with the full budget (same as without the guess)
                     res = newton(self.disc, new_clamps, self.loads, guess, o.newton, force)
                     iters += res.iterations

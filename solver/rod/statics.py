@@ -36,6 +36,7 @@ class SolverOptions:
     analytic_hessian: bool = True       # exact element Hessians (else finite differences)
     mixed: bool = True                  # keep the end force as a Newton unknown (clamped B)
     line_search_min: float = 1.0 / 256
+    max_negative_steps: int | None = None   # give up after this many escape steps (None: no)
 
 
 @dataclass
@@ -493,6 +494,10 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
             r_try, e_try, shift, accepted = _damped_step(prob, lin, r, g_full, g_red, energy,
                                                           max(shift, 1e-10), opt)
         else:
+            if opt.max_negative_steps is not None and nneg >= opt.max_negative_steps:
+                reason = (f"indefinite Hessian after {nneg} negative-curvature steps "
+                          f"(residual {res:.3e} N*m)")
+                break
             nneg += 1
             r_try, e_try, shift, accepted = _escape_step(prob, lin, r, g_full, g_red, energy,
                                                           shift, opt)
