@@ -39,5 +39,21 @@ export QT_API=pyside6
 
 BUNDLE="$DIST/cablegrasp"
 test -x "$BUNDLE/cablegrasp" && test -x "$BUNDLE/cablegrasp-solver"
+
+# Strip VTK's own libraries (~130 MB of symbol tables). Only these: PyInstaller's global
+# strip=True also hits the auditwheel/patchelf-rewritten libraries of numpy/scipy/pillow
+# and breaks them ("ELF load command address/offset not page-aligned"); VTK's libraries
+# are built as-is with RPATH $ORIGIN and strip cleanly. CABLEGRASP_STRIP_VTK=0 skips it.
+if [ "${CABLEGRASP_STRIP_VTK:-1}" = "1" ] && command -v strip >/dev/null 2>&1; then
+  find "$BUNDLE/_internal/vtkmodules" -name '*.so*' -type f -exec strip --strip-unneeded {} +
+fi
+
+# The oldest glibc the bundle can run on: the newest GLIBC_x.y symbol version any of its
+# ELF files requires (needs binutils' objdump; skipped without it).
+if command -v objdump >/dev/null 2>&1; then
+  GLIBC="$(find "$BUNDLE" -type f \( -name '*.so*' -o -name 'cablegrasp*' \) -print0 \
+    | xargs -0 objdump -T 2>/dev/null | grep -o 'GLIBC_[0-9][0-9.]*' | sort -uV | tail -1)"
+  echo "needs:  ${GLIBC/GLIBC_/glibc >= } on the target machine"
+fi
 echo "bundle: $BUNDLE"
 echo "size:   $(du -sh "$BUNDLE" | cut -f1) ($(du -sb "$BUNDLE" | cut -f1) bytes)"

@@ -33,9 +33,10 @@ from PyInstaller.utils.hooks import collect_submodules
 
 ROOT = Path(SPECPATH).resolve().parent  # noqa: F821  (SPECPATH is set by PyInstaller)
 IS_WIN = sys.platform == "win32"
-# strip debug symbols from the shared libraries on Linux (Windows DLLs have none to strip;
-# strip.exe there would damage them). Saves ~10 % here and changes no behaviour.
-STRIP = not IS_WIN and os.environ.get("CABLEGRASP_NO_STRIP", "") == ""
+# Never strip: the manylinux wheels' libraries were rewritten by auditwheel/patchelf, and
+# `strip` on them yields "ELF load command address/offset not page-aligned" at import time
+# (seen with numpy's libscipy_openblas64_). They carry no debug symbols anyway.
+STRIP = False
 
 
 def tree(src: Path, dest: str) -> list[tuple[str, str]]:
@@ -147,8 +148,8 @@ GUI_STACK = ["desktop", "PySide6", "shiboken6", "qtpy", "pyvista", "pyvistaqt", 
 
 # Files dropped from the collected TOC after analysis (destination path prefixes, '/').
 DROP_PREFIXES = (
-    # Qt's own UI translations (~15 MB): the app is English-only
-    "PySide6/Qt/translations/",
+    # Qt's own UI translations (~15 MB): the app is English-only (Linux / Windows layout)
+    "PySide6/Qt/translations/", "PySide6/translations/",
     # Linux framebuffer / KMS / VNC platform plugins and their integration libraries: a
     # designer's desktop runs X11 (or Wayland via XWayland/xcb); keep xcb, wayland,
     # offscreen (used by --screenshot without a display) and minimal
@@ -180,9 +181,43 @@ def keep(entry) -> bool:
     return not name.startswith(DROP_NAMES)
 
 
+def prune_orphans(binaries: list) -> list:
+    """Drop top-level system libraries that no remaining binary links against (Linux).
+
+    PyInstaller resolves shared-library dependencies during Analysis, so the libraries a
+    dropped plugin needed (libqgtk3 -> libgtk-3, libgdk, cairo, pango, atk, ...) are
+    already in the TOC. Keep a top-level ``lib*.so*`` only if it is reachable through
+    DT_NEEDED (as resolved by ldd) from what stays: extension modules, Qt libraries and
+    plugins, package-local libraries (``numpy.libs/``, ``vtkmodules/`` ...) and libpython.
+    """
+    if sys.platform != "linux":
+        return binaries
+    from PyInstaller.depend.bindepend import get_imports
+
+    def top_level_lib(dest: str) -> bool:
+        return "/" not in dest and dest.startswith("lib") and ".cpython-" not in dest \
+            and not dest.startswith("libpython")
+
+    by_name = {e[0]: e for e in binaries if top_level_lib(e[0].replace("\\", "/"))}
+    needed: set[str] = set()
+    todo = [e for e in binaries if e[0] not in by_name]
+    while todo:
+        entry = todo.pop()
+        for name, _path in get_imports(entry[1]):
+            base = os.path.basename(name)
+            if base in by_name and base not in needed:
+                needed.add(base)
+                todo.append(by_name[base])
+    orphans = sorted(set(by_name) - needed)
+    if orphans:
+        print(f"cablegrasp.spec: dropping {len(orphans)} unreferenced system libraries: "
+              + " ".join(orphans))
+    return [e for e in binaries if e[0] not in by_name or e[0] in needed]
+
+
 def lean(analysis) -> None:
     """Filter an Analysis' binaries and data in place (see DROP_PREFIXES / DROP_NAMES)."""
-    analysis.binaries = [e for e in analysis.binaries if keep(e)]
+    analysis.binaries = prune_orphans([e for e in analysis.binaries if keep(e)])
     analysis.datas = [e for e in analysis.datas if keep(e)]
 
 

@@ -5,8 +5,11 @@ clamp A for the cable length, material frame = clamp A rotation) and is driven t
 waypoint, then from waypoint to waypoint. Between two poses the clamps move along
 positions interpolated linearly and rotations by slerp; the step along that interpolation
 is adaptive (halved on failure or on a suspicious jump, enlarged after easy steps).
-Each step is warm started from the previous equilibrium with the clamp motion spread
-along the rod (frames at arc length s rotated by the interpolated clamp increments).
+Each step is warm started by the tangent predictor from the previous equilibrium. When
+Newton from it does not converge quickly and end B is clamped closer than L, a strain-free
+guess fitting the new clamps (:mod:`shape`) is tried; its equilibrium is accepted only if
+stable and connected to the previous state (see :meth:`_Tracker._shape_step` and
+docs/rod.md), otherwise the plain continuation runs with the full budget.
 """
 
 from __future__ import annotations
@@ -183,6 +186,7 @@ class _Tracker:
         warnings: list[str] = []
         last: StaticResult | None = None
         prev_energy: float | None = None
+        try_shape = o.shape_guess and b0 is not None and b1 is not None
         while t < 1.0 - 1e-12:
             if self.cancel is not None and self.cancel():
                 raise Cancelled("rod path solve cancelled")
@@ -204,7 +208,9 @@ class _Tracker:
                                        None if cur_b is None else cur_b[1],
                                        None if nb is None else nb[1])
                 force = None
-            alt = o.shape_guess and nb is not None and float(
+            # Newton from the tangent predictor; where the strain-free guess is available
+            # (clamped end B closer than L) first with a small budget, see _shape_step
+            alt = try_shape and nb is not None and float(
                 np.linalg.norm(nb[0] - na[0])) < self.disc.props.length * (1.0 - 1e-9)
             first = o.newton
             if alt and o.predictor_iterations < o.newton.max_iterations:
@@ -217,12 +223,15 @@ class _Tracker:
                 iters += it2
                 if shaped is not None:
                     res = shaped
-                elif first is not o.newton and (res.iterations >= first.max_iterations
-                                                or res.negative_curvature_steps
-                                                >= o.predictor_negative_steps):
-                    # the old continuation with the full budget (same as without the guess)
-                    res = newton(self.disc, new_clamps, self.loads, guess, o.newton, force)
-                    iters += res.iterations
+                else:
+                    # rejected: not again in this interval (bounded extra cost), and the
+                    # continuation with the full budget, exactly as without the guess
+                    try_shape = False
+                    budget_hit = (res.iterations >= first.max_iterations
+                                  or res.negative_curvature_steps >= o.predictor_negative_steps)
+                    if first is not o.newton and budget_hit:
+                        res = newton(self.disc, new_clamps, self.loads, guess, o.newton, force)
+                        iters += res.iterations
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
                 if jump and dt > o.min_step * 4:
@@ -281,9 +290,7 @@ class _Tracker:
         if frames is None:
             return None, 0
         new_clamps = self._clamps(a_new, b_new)
-        budget = replace(o.newton, max_iterations=max(o.newton.max_iterations // 2,
-                                                      o.predictor_iterations))
-        res = newton(disc, new_clamps, self.loads, frames, budget, None)
+        res = newton(disc, new_clamps, self.loads, frames, o.newton, None)
         its = res.iterations
         if not res.converged or not res.stable:
             return None, its
@@ -294,8 +301,9 @@ class _Tracker:
                                             return_force=True)
         except GeometryError:
             return None, its
-        quick = replace(o.newton, max_iterations=o.predictor_iterations)
-        ret = newton(disc, old_clamps, self.loads, back, quick, force)
+        budget = replace(o.newton, max_iterations=max(o.newton.max_iterations // 2,
+                                                      o.predictor_iterations))
+        ret = newton(disc, old_clamps, self.loads, back, budget, force)
         its += ret.iterations
         if not ret.converged:
             return None, its

@@ -6,8 +6,11 @@ shorten the rod, so the whole end approach goes into axial strain (a force of
 ``EA * dL / L``, far beyond the buckling load) and Newton has to find the bent state from
 a nearly singular one. :func:`hermite_frames` instead builds a state that already fits the
 new clamps at the cable length: the cubic Hermite centre line between the clamp points
-with the clamp tangents d3, its end-tangent magnitude chosen such that the curve has
-arc length L, sampled at equal arc length; frames by parallel transport along it from
+with the clamp tangents d3 (end derivatives = chord length) plus the bump
+``16 u^2 (1-u)^2`` (zero value and slope at both ends, like the clamped-clamped buckling
+mode) towards the side the tangents point to, its amplitude chosen such that the curve
+has arc length L (if the tangents alone already give that length: no bump, shorter end
+derivatives), sampled at equal arc length; frames by parallel transport along it from
 clamp A plus a twist growing linearly in s that matches clamp B's frame (the number of
 full turns taken from the previous state).
 """
@@ -72,9 +75,9 @@ def _min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def hermite_frames(n: int, length: float, p_a: np.ndarray, r_a: np.ndarray,
                    p_b: np.ndarray, r_b: np.ndarray, twist_hint: float = 0.0, soft_axis: int = 0
                    ) -> np.ndarray | None:
-    """Node frames (n+1,3,3) of the strain-free Hermite guess, or None when the clamp
-    points are at least ``length`` apart (nothing to absorb by bending) or no Hermite curve
-    of that length is found.
+    """Node frames (n+1,3,3) of the strain-free guess, or None when the clamp points are at
+    least ``length`` apart (nothing to absorb by bending) or no such curve of that length
+    is found.
 
     ``twist_hint``: total twist angle (rad) of the previous state; the guess takes the
     twist angle matching clamp B's frame that is closest to it. ``soft_axis``: 0 if the
