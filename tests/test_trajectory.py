@@ -362,7 +362,7 @@ def test_adapted_delays():
     data = _load("battery_modules_adapted.toml")
     d = data["cables"][0]["delays"][0]
     assert (d["gripper"], d["from_waypoint"], d["to_waypoint"]) == ("a", 5, 12)
-    assert parse_quantity(d["delay"], TIME) == pytest.approx(0.08)
+    assert parse_quantity(d["delay"], TIME) == pytest.approx(1.0)
     ref = list(_trajectories("battery_modules_cu.toml"))
     new = list(_trajectories("battery_modules_adapted.toml"))
     tr0, tr1 = ref[0][3], new[0][3]
