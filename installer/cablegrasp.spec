@@ -33,9 +33,10 @@ from PyInstaller.utils.hooks import collect_submodules
 
 ROOT = Path(SPECPATH).resolve().parent  # noqa: F821  (SPECPATH is set by PyInstaller)
 IS_WIN = sys.platform == "win32"
-# Never strip: the manylinux wheels' libraries were rewritten by auditwheel/patchelf, and
-# `strip` on them yields "ELF load command address/offset not page-aligned" at import time
-# (seen with numpy's libscipy_openblas64_). They carry no debug symbols anyway.
+# No global strip: the manylinux wheels' libraries were rewritten by auditwheel/patchelf,
+# and `strip` on them yields "ELF load command address/offset not page-aligned" at import
+# time (seen with numpy's libscipy_openblas64_). build.sh strips VTK's own libraries only
+# (their symbol tables are ~130 MB), after COLLECT.
 STRIP = False
 
 
@@ -70,7 +71,8 @@ SOLVER_HIDDEN = (
         # __init__; list it so the extension is collected even if the re-export changes
         "clarabel",
         "clarabel.clarabel",
-        # openpyxl writes charts via submodules it imports by name at save time
+        # the report's native Excel charts and styles (solver/report.py imports them
+        # inside functions); explicit so a refactor to importlib cannot drop them
         "openpyxl.chart",
         "openpyxl.styles",
     ]
@@ -80,9 +82,11 @@ DESKTOP_HIDDEN = SOLVER_HIDDEN + collect_submodules("desktop") + [
     # keeps only Agg (report plots) + QtAgg (the embedded charts)
     "matplotlib.backends.backend_qtagg",
     "matplotlib.backends.backend_agg",
-    # pyvista's VTK render window / interactor modules are loaded by name through
-    # pyvista.plotting; vtkRenderingOpenGL2 registers the OpenGL factory overrides and
-    # vtkInteractionStyle / vtkRenderingFreeType the default interactor and text actors
+    # VTK's object-factory modules: importing them registers the OpenGL render window
+    # (vtkRenderingOpenGL2), the default interactor style and the text/scalar-bar
+    # rendering; code that only uses vtkRenderWindow never names them. Today
+    # desktop/plug_view.py's `import vtk` pulls in all of VTK anyway; these keep the 3-D
+    # views working if that import is ever narrowed.
     "vtkmodules.vtkRenderingOpenGL2",
     "vtkmodules.vtkInteractionStyle",
     "vtkmodules.vtkRenderingFreeType",

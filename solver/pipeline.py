@@ -298,14 +298,12 @@ def _pair_forces(model, name: str, ext: np.ndarray, method: str) -> PairForces:
     """
     forces = np.full(len(ext), np.nan)
     forces_6dls = np.full(len(ext), np.nan)
-    reasons = [""] * len(ext)
-    for k, w in enumerate(ext):
-        if not np.all(np.isfinite(w)):
-            reasons[k] = "cable wrench not available (rod solution did not converge)"
-            continue
-        r = model.required_force(w, method=method)
+    reasons = ["cable wrench not available (rod solution did not converge)"] * len(ext)
+    ok = np.flatnonzero(np.all(np.isfinite(ext), axis=1))
+    # along a trajectory the wrenches change gradually: solve them as a warm-started sequence
+    for k, r in zip(ok, model.required_force_results(ext[ok], method), strict=True):
         forces[k] = r.force
         reasons[k] = r.reason
-        forces_6dls[k] = r.force if method == "lp" else model.required_force(w, "lp").force
+    forces_6dls[ok] = forces[ok] if method == "lp" else model.required_forces(ext[ok], "lp")
     return PairForces(name, forces[:-1], float(forces[-1]), forces_6dls[:-1],
                       float(forces_6dls[-1]), reasons)
