@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 import trimesh
-import vtk
+from vtkmodules.vtkRenderingCore import vtkCellPicker
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QColor, QIcon, QPixmap
 from PySide6.QtWidgets import (
@@ -72,7 +72,7 @@ class PlugView(QWidget):
         self.draft: dict[str, tuple[int, ...] | None] | None = None
         self._mesh_key: tuple[str, float] | None = None
         self._press: tuple[int, int] | None = None
-        self.picker = vtk.vtkCellPicker()
+        self.picker = vtkCellPicker()
         self.picker.SetTolerance(0.0005)
 
         # --- widgets

@@ -202,6 +202,11 @@ class DualExactSolver:
 
         self.prod = np.ascontiguousarray(np.concatenate(
             [sym(b0, b0), sym(b0, b1) + sym(b1, b0), sym(b1, b1)]))
+        # transposed layouts: u @ bt is one contiguous (2M,) product, prod_t @ coef the
+        # Hessian's 21 unique entries in one gemv (both faster than their row-major forms)
+        self.bt = np.ascontiguousarray(self.bcat.T)           # (6, 2M)
+        self.prod_t = np.ascontiguousarray(self.prod.T)       # (21, 3M)
+        self.ma = ma
         full = np.zeros((6, 6), dtype=np.int64)
         full[iu] = np.arange(21)
         full = np.where(np.triu(np.ones((6, 6), bool)), full, full.T)
@@ -231,9 +236,13 @@ class DualExactSolver:
         h = self.normals @ u
         z = s = None
         if self.friction:
-            z = (self.bcat @ u).reshape(2, self.m)
-            s = np.sqrt((z * z).sum(axis=0) + dd)
-            h = h + self.ind @ (self.muc * s)
+            m, ma = self.m, self.ma
+            z = (u @ self.bt).reshape(2, m)
+            z0, z1 = z[0], z[1]
+            s = np.sqrt(z0 * z0 + z1 * z1 + dd)
+            ms = self.muc * s
+            sa = float(ms[:ma].sum())
+            h = h + np.array([sa, float(ms.sum()) - sa])
         q = np.sqrt(h * h + dd)
         total = float(0.5 * (h + q).sum())
         if order == 0:
@@ -242,28 +251,41 @@ class DualExactSolver:
         gh = self.normals
         if self.friction:
             w = self.muc / s
-            gh = gh + (self.ind2 * (z * w).ravel()) @ self.bcat
+            zw = (z * w).ravel()
+            bt = self.bt
+            ga = bt[:, :ma] @ zw[:ma] + bt[:, m:m + ma] @ zw[m:m + ma]
+            gh = gh + np.stack([ga, bt @ zw - ga])
         grad = d1 @ gh
         if order == 1:
             return total, grad, None, d1, (z, s)
         d2 = 0.5 * dd / q**3
         hess = (gh.T * d2) @ gh
         if self.friction:
-            scale = w * (d1 @ self.ind)
+            scale = w.copy()
+            scale[:ma] *= d1[0]
+            scale[ma:] *= d1[1]
             r = z / s
             a = r if w_dual is None else w_dual
-            ar = a * r
-            coef = np.concatenate([scale * (1.0 - ar[0]),
-                                   -0.5 * scale * (a[0] * r[1] + a[1] * r[0]),
-                                   scale * (1.0 - ar[1])])
-            hess = hess + (coef @ self.prod)[self._idx36].reshape(6, 6)
+            coef = np.empty(3 * m)
+            np.multiply(a[0], r[0], out=coef[:m])
+            np.subtract(1.0, coef[:m], out=coef[:m])
+            np.multiply(a[1], r[1], out=coef[2 * m:])
+            np.subtract(1.0, coef[2 * m:], out=coef[2 * m:])
+            mid = coef[m:2 * m]
+            np.multiply(a[0], r[1], out=mid)
+            mid += a[1] * r[0]
+            mid *= -0.5
+            coef.reshape(3, m)[:] *= scale
+            hess = hess + (self.prod_t @ coef)[self._idx36].reshape(6, 6)
         return total, grad, hess, d1, (z, s)
 
     def _exact_value(self, u: np.ndarray) -> float:
         h = self.normals @ u
         if self.friction:
-            z = (self.bcat @ u).reshape(2, self.m)
-            h = h + self.ind @ (self.muc * np.sqrt((z * z).sum(axis=0)))
+            z = (u @ self.bt).reshape(2, self.m)
+            ms = self.muc * np.sqrt(z[0] * z[0] + z[1] * z[1])
+            sa = float(ms[:self.ma].sum())
+            h = h + np.array([sa, float(ms.sum()) - sa])
         return float(np.maximum(h, 0.0).sum())
 
     def solve(self, x: np.ndarray, start: np.ndarray | None = None) -> ExactSolution:
@@ -354,11 +376,11 @@ class DualExactSolver:
             else:
                 radius = max(tstep * snorm / max(unorm, 1e-300), 1e-8)
             if self.friction and self.primal_dual:
-                dz = (self.bcat @ (zb @ step)).reshape(2, self.m)
+                dz = ((zb @ step) @ self.bt).reshape(2, self.m)
                 a = wd if wd is not None else z / s
-                proj = (z * dz).sum(axis=0) / s
-                nw = a + (dz - a * proj) / s + (z / s - a)
-                wd = nw / np.maximum(np.sqrt((nw * nw).sum(axis=0)), 1.0)
+                proj = (z[0] * dz[0] + z[1] * dz[1]) / s
+                nw = (dz - a * proj + z) / s        # = a + (dz − a·proj)/s + (z/s − a)
+                wd = nw / np.maximum(np.sqrt(nw[0] * nw[0] + nw[1] * nw[1]), 1.0)
             y = y + tstep * step
             val, grad, hess, _, (z, s) = self._eval(xh + zb @ y, d_abs, 2, wd)
             if val < 1e-9 or np.linalg.norm(y) > 1e9:

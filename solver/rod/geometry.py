@@ -12,25 +12,24 @@ import numpy as np
 EYE3 = np.eye(3)
 
 
+# hat(v).ravel() == v @ _HAT_BASIS (entries are +-v_k exactly): one product for a batch
+_HAT_BASIS = np.zeros((3, 9))
+_HAT_BASIS[2, 1] = _HAT_BASIS[0, 5] = _HAT_BASIS[1, 6] = -1.0
+_HAT_BASIS[1, 2] = _HAT_BASIS[2, 3] = _HAT_BASIS[0, 7] = 1.0
+_AX_P = np.array([7, 2, 3])   # flat indices of m[2,1], m[0,2], m[1,0]
+_AX_M = np.array([5, 6, 1])   # flat indices of m[1,2], m[2,0], m[0,1]
+
+
 def hat(v: np.ndarray) -> np.ndarray:
     """Skew matrix ``hat(v) @ a == cross(v, a)``."""
     v = np.asarray(v, dtype=float)
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1] = -v[..., 2]
-    out[..., 0, 2] = v[..., 1]
-    out[..., 1, 0] = v[..., 2]
-    out[..., 1, 2] = -v[..., 0]
-    out[..., 2, 0] = -v[..., 1]
-    out[..., 2, 1] = v[..., 0]
-    return out
+    return (v @ _HAT_BASIS).reshape(v.shape[:-1] + (3, 3))
 
 
 def axial(m: np.ndarray) -> np.ndarray:
     """Axial vector of the skew part of ``m`` (inverse of :func:`hat` on skew matrices)."""
-    return 0.5 * np.stack(
-        [m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]],
-        axis=-1,
-    )
+    flat = m.reshape(m.shape[:-2] + (9,))
+    return 0.5 * (flat[..., _AX_P] - flat[..., _AX_M])
 
 
 def transpose(m: np.ndarray) -> np.ndarray:
@@ -41,7 +40,7 @@ def transpose(m: np.ndarray) -> np.ndarray:
 def expm(v: np.ndarray) -> np.ndarray:
     """Rotation matrix ``exp(hat(v))`` (Rodrigues), exact also for ``|v| -> 0``."""
     v = np.asarray(v, dtype=float)
-    th = np.sqrt(np.sum(v * v, axis=-1))
+    th = np.sqrt(np.einsum("...i,...i->...", v, v))
     a = np.sinc(th / np.pi)                      # sin(th)/th
     b = 0.5 * np.sinc(th / (2.0 * np.pi)) ** 2   # (1-cos th)/th^2
     vv = hat(v)
@@ -51,9 +50,10 @@ def expm(v: np.ndarray) -> np.ndarray:
 def logm(r: np.ndarray) -> np.ndarray:
     """Rotation vector ``phi`` with ``expm(phi) == r``, ``|phi| <= pi``."""
     r = np.asarray(r, dtype=float)
-    s = axial(r)                                  # sin(th) * axis
-    sn = np.sqrt(np.sum(s * s, axis=-1))
-    c = np.clip(0.5 * (np.trace(r, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)
+    flat = r.reshape(r.shape[:-2] + (9,))
+    s = 0.5 * (flat[..., _AX_P] - flat[..., _AX_M])   # sin(th) * axis
+    sn = np.sqrt(np.einsum("...i,...i->...", s, s))
+    c = np.clip(0.5 * (flat[..., 0] + flat[..., 4] + flat[..., 8] - 1.0), -1.0, 1.0)
     th = np.arctan2(sn, c)
     safe = np.where(sn > 1e-300, sn, 1.0)
     fac = np.where(th < 1e-4, 1.0 + th * th / 6.0, th / safe)
@@ -74,7 +74,7 @@ def logm(r: np.ndarray) -> np.ndarray:
 
 def jl(phi: np.ndarray) -> np.ndarray:
     """Left Jacobian ``J_l(phi) = sum_k hat(phi)^k/(k+1)! = int_0^1 exp(t hat(phi)) dt``."""
-    th2 = np.sum(phi * phi, axis=-1)
+    th2 = np.einsum("...i,...i->...", phi, phi)
     th = np.sqrt(th2)
     b = 0.5 * np.sinc(th / (2.0 * np.pi)) ** 2
     small = th < 0.1
