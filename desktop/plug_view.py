@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 import trimesh
-from vtkmodules.vtkRenderingCore import vtkCellPicker
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QColor, QIcon, QPixmap
 from PySide6.QtWidgets import (
@@ -28,6 +27,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 from pyvistaqt import QtInteractor
+from vtkmodules.vtkRenderingCore import vtkCellPicker
 
 from desktop.document import ScenarioDocument
 from desktop.meshes import grow_selection, load_metric_mesh, to_polydata
