@@ -171,9 +171,12 @@ class ConicExactSolver:
 class DualExactSolver:
     """Fast exact solver over the 6-D wrench space (support functions, smoothed Newton).
 
-    Per-element data are stored as contiguous arrays over both jaws: the two rows of the
-    tangential maps B0, B1 (M, 6) and the symmetric products bₖbₗᵀ (21 unique entries)
-    for the Hessian, so that one evaluation is a handful of (M × 6) / (M × 21) products.
+    Per-element data are stored as contiguous arrays over both jaws (jaw A's elements
+    first): the two rows of the tangential maps as one (6, 2M) matrix and the symmetric
+    products bₖbₗᵀ (21 unique entries) as (21, 3M), so that one evaluation of value,
+    gradient and Hessian is three (6 × 2M) products, one (21 × 3M) product and a few
+    element-wise passes. Each Newton step evaluates its trial point to second order at
+    once (the full step is accepted almost always); backtracking uses values only.
     """
 
     def __init__(self, jaws: tuple[JawSurface, JawSurface], length: float | None = None,
@@ -186,27 +189,21 @@ class DualExactSolver:
         self.friction = jaws[0].mu > 0
         self.normals = np.stack([d.normal for d in data])
         b = np.concatenate([d.B for d in data])
-        self.m = m = len(b)
-        self.bcat = np.ascontiguousarray(np.concatenate([b[:, 0], b[:, 1]]))   # (2M, 6)
+        self.m = len(b)
         self.muc = np.concatenate([d.mu_c for d in data])
-        ma = len(data[0].mu_c)
-        self.ind = np.zeros((2, m))                 # jaw membership of each element
-        self.ind[0, :ma] = 1.0
-        self.ind[1, ma:] = 1.0
-        self.ind2 = np.concatenate([self.ind, self.ind], axis=1)
+        self.ma = len(data[0].mu_c)                 # elements [0, ma) belong to jaw A
         iu = np.triu_indices(6)
         b0, b1 = b[:, 0], b[:, 1]
 
         def sym(p: np.ndarray, q: np.ndarray) -> np.ndarray:
             return p[:, iu[0]] * q[:, iu[1]]
 
-        self.prod = np.ascontiguousarray(np.concatenate(
-            [sym(b0, b0), sym(b0, b1) + sym(b1, b0), sym(b1, b1)]))
-        # transposed layouts: u @ bt is one contiguous (2M,) product, prod_t @ coef the
-        # Hessian's 21 unique entries in one gemv (both faster than their row-major forms)
-        self.bt = np.ascontiguousarray(self.bcat.T)           # (6, 2M)
-        self.prod_t = np.ascontiguousarray(self.prod.T)       # (21, 3M)
-        self.ma = ma
+        # transposed layouts: u @ bt gives both tangential components of every element in
+        # one contiguous (2M,) product, prod_t @ coef the Hessian's 21 unique entries in
+        # one gemv (both faster than their row-major forms)
+        self.bt = np.ascontiguousarray(np.concatenate([b0, b1]).T)              # (6, 2M)
+        self.prod_t = np.ascontiguousarray(np.concatenate(
+            [sym(b0, b0), sym(b0, b1) + sym(b1, b0), sym(b1, b1)]).T)           # (21, 3M)
         full = np.zeros((6, 6), dtype=np.int64)
         full[iu] = np.arange(21)
         full = np.where(np.triu(np.ones((6, 6), bool)), full, full.T)
@@ -279,10 +276,12 @@ class DualExactSolver:
             hess = hess + (self.prod_t @ coef)[self._idx36].reshape(6, 6)
         return total, grad, hess, d1, (z, s)
 
-    def _exact_value(self, u: np.ndarray) -> float:
+    def _exact_value(self, u: np.ndarray, z: np.ndarray | None = None) -> float:
+        """Exact (unsmoothed) objective H(u); ``z`` (2, M): the tangential products B u."""
         h = self.normals @ u
         if self.friction:
-            z = (u @ self.bt).reshape(2, self.m)
+            if z is None:
+                z = (u @ self.bt).reshape(2, self.m)
             ms = self.muc * np.sqrt(z[0] * z[0] + z[1] * z[1])
             sa = float(ms[:self.ma].sum())
             h = h + np.array([sa, float(ms.sum()) - sa])
@@ -322,7 +321,7 @@ class DualExactSolver:
         radius = self.radius0
         delta_min = self.delta_min
         stalled = False
-        val, grad, hess, _, (z, s) = self._eval(xh + zb @ y, d_abs, 2)
+        val, grad, hess, sig, (z, s) = self._eval(xh + zb @ y, d_abs, 2)
         wd = z / s if self.friction else None
         while it < self.max_iter:
             it += 1
@@ -350,19 +349,30 @@ class DualExactSolver:
                 delta = max(delta * self.delta_factor, delta_min)
                 stalled = False
                 d_abs = delta * float(np.linalg.norm(xh + zb @ y))
-                val, grad, hess, _, _ = self._eval(xh + zb @ y, d_abs, 2, wd)
+                val, grad, hess, sig, _ = self._eval(xh + zb @ y, d_abs, 2, wd)
                 continue
             if dec < 0:               # not a descent direction: fall back to primal Hessian
                 wd = None
-                val, grad, hess, _, _ = self._eval(xh + zb @ y, d_abs, 2)
+                val, grad, hess, sig, _ = self._eval(xh + zb @ y, d_abs, 2)
                 continue
             # trust radius on |Δu| relative to |u|, then safeguarded quadratic backtracking
             unorm = float(np.linalg.norm(xh + zb @ y))
             snorm = float(np.linalg.norm(step))
             tstep = min(1.0, radius * unorm / snorm) if snorm > 0 else 1.0
             t_first = tstep
-            v_try = self._eval(xh + zb @ (y + tstep * step), d_abs, 0)[0]
+            wd_new = wd
+            if self.friction and self.primal_dual:
+                dz = ((zb @ step) @ self.bt).reshape(2, self.m)
+                a = wd if wd is not None else z / s
+                proj = (z[0] * dz[0] + z[1] * dz[1]) / s
+                nw = (dz - a * proj + z) / s        # = a + (dz − a·proj)/s + (z/s − a)
+                wd_new = nw / np.maximum(np.sqrt(nw[0] * nw[0] + nw[1] * nw[1]), 1.0)
+            # the full (trust-radius) step is accepted most of the time: evaluate it with
+            # its gradient and Hessian at once, backtrack on values only
+            trial = self._eval(xh + zb @ (y + tstep * step), d_abs, 2, wd_new)
+            v_try = trial[0]
             while not v_try <= val - 0.25 * tstep * dec and tstep > 1e-8:
+                trial = None
                 curv = v_try - val + tstep * dec
                 t_new = 0.5 * dec * tstep * tstep / curv if curv > 0 else 0.5 * tstep
                 tstep = min(max(t_new, 0.02 * tstep), 0.5 * tstep)
@@ -375,19 +385,15 @@ class DualExactSolver:
                 radius = min(radius * 2.0, 1e6)
             else:
                 radius = max(tstep * snorm / max(unorm, 1e-300), 1e-8)
-            if self.friction and self.primal_dual:
-                dz = ((zb @ step) @ self.bt).reshape(2, self.m)
-                a = wd if wd is not None else z / s
-                proj = (z[0] * dz[0] + z[1] * dz[1]) / s
-                nw = (dz - a * proj + z) / s        # = a + (dz − a·proj)/s + (z/s − a)
-                wd = nw / np.maximum(np.sqrt(nw[0] * nw[0] + nw[1] * nw[1]), 1.0)
+            wd = wd_new
             y = y + tstep * step
-            val, grad, hess, _, (z, s) = self._eval(xh + zb @ y, d_abs, 2, wd)
+            if trial is None:
+                trial = self._eval(xh + zb @ y, d_abs, 2, wd)
+            val, grad, hess, sig, (z, s) = trial
             if val < 1e-9 or np.linalg.norm(y) > 1e9:
                 status = "near cannot-hold"
                 break
         u = xh + zb @ y
-        val, grad, _, sig, _ = self._eval(u, d_abs, 1)
         exact_val = self._exact_value(u)
         nu = float(grad @ xh)
         gy = zb.T @ grad

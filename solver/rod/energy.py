@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import EYE3, beta, expm, hat, jl, logm, transpose
+from .geometry import EYE3, beta, expm, hat, log_jl, logm, transpose
 from .model import Discretization
 
 E3 = np.array([0.0, 0.0, 1.0])
@@ -39,6 +39,16 @@ def _tmv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
     return (v[..., None, :] @ m)[..., 0, :]
 
 
+def _dot(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Batched ``p . q`` over the last axis."""
+    return np.einsum("...i,...i->...", p, q)
+
+
+def _outer(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Batched ``p q^T``."""
+    return p[..., :, None] * q[..., None, :]
+
+
 class GeometryError(ArithmeticError):
     """The relative rotation across an element is too large for the discretisation."""
 
@@ -57,79 +67,95 @@ class ElementTerms:
     sig: np.ndarray | None = None    # (m, 3) stress resultant C Gamma (material), N
     dmat: np.ndarray | None = None   # (m, 3, 3) d Gamma / d phi
     g_phi: np.ndarray | None = None  # (m, 3) dE/dphi
+    th2: np.ndarray | None = None    # (m,) |phi|^2
+    bt: np.ndarray | None = None     # (m,) beta(|phi|)
+    dbt: np.ndarray | None = None    # (m,) beta'(|phi|)/|phi|
+    uu: np.ndarray | None = None     # (m, 3, 3) hat(u)
 
 
 def element_terms(a: np.ndarray, b: np.ndarray, dx: np.ndarray, disc: Discretization,
-                  energy_only: bool = False, sig: np.ndarray | None = None) -> ElementTerms:
+                  energy_only: bool = False, sig: np.ndarray | None = None,
+                  phi: np.ndarray | None = None) -> ElementTerms:
     """Energy and analytic gradient of elements with end frames ``a``, ``b`` and chord ``dx``.
 
     ``sig``: the stress resultant ``C Gamma`` (material components, N) when known from
     equilibrium (position elimination); it replaces ``C Gamma`` computed from the chords,
-    which for stiff EA loses digits (``EA * eps``).
+    which for stiff EA loses digits (``EA * eps``). ``phi``: ``log(a^T b)`` if already
+    known (e.g. from :func:`chord_terms` at the same frames).
     """
     h = disc.h
     kk = disc.bend
     cc = disc.axial
-    phi = logm(transpose(a) @ b)
-    th2 = np.sum(phi * phi, axis=-1)
+    if phi is None:
+        phi = logm(transpose(a) @ b)
+    th2 = _dot(phi, phi)
     bt, dbt = beta(np.sqrt(th2))
     u = _tmv(a, dx) / h
-    pu = np.sum(phi * u, axis=-1)
+    pu = _dot(phi, u)
     p2u = phi * pu[..., None] - th2[..., None] * u
-    gam = u - 0.5 * np.cross(phi, u) + bt[..., None] * p2u - E3
+    pp = hat(phi)
+    gam = u - 0.5 * _mv(pp, u) + bt[..., None] * p2u - E3
     if sig is None:
         sig = cc * gam
     mu = kk * phi / h
-    energy = 0.5 * h * np.sum(gam * sig, axis=-1) + 0.5 * np.sum(phi * mu, axis=-1)
-    pp = hat(phi)
-    pp2 = pp @ pp
-    jli = EYE3 - 0.5 * pp + bt[..., None, None] * pp2
+    energy = 0.5 * h * _dot(gam, sig) + 0.5 * _dot(phi, mu)
+    btm = bt[..., None, None]
+    jli = EYE3 - 0.5 * pp + btm * (pp @ pp)
     if energy_only:
         return ElementTerms(energy, phi, phi, phi, jli, phi)
-    jri = EYE3 + 0.5 * pp + bt[..., None, None] * pp2
     uu = hat(u)
-    d = (0.5 * uu + dbt[..., None, None] * (p2u[..., :, None] * phi[..., None, :])
-         + bt[..., None, None] * (pu[..., None, None] * EYE3 + phi[..., :, None] * u[..., None, :]
-                                  - 2.0 * u[..., :, None] * phi[..., None, :]))
-    dg_wa = -d @ jli + jli @ uu
-    dg_wb = d @ jri
-    hs = h * sig
-    g_wa = _tmv(dg_wa, hs) - _tmv(jli, mu)
-    g_wb = _tmv(dg_wb, hs) + _tmv(jri, mu)
-    g_dx = _mv(a, _tmv(jli, sig))
-    g_phi = _tmv(d, hs) + mu
-    return ElementTerms(energy, g_wa, g_wb, g_dx, jli, phi, u, sig, d, g_phi)
+    d = (0.5 * uu + dbt[..., None, None] * _outer(p2u, phi)
+         + btm * (pu[..., None, None] * EYE3 + _outer(phi, u) - 2.0 * _outer(u, phi)))
+    # g_wa = -J_l^{-T} g_phi - u x (J_l^{-T} h sig), g_wb = J_r^{-T} g_phi = J_l^{-1} g_phi
+    g_phi = _tmv(d, h * sig) + mu
+    jt = (np.stack([g_phi, sig], axis=-2) @ jli)          # rows: J_l^{-T} g_phi, J_l^{-T} sig
+    jg, js = jt[..., 0, :], jt[..., 1, :]
+    g_wa = -jg - h * _mv(uu, js)
+    g_wb = _mv(jli, g_phi)
+    g_dx = _mv(a, js)
+    return ElementTerms(energy, g_wa, g_wb, g_dx, jli, phi, u, sig, d, g_phi, th2, bt, dbt, uu)
+
+
+def _relative(r: np.ndarray, limit: float = 2.5) -> np.ndarray:
+    """``R_e^T R_{e+1}`` of adjacent node frames; raises :class:`GeometryError` if they
+    differ by more than ``limit`` rad."""
+    q = transpose(r[:-1]) @ r[1:]
+    flat = q.reshape(-1, 9)
+    c = 0.5 * (flat[:, 0] + flat[:, 4] + flat[:, 8] - 1.0)
+    if not np.isfinite(c).all() or (c < np.cos(limit)).any():
+        raise GeometryError("relative rotation across an element too large")
+    return q
 
 
 def check_geometry(r: np.ndarray, limit: float = 2.5) -> None:
     """Raise :class:`GeometryError` if adjacent node frames differ by more than ``limit`` rad."""
-    q = np.einsum("eji,ejk->eik", r[:-1], r[1:])
-    c = 0.5 * (np.trace(q, axis1=1, axis2=2) - 1.0)
-    if np.any(c < np.cos(limit)) or not np.all(np.isfinite(c)):
-        raise GeometryError("relative rotation across an element too large")
+    _relative(r, limit)
 
 
-def _chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``P_e = A_e J_l(phi_e)``, stress-free chords, element compliances and load sums."""
+def _chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray,
+                 q: np.ndarray | None = None) -> tuple:
+    """``P_e = A_e J_l(phi_e)``, stress-free chords, element compliances, load sums, phi."""
     h = disc.h
     a = r[:-1]
-    phi = logm(np.einsum("eji,ejk->eik", a, r[1:]))
-    p = a @ jl(phi)
+    if q is None:
+        q = transpose(a) @ r[1:]
+    phi, jlp = log_jl(q)
+    p = a @ jlp
     chord0 = h * p[:, :, 2]
-    s = h * np.einsum("eik,k,ejk->eij", p, 1.0 / disc.axial, p)
+    s = (p * (h / disc.axial)) @ transpose(p)
     cum = np.zeros((disc.n, 3))
-    cum[1:] = np.cumsum(loads[1:disc.n], axis=0)
+    np.cumsum(loads[1:disc.n], axis=0, out=cum[1:])
     return p, chord0, s, cum, phi
 
 
 def _positions(disc: Discretization, p: np.ndarray, chord0: np.ndarray, s: np.ndarray,
                t: np.ndarray, p_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    dx = chord0 + np.einsum("eij,ej->ei", s, t)
+    dx = chord0 + _mv(s, t)
     x = np.empty((disc.n + 1, 3))
     x[0] = p_a
-    x[1:] = p_a + np.cumsum(dx, axis=0)
-    sig = np.einsum("eji,ej->ei", p, t)
+    np.cumsum(dx, axis=0, out=x[1:])
+    x[1:] += p_a
+    sig = _tmv(p, t)
     return x, sig
 
 
@@ -146,10 +172,12 @@ def eliminate_positions(disc: Discretization, r: np.ndarray, p_a: np.ndarray,
     return eliminate_from_chords(disc, _chord_terms(disc, r, loads), p_a, p_b, loads)
 
 
-def chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray) -> tuple:
+def chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray,
+                check: bool = False) -> tuple:
     """Frame-dependent chord data, shared by :func:`eliminate_from_chords`,
-    :func:`positions_from_chords` and :func:`reduced_energy`."""
-    return _chord_terms(disc, r, loads)
+    :func:`positions_from_chords` and :func:`reduced_energy`. ``check``: first apply
+    :func:`check_geometry` (same relative rotations, computed once)."""
+    return _chord_terms(disc, r, loads, _relative(r) if check else None)
 
 
 def eliminate_from_chords(disc: Discretization, ct: tuple, p_a: np.ndarray,
@@ -160,7 +188,7 @@ def eliminate_from_chords(disc: Discretization, ct: tuple, p_a: np.ndarray,
     if p_b is None:
         t0 = loads[1:].sum(axis=0)
     else:
-        rhs = (p_b - p_a) - chord0.sum(axis=0) + np.einsum("eij,ej->i", s, cum)
+        rhs = (p_b - p_a) - chord0.sum(axis=0) + _mv(s, cum).sum(axis=0)
         t0 = np.linalg.solve(s.sum(axis=0), rhs)
     t = t0 - cum
     x, sig = _positions(disc, p, chord0, s, t, p_a)
@@ -193,9 +221,9 @@ def reduced_energy(disc: Discretization, ct: tuple, x: np.ndarray, t: np.ndarray
     """Energy of a state whose positions follow from the forces ``t`` (constitutive law
     exact): ``sum 1/2 t.S t + 1/2 phi.K phi / h - sum f.x`` (no strain cancellation)."""
     s, phi = ct[2], ct[4]
-    stretch = 0.5 * float(np.einsum("ei,eij,ej->", t, s, t))
-    bend = 0.5 * float(np.sum(phi * phi * disc.bend)) / disc.h
-    return stretch + bend - float(np.sum(loads * x))
+    stretch = 0.5 * float(np.einsum("ei,ei->", t, _mv(s, t)))
+    bend = 0.5 * float(np.einsum("ei,ei,i->", phi, phi, disc.bend)) / disc.h
+    return stretch + bend - float(np.einsum("ei,ei->", loads, x))
 
 
 def total_energy(disc: Discretization, r: np.ndarray, x: np.ndarray, loads: np.ndarray) -> float:
@@ -205,31 +233,32 @@ def total_energy(disc: Discretization, r: np.ndarray, x: np.ndarray, loads: np.n
 
 
 def gradient(disc: Discretization, r: np.ndarray, x: np.ndarray, loads: np.ndarray,
-             sig: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, ElementTerms]:
+             sig: np.ndarray | None = None, phi: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray, ElementTerms]:
     """Full gradient: ``(g_x (N+1,3) world N, g_w (N+1,3) material N*m, element terms)``.
 
-    ``sig``: stress resultants from :func:`eliminate_positions` (see :func:`element_terms`).
+    ``sig``: stress resultants from :func:`eliminate_positions` (see :func:`element_terms`);
+    ``phi``: relative rotations at ``r`` if known (:func:`chord_terms`).
     """
-    et = element_terms(r[:-1], r[1:], np.diff(x, axis=0), disc, sig=sig)
-    g_x = -loads.copy()
+    et = element_terms(r[:-1], r[1:], np.diff(x, axis=0), disc, sig=sig, phi=phi)
+    g_x = -loads
+    g_x = g_x.copy()
     g_x[:-1] -= et.g_dx
     g_x[1:] += et.g_dx
-    g_w = np.zeros_like(g_x)
-    g_w[:-1] += et.g_wa
+    g_w = np.empty_like(g_x)
+    g_w[:-1] = et.g_wa
+    g_w[-1] = 0.0
     g_w[1:] += et.g_wb
     return g_x, g_w, et
 
 
-def _outer(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Batched ``p q^T``."""
-    return p[..., :, None] * q[..., None, :]
-
-
 def _dlog_parts(phi: np.ndarray, v: np.ndarray, bt: np.ndarray, dbt: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(S, O)`` with ``d(J_l^{-1}(+-phi) v)/dphi = S +- O`` for a fixed vector ``v``."""
-    pv = np.sum(phi * v, axis=-1)
-    th2 = np.sum(phi * phi, axis=-1)
+    """``(S, O)`` with ``d(J_l^{-1}(+-phi) v)/dphi = S +- O`` for a fixed vector ``v``.
+
+    ``phi``, ``bt``, ``dbt`` may lack a leading batch axis of ``v`` (broadcast)."""
+    pv = _dot(phi, v)
+    th2 = _dot(phi, phi)
     p2v = phi * pv[..., None] - th2[..., None] * v
     odd = (dbt[..., None, None] * _outer(p2v, phi)
            + bt[..., None, None] * (pv[..., None, None] * EYE3 + _outer(phi, v)
@@ -262,65 +291,64 @@ def element_hessians_analytic(disc: Discretization, r: np.ndarray, et: ElementTe
     gradient. The rotation block is symmetrised (removes the skew connection term of the
     body parametrisation), as the finite-difference version does. ``et`` must be the full
     (not energy-only) terms at ``r``.
+
+    Evaluated with few large batched products: ``H_y`` (6x6) from one product
+    ``[D, J_l^{-1}]^T C [D, J_l^{-1}]``, and ``(J^T H_y + G) J`` with ``T = G J`` (plus the
+    chord-row part of ``T``), all elements at once.
     """
     h = disc.h
-    cc = disc.axial
+    n = et.phi.shape[0]
     a = r[:-1]
     phi, u, sig, d, jli = et.phi, et.u, et.sig, et.dmat, et.jli
-    th2 = np.sum(phi * phi, axis=-1)
-    th = np.sqrt(th2)
-    bt, dbt = beta(th)
-    dl = _delta(th)
+    th2, bt, dbt, uu = et.th2, et.bt, et.dbt, et.uu
+    if th2 is None:
+        th2 = _dot(phi, phi)
+        bt, dbt = beta(np.sqrt(th2))
+        uu = hat(u)
+    dl = _delta(np.sqrt(th2))
     jri = transpose(jli)
-    g_phi = et.g_phi
     g_u = h * _tmv(jli, sig)
     # H_y: second derivatives in (phi, u)
-    su = np.sum(sig * u, axis=-1)
-    sp_ = np.sum(sig * phi, axis=-1)
-    pu = np.sum(phi * u, axis=-1)
+    su = _dot(sig, u)
+    sp_ = _dot(sig, phi)
+    pu = _dot(phi, u)
     q = sp_ * pu - th2 * su
-    wv = sig * pu[..., None] + u * sp_[..., None] - 2.0 * su[..., None] * phi
-    f2 = (dl[..., None, None] * q[..., None, None] * _outer(phi, phi)
-          + dbt[..., None, None] * (_outer(phi, wv) + _outer(wv, phi) + q[..., None, None] * EYE3)
-          + bt[..., None, None] * (_outer(sig, u) + _outer(u, sig)
-                                   - 2.0 * su[..., None, None] * EYE3))
-    cd = cc[:, None] * d                               # C D
-    cj = cc[:, None] * jli                             # C J_l^{-1}
-    h_pp = h * (transpose(d) @ cd + f2) + np.diag(disc.bend) / h
-    s_sig, o_sig = _dlog_parts(phi, sig, bt, dbt)
-    h_up = h * (jri @ cd - (s_sig - o_sig))
-    h_uu = h * (jri @ cj)
+    wv = sig * pu[:, None] + u * sp_[:, None] - 2.0 * su[:, None] * phi
+    pw = _outer(phi, wv)
+    f2 = (dl[:, None, None] * q[:, None, None] * _outer(phi, phi)
+          + dbt[:, None, None] * (pw + transpose(pw) + q[:, None, None] * EYE3)
+          + bt[:, None, None] * (_outer(sig, u) + _outer(u, sig) - 2.0 * su[:, None, None] * EYE3))
+    # derivative parts of J_l^{-1}(+-phi) v for v = sig and v = g_phi, in one batch
+    s_v, o_v = _dlog_parts(phi, np.stack([sig, et.g_phi]), bt, dbt)
+    dj = np.empty((n, 3, 6))
+    dj[:, :, :3] = d
+    dj[:, :, 3:] = jli
+    hy = transpose(dj) @ (disc.axial[:, None] * dj)     # [D, Jli]^T C [D, Jli]
+    hy *= h
+    hy[:, :3, :3] += h * f2
+    hy[:, 0, 0] += disc.bend[0] / h
+    hy[:, 1, 1] += disc.bend[1] / h
+    hy[:, 2, 2] += disc.bend[2] / h
+    dso = h * (s_v[0] - o_v[0])
+    hy[:, 3:, :3] -= dso
+    hy[:, :3, 3:] -= transpose(dso)
     # J: phi rows [-Jli, Jri, 0], u rows [hat(u), 0, A^T/h]
-    uu = hat(u)
-    at = transpose(a) / h
-    # H_y J, block rows phi / u, block columns (w_a, w_b, dx)
-    hpj_a = -h_pp @ jli + transpose(h_up) @ uu
-    hpj_b = h_pp @ jri
-    huj_a = -h_up @ jli + h_uu @ uu
-    huj_b = h_up @ jri
-    huj_x = h_uu @ at
-    out = np.empty((disc.n, 9, 9))
-    nj = -jri                                          # (-Jli)^T
-    out[:, 0:3, 0:3] = nj @ hpj_a + transpose(uu) @ huj_a
-    out[:, 0:3, 3:6] = nj @ hpj_b + transpose(uu) @ huj_b
-    out[:, 3:6, 0:3] = jli @ hpj_a
-    out[:, 3:6, 3:6] = jli @ hpj_b
-    out[:, 6:9, 0:3] = a @ huj_a / h
-    out[:, 6:9, 3:6] = a @ huj_b / h
-    out[:, 6:9, 6:9] = a @ huj_x / h
-    # T: derivative of J^T (at fixed gradient) along the body increments
-    s_g, o_g = _dlog_parts(phi, g_phi, bt, dbt)
-    dga = s_g - o_g                                    # d(-J_l^{-T} g_phi)/dphi
-    dgb = s_g + o_g                                    # d(J_r^{-T} g_phi)/dphi
+    jac = np.zeros((n, 6, 9))
+    jac[:, :3, :3] = -jli
+    jac[:, :3, 3:6] = jri
+    jac[:, 3:, :3] = uu
+    jac[:, 3:, 6:] = transpose(a) / h
+    # G (T = G J on the rotation rows): w_a rows [d(-J_l^{-T} g)/dphi, hat(g_u)],
+    # w_b rows [d(J_r^{-T} g)/dphi, 0]
+    m = transpose(jac) @ hy
     gh = hat(g_u)
-    out[:, 0:3, 0:3] += -dga @ jli + gh @ uu
-    out[:, 0:3, 3:6] += dga @ jri
-    out[:, 3:6, 0:3] += -dgb @ jli
-    out[:, 3:6, 3:6] += dgb @ jri
-    out[:, 6:9, 0:3] += -(a @ gh) / h
-    out[:, 0:6, 6:9] = transpose(out[:, 6:9, 0:6])
-    rot = out[:, :6, :6]
-    out[:, :6, :6] = 0.5 * (rot + transpose(rot))
+    m[:, :3, :3] += s_v[1] - o_v[1]
+    m[:, :3, 3:] += gh
+    m[:, 3:6, :3] += s_v[1] + o_v[1]
+    out = m @ jac
+    out[:, 6:, :3] -= (a @ gh) / h                       # chord-row part of T
+    out += transpose(out)
+    out *= 0.5
     return out
 
 

@@ -47,8 +47,8 @@ def expm(v: np.ndarray) -> np.ndarray:
     return EYE3 + a[..., None, None] * vv + b[..., None, None] * (vv @ vv)
 
 
-def logm(r: np.ndarray) -> np.ndarray:
-    """Rotation vector ``phi`` with ``expm(phi) == r``, ``|phi| <= pi``."""
+def _log_parts(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(phi, th, sin th, cos th)`` of the rotations ``r`` (see :func:`logm`)."""
     r = np.asarray(r, dtype=float)
     flat = r.reshape(r.shape[:-2] + (9,))
     s = 0.5 * (flat[..., _AX_P] - flat[..., _AX_M])   # sin(th) * axis
@@ -69,7 +69,26 @@ def logm(r: np.ndarray) -> np.ndarray:
         axis = col / np.linalg.norm(col, axis=-1, keepdims=True)
         sgn = np.where(np.sum(axis * s[near_pi], axis=-1) < 0.0, -1.0, 1.0)
         phi[near_pi] = (sgn * th[near_pi])[:, None] * axis
-    return phi
+    return phi, th, sn, c
+
+
+def logm(r: np.ndarray) -> np.ndarray:
+    """Rotation vector ``phi`` with ``expm(phi) == r``, ``|phi| <= pi``."""
+    return _log_parts(r)[0]
+
+
+def log_jl(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(logm(r), jl(logm(r)))`` with the trigonometric values of the logarithm reused."""
+    phi, th, sn, c = _log_parts(r)
+    th2 = th * th
+    small = th < 0.1
+    ts = np.where(small, 1.0, th)
+    b = np.where(small, 0.5 - th2 / 24.0 + th2 * th2 / 720.0 - th2**3 / 40320.0,
+                 (1.0 - c) / (ts * ts))
+    cc = np.where(small, 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0 - th2**3 / 362880.0,
+                  (ts - sn) / ts**3)
+    pp = hat(phi)
+    return phi, EYE3 + b[..., None, None] * pp + cc[..., None, None] * (pp @ pp)
 
 
 def jl(phi: np.ndarray) -> np.ndarray:

@@ -17,7 +17,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import LinAlgError, cho_solve_banded, cholesky_banded
+from scipy.linalg import LinAlgError
+from scipy.linalg.lapack import dpbtrf, dpbtrs
+
+from solver.contact.blas import single_threaded_blas
 
 from . import energy as en
 from .geometry import expm, logm
@@ -59,6 +62,9 @@ class RodState:
 
     frames: np.ndarray
     positions: np.ndarray
+    # evaluation at these frames from the solve that produced the state (clamps, loads,
+    # frames, _Eval), reused by the tangent predictor when everything still matches
+    cache: tuple | None = field(default=None, repr=False, compare=False)
 
     def copy(self) -> RodState:
         return RodState(self.frames.copy(), self.positions.copy())
@@ -90,14 +96,52 @@ def straight_state(disc: Discretization, p_a: np.ndarray, r_a: np.ndarray) -> Ro
                     p_a + s[:, None] * r_a[:, 2][None, :])
 
 
+_SHIFT_INDEX: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _shift_index(rows: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """For lower band storage (rows, m): index ``[k, j] -> j + k`` (the row of entry
+    ``ab[k, j]``; ``m`` = padding beyond the matrix) and the mask of entries outside it."""
+    key = (rows, m)
+    if key not in _SHIFT_INDEX:
+        idx = np.arange(m)[None, :] + np.arange(rows)[:, None]
+        outside = idx >= m
+        _SHIFT_INDEX[key] = (np.where(outside, m, idx), outside)
+    return _SHIFT_INDEX[key]
+
+
 def _band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """y = H v for symmetric H in lower band storage."""
-    n = v.size
-    y = ab[0] * v
-    for k in range(1, ab.shape[0]):
-        y[k:] += ab[k, : n - k] * v[: n - k]
-        y[: n - k] += ab[k, : n - k] * v[k:]
+    """y = H v for symmetric H in lower band storage (entries outside the matrix ignored)."""
+    m = v.size
+    idx, outside = _shift_index(ab.shape[0], m)
+    vp = np.append(v, 0.0)
+    lower = ab * vp[idx]                          # ab[k, j] * v[j + k] -> row j
+    lower[outside] = 0.0
+    y = lower.sum(axis=0)
+    upper = ab[1:] * v                            # ab[k, j] * v[j] -> row j + k
+    upper[outside[1:]] = 0.0
+    y += np.bincount(idx[1:].ravel(), weights=upper.ravel(), minlength=m + 1)[:m]
     return y
+
+
+def _cholesky(mat: np.ndarray) -> np.ndarray:
+    """Lower band Cholesky factor (LAPACK ``pbtrf``); LinAlgError if not positive definite."""
+    if not np.isfinite(mat).all():
+        raise ValueError("array must not contain infs or NaNs")
+    cb, info = dpbtrf(mat, lower=1)
+    if info > 0:
+        raise LinAlgError(f"{info}-th leading minor not positive definite")
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}-th argument of internal pbtrf")
+    return cb
+
+
+def _cho_solve(cb: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve with a lower band Cholesky factor (LAPACK ``pbtrs``)."""
+    x, info = dpbtrs(cb, rhs, lower=1)
+    if info != 0:
+        raise ValueError(f"illegal value in {-info}-th argument of internal pbtrs")
+    return x
 
 
 @dataclass
@@ -111,6 +155,7 @@ class _Eval:
     g_x: np.ndarray
     g_w: np.ndarray
     et: en.ElementTerms
+    ct: tuple | None = None   # chord data at the same frames (energy.chord_terms)
 
 
 def element_hessians(disc: Discretization, r: np.ndarray, x: np.ndarray, et: en.ElementTerms,
@@ -150,16 +195,24 @@ class _Problem:
         mixed state with sectional force ``t0`` of the first element (clamped end B)."""
         c = self.clamps
         if ct is None:
-            en.check_geometry(r)
-            ct = en.chord_terms(self.disc, r, self.loads)
+            ct = en.chord_terms(self.disc, r, self.loads, check=True)
         if t0 is None or c.free_b:
             x, t, sig = en.eliminate_from_chords(self.disc, ct, c.p_a, c.p_b, self.loads)
             gap = None
         else:
             x, t, sig = en.positions_from_chords(self.disc, ct, c.p_a, t0)
             gap = c.p_b - x[-1]
-        g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig)
-        return _Eval(x, t, sig, gap, g_x, g_w, et)
+        g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig, ct[4])
+        return _Eval(x, t, sig, gap, g_x, g_w, et, ct)
+
+    def energy_at(self, ev: _Eval) -> float:
+        """Exact reduced energy at the frames of ``ev`` (from its chord data)."""
+        if ev.gap is None:
+            x, t = ev.x, ev.t
+        else:
+            c = self.clamps
+            x, t, _ = en.eliminate_from_chords(self.disc, ev.ct, c.p_a, c.p_b, self.loads)
+        return en.reduced_energy(self.disc, ev.ct, x, t, self.loads)
 
     def energy(self, r: np.ndarray) -> float:
         return self.energy_chords(r)[0]
@@ -168,11 +221,10 @@ class _Problem:
         """Exact reduced energy (positions eliminated) and the chord data, (inf, None) for
         an invalid geometry."""
         try:
-            en.check_geometry(r)
+            ct = en.chord_terms(self.disc, r, self.loads, check=True)
         except en.GeometryError:
             return np.inf, None
         c = self.clamps
-        ct = en.chord_terms(self.disc, r, self.loads)
         x, t, _ = en.eliminate_from_chords(self.disc, ct, c.p_a, c.p_b, self.loads)
         return en.reduced_energy(self.disc, ct, x, t, self.loads), ct
 
@@ -189,9 +241,7 @@ class _Problem:
 
 def _reduced_band(prob: _Problem, full_band: np.ndarray) -> np.ndarray:
     band = full_band[:, prob.lo:prob.hi].copy()
-    m = band.shape[1]
-    for k in range(1, band.shape[0]):
-        band[k, m - k:] = 0.0
+    band[_shift_index(band.shape[0], band.shape[1])[1]] = 0.0
     return band
 
 
@@ -202,10 +252,9 @@ class _Linear:
         self.band = band
         diag = np.abs(band[0])
         self.dsc = 1.0 / np.sqrt(np.where(diag > 0.0, diag, 1.0))
-        m = band.shape[1]
-        self.scaled = band.copy()
-        for k in range(band.shape[0]):
-            self.scaled[k, : m - k] *= self.dsc[: m - k] * self.dsc[k:]
+        idx, outside = _shift_index(band.shape[0], band.shape[1])
+        self.scaled = band * (np.append(self.dsc, 0.0)[idx] * self.dsc)
+        self.scaled[outside] = band[outside]
         self._factors: dict[float, np.ndarray | None] = {}
         self._lam: float | None = None
 
@@ -214,7 +263,7 @@ class _Linear:
             mat = self.scaled.copy()
             mat[0] += shift
             try:
-                self._factors[shift] = cholesky_banded(mat, lower=True)
+                self._factors[shift] = _cholesky(mat)
             except LinAlgError:
                 self._factors[shift] = None
         return self._factors[shift]
@@ -237,7 +286,7 @@ class _Linear:
         if cb is None:
             return -tau, v * self.dsc, tau
         for _ in range(8):
-            v = cho_solve_banded((cb, True), v)
+            v = _cho_solve(cb, v)
             v /= np.linalg.norm(v)
         lam = float(v @ _band_matvec(self.scaled, v))
         return lam, v * self.dsc, tau
@@ -257,7 +306,7 @@ class _Linear:
             mat = self.band.copy()
             mat[0, rot] += tau
             try:
-                cb = cholesky_banded(mat, lower=True)
+                cb = _cholesky(mat)
                 break
             except LinAlgError:
                 tau *= 4.0
@@ -265,7 +314,7 @@ class _Linear:
         if cb is None:
             return v.reshape(-1, 6)[:, 3:]
         for _ in range(10):
-            v = np.where(rot, cho_solve_banded((cb, True), v), 0.0)
+            v = np.where(rot, _cho_solve(cb, v), 0.0)
             v /= np.linalg.norm(v)
         return v.reshape(-1, 6)[:, 3:]
 
@@ -274,7 +323,7 @@ class _Linear:
         cb = self.factor(shift)
         if cb is None:
             return None
-        return cho_solve_banded((cb, True), rhs * self.dsc) * self.dsc
+        return _cho_solve(cb, rhs * self.dsc) * self.dsc
 
 
 def _newton_direction(prob: _Problem, band: np.ndarray, g_full: np.ndarray
@@ -374,6 +423,25 @@ def _escape_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray
     return r, energy, shift, False
 
 
+def _same(p: np.ndarray | None, q: np.ndarray | None) -> bool:
+    if p is None or q is None:
+        return p is None and q is None
+    return np.array_equal(p, q)
+
+
+def _cached_eval(state: RodState, clamps: Clamps, loads: np.ndarray) -> _Eval | None:
+    """The exact-elimination evaluation stored with ``state`` if it is for the same clamps,
+    loads and (unchanged) frames, else None."""
+    if state.cache is None:
+        return None
+    c, ld, frames, ev = state.cache
+    if not (_same(c.p_a, clamps.p_a) and _same(c.r_a, clamps.r_a) and _same(c.p_b, clamps.p_b)
+            and _same(c.r_b, clamps.r_b) and _same(ld, loads)
+            and np.array_equal(frames, state.frames)):
+        return None
+    return ev
+
+
 def _clamp_increments(prob: _Problem, gap: np.ndarray | None) -> np.ndarray | None:
     """Prescribed increments of all dofs closing the end-B gap (mixed state), else None."""
     if gap is None:
@@ -413,6 +481,13 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
     Levenberg-Marquardt damping / negative-curvature escape steps are used; a solution is
     only accepted when the Hessian there is positive definite (a stable equilibrium).
     """
+    with single_threaded_blas():
+        return _newton(disc, clamps, loads, frames0, options, force0)
+
+
+def _newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.ndarray,
+            options: SolverOptions | None, force0: np.ndarray | None) -> StaticResult:
+    """:func:`newton` (BLAS limited to one thread by the caller)."""
     opt = options or SolverOptions()
     prob = _Problem(disc, clamps, loads)
     r = frames0.copy()
@@ -427,7 +502,7 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
         return StaticResult(False, f"initial state invalid: {exc}", np.inf, 0,
                             RodState(r, np.full((disc.n + 1, 3), np.nan)), np.nan, nan6,
                             None if clamps.free_b else nan6, False)
-    energy = prob.energy(r)
+    energy = prob.energy_at(ev)
     pd_here: bool | None = None   # Hessian positive definite at the current iterate?
     full_band = None
     nneg = 0
@@ -450,7 +525,7 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
             if ev.gap is None:
                 converged = True
                 break
-            ev = prob.evaluate(r, None)       # close the gap exactly, then re-check
+            ev = prob.evaluate(r, None, ev.ct)   # close the gap exactly, then re-check
             continue
         if it >= opt.max_iterations:
             reason = f"no convergence in {opt.max_iterations} Newton iterations"
@@ -486,7 +561,7 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
                         pass
         if ev.gap is not None:
             # fall back to the exact elimination at the same frames
-            ev = prob.evaluate(r, None)
+            ev = prob.evaluate(r, None, ev.ct)
             pd_here = None
             continue
         g_full = g_all.reshape(-1, 6)[sl].ravel()
@@ -514,6 +589,10 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
         energy = e_try
     w_a, w_b = wrenches(prob, r, ev.g_x, ev.g_w)
     state = RodState(r, ev.x)
+    if converged and ev.gap is None:
+        kept = Clamps(*(None if v is None else np.array(v, dtype=float) for v in
+                        (clamps.p_a, clamps.r_a, clamps.p_b, clamps.r_b)))
+        state.cache = (kept, np.array(loads, dtype=float), r.copy(), ev)
     if not converged:
         return StaticResult(False, reason, res, it, state, energy, nan6,
                             None if clamps.free_b else nan6, False, nneg, ev.t, full_band)
@@ -533,10 +612,21 @@ def tangent_predictor(disc: Discretization, loads: np.ndarray, state: RodState,
     ``t_0`` of the first element (linearised reaction; None for a free end B or when the
     Hessian is not positive definite), the start of the mixed Newton iteration.
     """
+    with single_threaded_blas():
+        return _tangent_predictor(disc, loads, state, band, old_clamps, new_clamps, options,
+                                  return_force)
+
+
+def _tangent_predictor(disc: Discretization, loads: np.ndarray, state: RodState,
+                       band: np.ndarray | None, old_clamps: Clamps, new_clamps: Clamps,
+                       options: SolverOptions | None, return_force: bool):
+    """:func:`tangent_predictor` (BLAS limited to one thread by the caller)."""
     opt = options or SolverOptions()
     r = state.frames
     prob = _Problem(disc, old_clamps, loads)
-    ev = prob.evaluate(r, None)
+    ev = _cached_eval(state, old_clamps, loads)
+    if ev is None:
+        ev = prob.evaluate(r, None)
     full_band = band
     if full_band is None:
         full_band = en.assemble_band(disc, element_hessians(disc, r, ev.x, ev.et, opt))
