@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import EYE3, beta, expm, hat, log_jl, logm, transpose
+from .geometry import EYE3, beta, expm, hat, log_jl_parts, logm, transpose
 from .model import Discretization
 
 E3 = np.array([0.0, 0.0, 1.0])
@@ -73,34 +73,54 @@ class ElementTerms:
     uu: np.ndarray | None = None     # (m, 3, 3) hat(u)
 
 
+def _frame_terms(phi: np.ndarray, disc: Discretization, frame: dict | None) -> dict:
+    """Terms of :func:`element_terms` that depend on the frames only (``phi``), computed
+    once per frame state: ``frame`` (e.g. the cache of :func:`chord_terms`, which may hold
+    ``pp`` = hat(phi) and ``pp2`` = hat(phi)^2) is filled in place and returned."""
+    if frame is None:
+        frame = {}
+    if "jli" not in frame:
+        th2 = _dot(phi, phi)
+        bt, dbt = beta(np.sqrt(th2))
+        pp = frame.get("pp")
+        if pp is None:
+            pp = hat(phi)
+            frame["pp"] = pp
+        pp2 = frame.get("pp2")
+        if pp2 is None:
+            pp2 = pp @ pp
+        mu = disc.bend * phi / disc.h
+        frame.update(th2=th2, bt=bt, dbt=dbt, mu=mu, ebend=0.5 * _dot(phi, mu),
+                     jli=EYE3 - 0.5 * pp + bt[..., None, None] * pp2)
+    return frame
+
+
 def element_terms(a: np.ndarray, b: np.ndarray, dx: np.ndarray, disc: Discretization,
                   energy_only: bool = False, sig: np.ndarray | None = None,
-                  phi: np.ndarray | None = None) -> ElementTerms:
+                  phi: np.ndarray | None = None, frame: dict | None = None) -> ElementTerms:
     """Energy and analytic gradient of elements with end frames ``a``, ``b`` and chord ``dx``.
 
     ``sig``: the stress resultant ``C Gamma`` (material components, N) when known from
     equilibrium (position elimination); it replaces ``C Gamma`` computed from the chords,
     which for stiff EA loses digits (``EA * eps``). ``phi``: ``log(a^T b)`` if already
-    known (e.g. from :func:`chord_terms` at the same frames).
+    known (e.g. from :func:`chord_terms` at the same frames), ``frame``: the frame-only
+    cache belonging to that ``phi`` (see :func:`_frame_terms`).
     """
     h = disc.h
-    kk = disc.bend
     cc = disc.axial
     if phi is None:
         phi = logm(transpose(a) @ b)
-    th2 = _dot(phi, phi)
-    bt, dbt = beta(np.sqrt(th2))
+        frame = None
+    fr = _frame_terms(phi, disc, frame)
+    th2, bt, dbt, pp, mu, jli = fr["th2"], fr["bt"], fr["dbt"], fr["pp"], fr["mu"], fr["jli"]
     u = _tmv(a, dx) / h
     pu = _dot(phi, u)
     p2u = phi * pu[..., None] - th2[..., None] * u
-    pp = hat(phi)
     gam = u - 0.5 * _mv(pp, u) + bt[..., None] * p2u - E3
     if sig is None:
         sig = cc * gam
-    mu = kk * phi / h
-    energy = 0.5 * h * _dot(gam, sig) + 0.5 * _dot(phi, mu)
+    energy = 0.5 * h * _dot(gam, sig) + fr["ebend"]
     btm = bt[..., None, None]
-    jli = EYE3 - 0.5 * pp + btm * (pp @ pp)
     if energy_only:
         return ElementTerms(energy, phi, phi, phi, jli, phi)
     uu = hat(u)
@@ -139,13 +159,13 @@ def _chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray,
     a = r[:-1]
     if q is None:
         q = transpose(a) @ r[1:]
-    phi, jlp = log_jl(q)
+    phi, jlp, pp, pp2 = log_jl_parts(q)
     p = a @ jlp
     chord0 = h * p[:, :, 2]
     s = (p * (h / disc.axial)) @ transpose(p)
     cum = np.zeros((disc.n, 3))
     np.cumsum(loads[1:disc.n], axis=0, out=cum[1:])
-    return p, chord0, s, cum, phi
+    return p, chord0, s, cum, phi, {"pp": pp, "pp2": pp2}
 
 
 def _positions(disc: Discretization, p: np.ndarray, chord0: np.ndarray, s: np.ndarray,
@@ -233,14 +253,16 @@ def total_energy(disc: Discretization, r: np.ndarray, x: np.ndarray, loads: np.n
 
 
 def gradient(disc: Discretization, r: np.ndarray, x: np.ndarray, loads: np.ndarray,
-             sig: np.ndarray | None = None, phi: np.ndarray | None = None
-             ) -> tuple[np.ndarray, np.ndarray, ElementTerms]:
+             sig: np.ndarray | None = None, phi: np.ndarray | None = None,
+             frame: dict | None = None) -> tuple[np.ndarray, np.ndarray, ElementTerms]:
     """Full gradient: ``(g_x (N+1,3) world N, g_w (N+1,3) material N*m, element terms)``.
 
     ``sig``: stress resultants from :func:`eliminate_positions` (see :func:`element_terms`);
-    ``phi``: relative rotations at ``r`` if known (:func:`chord_terms`).
+    ``phi``: relative rotations at ``r`` if known (:func:`chord_terms`), ``frame`` their
+    frame-only cache (the last entry of the chord data).
     """
-    et = element_terms(r[:-1], r[1:], np.diff(x, axis=0), disc, sig=sig, phi=phi)
+    et = element_terms(r[:-1], r[1:], np.diff(x, axis=0), disc, sig=sig, phi=phi,
+                       frame=frame)
     g_x = -loads
     g_x = g_x.copy()
     g_x[:-1] -= et.g_dx
@@ -270,13 +292,15 @@ def _delta(th: np.ndarray) -> np.ndarray:
     """``gamma'(th)/th`` with ``gamma = beta'(th)/th`` (second derivative of J_l^{-1})."""
     th2 = th * th
     small = th < 0.5
+    series = 1.0 / 3780.0 + th2 * (1.0 / 50400.0 + th2 * (1.0 / 997920.0
+                                                           + th2 * (691.0 / 16345929600.0)))
+    if small.all():
+        return series
     ts = np.where(small, 1.0, th)
     half = 0.5 * ts
     cot = np.cos(half) / np.sin(half)
     closed = (32.0 - 6.0 * ts * cot - 6.0 * ts**2 / (1.0 - np.cos(ts))
               - ts**3 * cot / np.sin(half) ** 2) / (4.0 * ts**6)
-    series = (1.0 / 3780.0 + th2 / 50400.0 + th2**2 / 997920.0
-              + 691.0 * th2**3 / 16345929600.0)
     return np.where(small, series, closed)
 
 

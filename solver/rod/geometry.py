@@ -34,7 +34,7 @@ def axial(m: np.ndarray) -> np.ndarray:
 
 def transpose(m: np.ndarray) -> np.ndarray:
     """Swap the last two axes."""
-    return np.swapaxes(m, -1, -2)
+    return m.swapaxes(-1, -2)
 
 
 def expm(v: np.ndarray) -> np.ndarray:
@@ -79,16 +79,23 @@ def logm(r: np.ndarray) -> np.ndarray:
 
 def log_jl(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(logm(r), jl(logm(r)))`` with the trigonometric values of the logarithm reused."""
+    return log_jl_parts(r)[:2]
+
+
+def log_jl_parts(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(phi, J_l(phi), hat(phi), hat(phi)^2)`` for ``phi = logm(r)``."""
     phi, th, sn, c = _log_parts(r)
     th2 = th * th
     small = th < 0.1
-    ts = np.where(small, 1.0, th)
-    b = np.where(small, 0.5 - th2 / 24.0 + th2 * th2 / 720.0 - th2**3 / 40320.0,
-                 (1.0 - c) / (ts * ts))
-    cc = np.where(small, 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0 - th2**3 / 362880.0,
-                  (ts - sn) / ts**3)
+    b = 0.5 - th2 * (1.0 / 24.0 - th2 * (1.0 / 720.0 - th2 * (1.0 / 40320.0)))
+    cc = 1.0 / 6.0 - th2 * (1.0 / 120.0 - th2 * (1.0 / 5040.0 - th2 * (1.0 / 362880.0)))
+    if not small.all():
+        ts = np.where(small, 1.0, th)
+        b = np.where(small, b, (1.0 - c) / (ts * ts))
+        cc = np.where(small, cc, (ts - sn) / ts**3)
     pp = hat(phi)
-    return phi, EYE3 + b[..., None, None] * pp + cc[..., None, None] * (pp @ pp)
+    pp2 = pp @ pp
+    return phi, EYE3 + b[..., None, None] * pp + cc[..., None, None] * pp2, pp, pp2
 
 
 def jl(phi: np.ndarray) -> np.ndarray:
@@ -115,13 +122,16 @@ def beta(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     th2 = th * th
     small = th < 0.1
+    b_series = 1.0 / 12.0 + th2 * (1.0 / 720.0 + th2 * (1.0 / 30240.0 + th2 * (1.0 / 1209600.0)))
+    db_series = 1.0 / 360.0 + th2 * (1.0 / 7560.0 + th2 * (1.0 / 201600.0
+                                                            + th2 * (1.0 / 5987520.0)))
+    if small.all():            # typical for fine meshes: skip the closed forms
+        return b_series, db_series
     ts = np.where(small, 1.0, th)
     half = 0.5 * ts
     cot = np.cos(half) / np.sin(half)
     b_closed = 1.0 / ts**2 - cot / (2.0 * ts)
     db_closed = (-2.0 / ts**3 + (ts / np.sin(half) ** 2 + 2.0 * cot) / (4.0 * ts**2)) / ts
-    b_series = 1.0 / 12.0 + th2 / 720.0 + th2**2 / 30240.0 + th2**3 / 1209600.0
-    db_series = 1.0 / 360.0 + th2 / 7560.0 + th2**2 / 201600.0 + th2**3 / 5987520.0
     return np.where(small, b_series, b_closed), np.where(small, db_series, db_closed)
 
 

@@ -128,7 +128,7 @@ def predict_frames(frames: np.ndarray, ra_old: np.ndarray, ra_new: np.ndarray,
 
 def curvature_at_nodes(disc: Discretization, frames: np.ndarray) -> np.ndarray:
     """|bending curvature| (N+1,), 1/m: element values averaged onto the nodes."""
-    phi = logm(np.einsum("eji,ejk->eik", frames[:-1], frames[1:]))
+    phi = logm(np.swapaxes(frames[:-1], 1, 2) @ frames[1:])
     kap = np.linalg.norm(phi[:, :2], axis=1) / disc.h
     out = np.empty(disc.n + 1)
     out[0] = kap[0]
@@ -139,7 +139,7 @@ def curvature_at_nodes(disc: Discretization, frames: np.ndarray) -> np.ndarray:
 
 def mid_frames(frames: np.ndarray) -> np.ndarray:
     """Element mid-frames ``R_e expm(phi_e/2)`` (N,3,3)."""
-    phi = logm(np.einsum("eji,ejk->eik", frames[:-1], frames[1:]))
+    phi = logm(np.swapaxes(frames[:-1], 1, 2) @ frames[1:])
     return frames[:-1] @ expm(0.5 * phi)
 
 

@@ -124,6 +124,22 @@ def _band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
     return y
 
 
+def _sparse_band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """:func:`_band_matvec` for a ``v`` whose nonzeros span a short range (e.g. clamp
+    increments at one end): only the window of rows and columns it touches is multiplied."""
+    nz = np.flatnonzero(v)
+    m = v.size
+    y = np.zeros(m)
+    if nz.size == 0:
+        return y
+    k = ab.shape[0] - 1
+    lo, hi = max(int(nz[0]) - k, 0), min(int(nz[-1]) + k + 1, m)
+    if hi - lo > m // 2:
+        return _band_matvec(ab, v)
+    y[lo:hi] = _band_matvec(ab[:, lo:hi], v[lo:hi])
+    return y
+
+
 def _cholesky(mat: np.ndarray) -> np.ndarray:
     """Lower band Cholesky factor (LAPACK ``pbtrf``); LinAlgError if not positive definite."""
     if not np.isfinite(mat).all():
@@ -202,7 +218,7 @@ class _Problem:
         else:
             x, t, sig = en.positions_from_chords(self.disc, ct, c.p_a, t0)
             gap = c.p_b - x[-1]
-        g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig, ct[4])
+        g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig, ct[4], ct[5])
         return _Eval(x, t, sig, gap, g_x, g_w, et, ct)
 
     def energy_at(self, ev: _Eval) -> float:
@@ -424,9 +440,13 @@ def _escape_step(prob: _Problem, lin: _Linear, r: np.ndarray, g_full: np.ndarray
 
 
 def _same(p: np.ndarray | None, q: np.ndarray | None) -> bool:
+    """Equal up to round-off (a clamp pose interpolated to t = 1 vs. the waypoint pose)."""
     if p is None or q is None:
         return p is None and q is None
-    return np.array_equal(p, q)
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    return p.shape == q.shape and float(np.abs(p - q).max()) <= 1e-14 * max(
+        1.0, float(np.abs(q).max()))
 
 
 def _cached_eval(state: RodState, clamps: Clamps, loads: np.ndarray) -> _Eval | None:
@@ -436,7 +456,7 @@ def _cached_eval(state: RodState, clamps: Clamps, loads: np.ndarray) -> _Eval | 
         return None
     c, ld, frames, ev = state.cache
     if not (_same(c.p_a, clamps.p_a) and _same(c.r_a, clamps.r_a) and _same(c.p_b, clamps.p_b)
-            and _same(c.r_b, clamps.r_b) and _same(ld, loads)
+            and _same(c.r_b, clamps.r_b) and np.array_equal(ld, loads)
             and np.array_equal(frames, state.frames)):
         return None
     return ev
@@ -455,13 +475,15 @@ def _linear_step(full_band: np.ndarray, lin: _Linear, prob: _Problem, g_all: np.
                  zc: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
     """Undamped Newton step of the (mixed) linearised equilibrium with the clamp increments
     ``zc`` prescribed: returns (all-dof increment, increment of the end-B reaction force)."""
-    rhs = g_all if zc is None else g_all + _band_matvec(full_band, zc)
+    rhs = g_all if zc is None else g_all + _sparse_band_matvec(full_band, zc)
     d = lin.solve(-rhs[prob.lo:prob.hi], 0.0)
     if d is None:
         return None
     dz = np.zeros_like(g_all) if zc is None else zc.copy()
     dz[prob.lo:prob.hi] += d
-    df = _band_matvec(full_band, dz)[-6:-3]
+    # rows -6..-4 of H dz only involve the last 6 + (band - 1) dofs
+    w = dz.size - 6 - (full_band.shape[0] - 1)
+    df = _band_matvec(full_band[:, w:], dz[w:])[-6:-3]
     return dz, df
 
 
