@@ -237,14 +237,31 @@ class MainWindow(QMainWindow):
             return
         start = str(self.doc.path.parent) if self.doc.path else ""
         folder = QFileDialog.getExistingDirectory(self, "Export results into folder", start)
-        if folder:
-            self.export_to(Path(folder))
+        if not folder:
+            return
+        from solver.runner import lock_files
 
-    def export_to(self, folder: Path) -> list[Path]:
-        """Write report.xlsx, CSV, JSON and PNG plots into ``folder`` (atomically)."""
-        from solver.runner import write_outputs
+        force = False
+        if lock_files(Path(folder) / "report.xlsx"):
+            answer = QMessageBox.question(
+                self, "Report is open",
+                f"{Path(folder) / 'report.xlsx'} is open in another program. Overwrite it "
+                "anyway? (The other program will not see the new version until it reloads.)")
+            if answer != QMessageBox.StandardButton.Yes:
+                return
+            force = True
+        self.export_to(Path(folder), force=force)
+
+    def export_to(self, folder: Path, *, force: bool = False) -> list[Path]:
+        """Write report.xlsx, CSV, JSON and PNG plots into ``folder`` (atomically).
+
+        A report that is open in an office program (lock file beside it) is only
+        overwritten with ``force``."""
+        from solver.runner import check_not_open, write_outputs
 
         try:
+            if not force:
+                check_not_open(folder)
             written = write_outputs(self.result, folder)
         except (OSError, InputError) as exc:
             self.show_message(f"export failed: {exc}", error=True)

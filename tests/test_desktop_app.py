@@ -126,6 +126,13 @@ def test_run_in_worker_then_export_excel(window, qtbot, tmp_path):
     assert any(p.suffix == ".png" for p in written)
     wb = openpyxl.load_workbook(out / "report.xlsx")
     assert len(wb.sheetnames) >= 2
+    # a report open in an office program is not overwritten without saying so
+    before = (out / "report.xlsx").read_bytes()
+    (out / ".~lock.report.xlsx#").write_text("open elsewhere")
+    assert window.export_to(out) == []
+    assert "open in another program" in window.status.text()
+    assert (out / "report.xlsx").read_bytes() == before
+    assert (out / "report.xlsx") in window.export_to(out, force=True)
 
 
 def test_cancel_stops_the_worker(window, qtbot):
