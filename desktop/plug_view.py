@@ -11,6 +11,7 @@ import trimesh
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QColor, QIcon, QPixmap
 from PySide6.QtWidgets import (
+    QCheckBox,
     QComboBox,
     QFileDialog,
     QFormLayout,
@@ -31,8 +32,11 @@ from vtkmodules.vtkRenderingCore import vtkCellPicker
 
 from desktop.document import ScenarioDocument
 from desktop.meshes import grow_selection, load_metric_mesh, to_polydata
+from desktop.trajectory_editor import PoseEditor
+from desktop.widgets import INVALID_STYLE, QuantityEdit
 from solver.errors import InputError
 from solver.scenario import Plug, PoseSpec, SurfacePair
+from solver.units import DIMENSIONLESS
 
 PAIR_COLORS = ["#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"]
 BASE_RGB = (200, 200, 200)
@@ -40,6 +44,8 @@ SELECTION_RGB = (255, 60, 60)
 MESH_FILTER = "Meshes (*.stl *.obj *.ply *.STL *.OBJ *.PLY)"
 MESH_UNITS = ("mm", "m", "cm", "in")
 EDGE_LIMIT = 2000  # draw triangle edges only on meshes with at most this many faces
+TRIAD_RGB = ("#d62728", "#2ca02c", "#1f77b4")  # CCI x, y, z
+ZERO_AXIS = "the grasp axis must not be the zero vector"
 
 
 def _rgb(hex_color: str, lighten: float = 0.0) -> tuple[int, int, int]:
@@ -122,6 +128,26 @@ class PlugView(QWidget):
         self.pair_info.setWordWrap(True)
         self.pair_info.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
 
+        # CCI pose (EC frame) of the current plug
+        self.cci_editor = PoseEditor()
+        self.cci_editor.committed.connect(self.set_cci)
+        cci_box = QGroupBox("CCI pose (in the EC frame)")
+        QVBoxLayout(cci_box).addWidget(self.cci_editor)
+        self.cci_box = cci_box
+
+        # grasp axis of the current pair: from the patch normals, or given (EC frame)
+        self.axis_auto = QCheckBox("from patch normals")
+        self.axis_auto.setChecked(True)
+        self.axis_auto.clicked.connect(self._axis_auto_clicked)
+        self.axis_edits = [QuantityEdit(DIMENSIONLESS, "") for _ in range(3)]
+        axis_row = QHBoxLayout()
+        axis_row.addWidget(QLabel("grasp axis"))
+        axis_row.addWidget(self.axis_auto)
+        for name, e in zip("xyz", self.axis_edits, strict=True):
+            axis_row.addWidget(QLabel(name))
+            axis_row.addWidget(e)
+            e.committed.connect(lambda _v: self._axis_edited())
+
         sel_box = QGroupBox("Selection")
         sf = QFormLayout(sel_box)
         sf.addRow("smooth up to", self.angle_label)
@@ -141,10 +167,12 @@ class PlugView(QWidget):
         row2.addWidget(self.assign_a)
         row2.addWidget(self.assign_b)
         pl.addLayout(row2)
+        pl.addLayout(axis_row)
         pl.addWidget(self.pair_info)
         side = QWidget()
         sl = QVBoxLayout(side)
         sl.setContentsMargins(0, 0, 0, 0)
+        sl.addWidget(cci_box)
         sl.addWidget(sel_box)
         sl.addWidget(pair_box, 1)
 
@@ -196,6 +224,9 @@ class PlugView(QWidget):
         plug = self.plug()
         if plug is not None and plug.mesh_unit in MESH_UNITS:
             self.unit_combo.setCurrentText(plug.mesh_unit)
+        self.cci_box.setEnabled(plug is not None)
+        if plug is not None:
+            self.cci_editor.set_pose(plug.cci)
         self._load_plug_mesh(plug)
         row = self.pair_list.currentRow()
         self.pair_list.blockSignals(True)
@@ -279,6 +310,7 @@ class PlugView(QWidget):
                     p.add_mesh(patch, color=_rgb(pair_color(j), light), opacity=0.85,
                                pickable=False)
         self._draw_axis()
+        self._draw_cci(plug)
         p.add_axes(color="black")
         if camera is None:
             p.view_isometric()
@@ -320,6 +352,7 @@ class PlugView(QWidget):
 
     def _show_pair_info(self) -> None:
         sp = self.current_pair()
+        self._show_axis(sp)
         if sp is None or self.mesh is None:
             if self.draft is not None:
                 a = len(self.draft["a"] or ())
@@ -358,6 +391,90 @@ class PlugView(QWidget):
         arrow = pv.Arrow(start=start, direction=g["axis"], scale=2.2 * length, tip_length=0.1,
                          tip_radius=0.03, shaft_radius=0.008)
         self.plotter.add_mesh(arrow, color="black", pickable=False)
+
+    def _draw_cci(self, plug: Plug | None) -> None:
+        """The CCI frame as a small x/y/z triad (red/green/blue) in the EC frame."""
+        if plug is None:
+            return
+        try:
+            pose = plug.cci_pose()
+        except (InputError, ValueError):
+            return
+        size = 0.2 * float(np.ptp(self.mesh.vertices, axis=0).max())
+        origin = np.asarray(pose.position, float)
+        for k, color in enumerate(TRIAD_RGB):
+            arrow = pv.Arrow(start=origin, direction=pose.rotation[:, k], scale=size,
+                             tip_length=0.25, tip_radius=0.06, shaft_radius=0.02)
+            self.plotter.add_mesh(arrow, color=color, pickable=False)
+
+    # ------------------------------------------------------------------ CCI and axis edits
+    def set_cci(self, cci: PoseSpec) -> None:
+        """Make ``cci`` (EC frame) the current plug's CCI pose (one undoable edit)."""
+        plug = self.plug()
+        if plug is None:
+            return
+        self._replace_plug(dataclasses.replace(plug, cci=cci), f"{plug.name}: CCI pose")
+
+    def set_grasp_axis(self, axis) -> bool:
+        """Give the current pair's grasp axis (EC frame, normalised when stored) or
+        ``None`` (from the patch normals). A zero vector is refused: False."""
+        plug = self.plug()
+        sp = self.current_pair()
+        if plug is None or sp is None:
+            return False
+        if axis is not None:
+            v = np.asarray(axis, float).reshape(3)
+            n = float(np.linalg.norm(v))
+            if not np.isfinite(n) or n < 1e-12:
+                return False
+            axis = tuple(float(x) for x in v / n)
+        if axis == sp.grasp_axis:
+            return True
+        new = dataclasses.replace(sp, grasp_axis=axis)
+        pairs = tuple(new if p is sp else p for p in plug.surface_pairs)
+        text = (f"{sp.name}: grasp axis from patch normals" if axis is None else
+                f"{sp.name}: grasp axis [{', '.join(f'{x:.3g}' for x in axis)}]")
+        self._replace_plug(dataclasses.replace(plug, surface_pairs=pairs), text)
+        return True
+
+    def _show_axis(self, sp: SurfacePair | None) -> None:
+        self.axis_auto.setEnabled(sp is not None)
+        self.axis_auto.setChecked(sp is None or sp.grasp_axis is None)
+        axis = None
+        if sp is not None and sp.grasp_axis is not None:
+            axis = sp.grasp_axis
+        elif sp is not None and self.mesh is not None:
+            try:
+                axis = tuple(self.pair_geometry(sp)["axis"])
+            except InputError:
+                axis = None
+        for k, e in enumerate(self.axis_edits):
+            e.setEnabled(sp is not None and sp.grasp_axis is not None)
+            if axis is not None:
+                e.set_value(float(axis[k]))
+            else:
+                e.clear()
+                e.setStyleSheet("")
+                e.setToolTip("")
+
+    def _axis_auto_clicked(self, checked: bool) -> None:
+        if checked:
+            self.set_grasp_axis(None)
+            return
+        # given from now on: start from the axis shown (the one from the normals)
+        vals = [e.value() for e in self.axis_edits]
+        if any(v is None for v in vals) or not self.set_grasp_axis(vals):
+            for e in self.axis_edits:
+                e.setEnabled(True)
+
+    def _axis_edited(self) -> None:
+        vals = [e.value() for e in self.axis_edits]
+        if any(v is None for v in vals):
+            return
+        if not self.set_grasp_axis(vals):
+            for e in self.axis_edits:
+                e.setStyleSheet(INVALID_STYLE)
+                e.setToolTip(ZERO_AXIS)
 
     # ------------------------------------------------------------------ picking
     def _on_press(self, obj, _event) -> None:

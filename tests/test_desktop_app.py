@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 
 import pytest
@@ -204,3 +205,69 @@ def test_screenshot_command(tmp_path, qtbot):
     assert main([str(path), "--screenshot", str(out), "--size", "900x600"]) == 0
     img = QImage(str(out))
     assert img.width() >= 900 and img.height() >= 600
+
+
+def _enter(edit, text):
+    edit.setText(text)
+    edit.editingFinished.emit()
+
+
+def test_plug_view_cci_pose_editor_is_undoable(window):
+    view = window.plug_view
+    doc = window.doc
+    before = doc.scenario
+    assert before.plugs[0].cci.position[2] == pytest.approx(-0.05)
+    z = view.cci_editor.pos[2]
+    assert z.text() == "-50 mm"
+    _enter(z, "-40 mm")
+    cci = doc.scenario.plugs[0].cci
+    assert cci.position[2] == pytest.approx(-0.04)
+    assert cci.rpy[0] == pytest.approx(math.pi)
+    assert doc.dirty
+    doc.undo_stack.undo()
+    assert doc.scenario == before
+    assert view.cci_editor.pos[2].text() == "-50 mm"
+    # an invalid unit is refused: red with the reason, never reaching the scenario
+    _enter(view.cci_editor.pos[0], "3 N")
+    assert not view.cci_editor.pos[0].is_valid()
+    assert "length" in view.cci_editor.pos[0].toolTip()
+    assert doc.scenario == before
+    _enter(view.cci_editor.rot[2], "2 mm")
+    assert not view.cci_editor.rot[2].is_valid()
+    assert doc.scenario == before
+
+
+def test_plug_view_grasp_axis_override(window):
+    view = window.plug_view
+    doc = window.doc
+    before = doc.scenario
+    assert view.current_pair().grasp_axis is None
+    assert view.axis_auto.isChecked()
+    assert not view.axis_edits[0].isEnabled()
+    assert abs(abs(view.axis_edits[0].value()) - 1) < 1e-9  # x, from the normals
+    view.axis_auto.click()  # given from now on: the axis shown is stored
+    assert not view.axis_auto.isChecked()
+    assert all(e.isEnabled() for e in view.axis_edits)
+    axis = doc.scenario.plugs[0].surface_pairs[0].grasp_axis
+    assert axis is not None and abs(abs(axis[0]) - 1) < 1e-9
+    x, y, z = view.axis_edits
+    _enter(x, "0")  # (0, 0, 0): refused, red
+    assert not x.is_valid() and "zero" in x.toolTip()
+    assert doc.scenario.plugs[0].surface_pairs[0].grasp_axis == axis
+    _enter(y, "2")
+    sp = doc.scenario.plugs[0].surface_pairs[0]
+    assert sp.grasp_axis == pytest.approx((0.0, 1.0, 0.0))
+    assert all(e.is_valid() for e in view.axis_edits)
+    assert y.value() == pytest.approx(1.0)  # shown normalised
+    assert view.pair_geometry(sp)["axis"] == pytest.approx([0.0, 1.0, 0.0])
+    assert "given" in view.pair_info.text()
+    view.axis_auto.click()  # back to the patch normals
+    assert doc.scenario.plugs[0].surface_pairs[0].grasp_axis is None
+    assert view.axis_auto.isChecked() and not y.isEnabled()
+    assert "patch normals" in view.pair_info.text()
+    doc.undo_stack.undo()
+    assert doc.scenario.plugs[0].surface_pairs[0].grasp_axis == pytest.approx((0, 1, 0))
+    assert not view.axis_auto.isChecked()
+    while doc.undo_stack.canUndo():
+        doc.undo_stack.undo()
+    assert doc.scenario == before

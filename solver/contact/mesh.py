@@ -2,7 +2,8 @@
 
 All meshes are returned in metres, in the frame they were modelled in (the EC frame for
 plug meshes and patch files). ``unit_scale`` is the factor from the file's length unit to
-metres (``1e-3`` for a file in millimetres).
+metres (``1e-3`` for a file in millimetres). STEP files declare their own length unit and
+are converted to metres by the reader, so ``unit_scale`` does not apply to them.
 """
 
 from __future__ import annotations
@@ -30,12 +31,21 @@ def load_mesh(path: str | Path, unit_scale: float, field: str = "mesh") -> trime
     Parameters
     ----------
     path: mesh file (STL, OBJ, PLY; STEP/STP when ``cascadio`` is installed).
-    unit_scale: metres per file unit (``1e-3`` for millimetres).
+    unit_scale: metres per file unit (``1e-3`` for millimetres). It must be a positive
+        number for every format, but it is **not applied to STEP files**: a STEP file
+        declares its length unit in its header data (``SI_UNIT(.MILLI.,.METRE.)``,
+        ``SI_UNIT($,.METRE.)``, a conversion-based unit such as inch, ...) and
+        ``cascadio`` (OpenCASCADE) tessellates the solids and returns the geometry in
+        metres whatever that unit is. So a STEP plug gives the same mesh for
+        ``mesh_unit = "mm"`` and ``mesh_unit = "m"``.
     field: key path named in errors.
 
-    Returns a single :class:`trimesh.Trimesh` (scenes are concatenated) with merged
-    vertices and degenerate (zero-area) triangles removed. A closed plug mesh is oriented
-    with outward normals.
+    Returns a single :class:`trimesh.Trimesh` (scenes are concatenated, with their
+    transforms applied; the bodies of a STEP file become one mesh) with merged vertices
+    and degenerate (zero-area) triangles removed. A closed plug mesh is oriented with
+    outward normals. STEP geometry passes through a GLB with float32 coordinates
+    (relative rounding ~1e-7) and curved faces are tessellated with cascadio's default
+    tolerances.
     """
     p = Path(path)
     if not p.is_file():
@@ -51,6 +61,8 @@ def load_mesh(path: str | Path, unit_scale: float, field: str = "mesh") -> trime
     elif suffix not in MESH_SUFFIXES:
         raise InputError(f"unsupported mesh format {suffix!r}; use STL, OBJ or PLY",
                          file=p, field=field)
+    if suffix in STEP_SUFFIXES:
+        return clean_mesh(_load_step(p, field), file=p, field=field)
     try:
         loaded = trimesh.load(str(p), force="mesh", process=True)
     except Exception as exc:  # noqa: BLE001 - trimesh raises many types
@@ -59,6 +71,33 @@ def load_mesh(path: str | Path, unit_scale: float, field: str = "mesh") -> trime
         raise InputError("file holds no triangle mesh", file=p, field=field)
     mesh = clean_mesh(loaded, file=p, field=field)
     mesh.apply_scale(float(unit_scale))
+    return mesh
+
+
+def _load_step(p: Path, field: str) -> trimesh.Trimesh:
+    """Tessellate a STEP file through trimesh/cascadio into one mesh in metres."""
+    try:
+        loaded = trimesh.load(str(p), file_type="step", process=False)
+    except Exception as exc:  # noqa: BLE001 - cascadio/trimesh raise many types
+        # cascadio does not raise on a file OpenCASCADE cannot parse or transfer; it
+        # writes no GLB and trimesh then fails to open it (FileNotFoundError).
+        detail = "" if isinstance(exc, FileNotFoundError) else f" ({exc})"
+        raise InputError(f"cannot read STEP file: OpenCASCADE could not translate it to a "
+                         f"mesh{detail}; check the file is a valid ISO 10303-21 (STEP) file",
+                         file=p, field=field) from exc
+    if isinstance(loaded, trimesh.Scene):
+        units = loaded.units
+        if not loaded.geometry:
+            raise InputError("STEP file holds no solid or surface geometry",
+                             file=p, field=field)
+        mesh = loaded.to_mesh()
+    elif isinstance(loaded, trimesh.Trimesh):
+        units, mesh = loaded.units, loaded
+    else:
+        raise InputError("STEP file holds no triangle mesh", file=p, field=field)
+    # the GLB intermediate is in metres (glTF convention); convert should that change
+    if units not in (None, "m", "meter", "meters", "metre", "metres"):
+        mesh.apply_scale(trimesh.units.unit_conversion(units, "meters"))
     return mesh
 
 
