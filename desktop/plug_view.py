@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
     QPushButton,
     QSlider,
     QSplitter,
+    QTabWidget,
     QVBoxLayout,
     QWidget,
 )
@@ -140,9 +141,7 @@ class PlugView(QWidget):
         self.axis_auto.setChecked(True)
         self.axis_auto.clicked.connect(self._axis_auto_clicked)
         self.axis_edits = [QuantityEdit(DIMENSIONLESS, "") for _ in range(3)]
-        axis_row = QHBoxLayout()
-        axis_row.addWidget(QLabel("grasp axis"))
-        axis_row.addWidget(self.axis_auto)
+        axis_row = QHBoxLayout()  # x, y, z of a given axis (below the checkbox row)
         for name, e in zip("xyz", self.axis_edits, strict=True):
             axis_row.addWidget(QLabel(name))
             axis_row.addWidget(e)
@@ -167,20 +166,34 @@ class PlugView(QWidget):
         row2.addWidget(self.assign_a)
         row2.addWidget(self.assign_b)
         pl.addLayout(row2)
+        axis_head = QHBoxLayout()
+        axis_head.addWidget(QLabel("grasp axis (EC)"))
+        axis_head.addWidget(self.axis_auto, 1)
+        pl.addLayout(axis_head)
         pl.addLayout(axis_row)
         pl.addWidget(self.pair_info)
-        side = QWidget()
-        sl = QVBoxLayout(side)
-        sl.setContentsMargins(0, 0, 0, 0)
-        sl.addWidget(cci_box)
-        sl.addWidget(sel_box)
-        sl.addWidget(pair_box, 1)
+        # Two tabs keep the side panel narrow, so the 3-D view keeps most of the width.
+        pairs_tab = QWidget()
+        pt = QVBoxLayout(pairs_tab)
+        pt.setContentsMargins(0, 0, 0, 0)
+        pt.addWidget(sel_box)
+        pt.addWidget(pair_box, 1)
+        cci_tab = QWidget()
+        ct = QVBoxLayout(cci_tab)
+        ct.setContentsMargins(0, 0, 0, 0)
+        ct.addWidget(cci_box)
+        ct.addStretch(1)
+        side = QTabWidget()
+        side.addTab(pairs_tab, "Surface pairs")
+        side.addTab(cci_tab, "CCI pose")
+        self.side_tabs = side
 
         split = QSplitter()
         split.addWidget(self.plotter.interactor)
         split.addWidget(side)
         split.setStretchFactor(0, 3)
         split.setStretchFactor(1, 1)
+        split.setSizes([600, 300])
         lay = QVBoxLayout(self)
         lay.setContentsMargins(2, 2, 2, 2)
         lay.addLayout(top)
