@@ -263,6 +263,13 @@ class _Tracker:
                     reason = (f"no equilibrium found at interpolation t={tn:.4f} with the "
                               f"smallest sub-step ({res.reason})")
                     return res, iters, steps, snap, warnings, reason
+                if self._jump(cur, res.state, cur_a, cur_b, na, nb):
+                    # no nearby equilibrium at the smallest sub-step: the jump persists
+                    drop = (prev_energy - res.energy) if prev_energy is not None else 0.0
+                    snap = True
+                    warnings.append(
+                        f"snap-through near interpolation t={tn:.4f}: no nearby equilibrium "
+                        f"at the smallest sub-step (energy change {-drop:.4g} J)")
                 t = tn
                 cur = res.state
                 cur_a, cur_b = na, nb
