@@ -14,7 +14,8 @@ class PairSummary:
     cable: str
     gripper: str
     surface_pair: str
-    max_force: float  # N, over waypoints 1..N and N+1* (inf = cannot hold somewhere)
+    max_force: float  # N, over waypoints 1..N and N+1* (inf = cannot hold somewhere;
+    #                   nan = some waypoint has no value, see ``unavailable``)
     at: str  # waypoint label of the maximum ("" when no value)
     mating_only: float  # N
     unavailable: int  # waypoints without a value (rod did not converge)
@@ -30,12 +31,14 @@ def pair_summaries(res: StudyResult) -> list[PairSummary]:
             for pf in gr.pairs:
                 f = np.asarray(pf.forces, float)
                 ok = ~np.isnan(f)
-                if ok.any():
-                    k = int(np.nanargmax(np.where(ok, f, -np.inf)))
-                    rows.append((pf.surface_pair, float(f[k]), labels[k], pf.mating_only,
-                                 int((~ok).sum())))
+                bad = int((~ok).sum())
+                if bad:
+                    # a maximum over the waypoints that happen to have a value could hide
+                    # the governing case: no number, never recommended
+                    rows.append((pf.surface_pair, float("nan"), "", pf.mating_only, bad))
                 else:
-                    rows.append((pf.surface_pair, float("nan"), "", pf.mating_only, len(f)))
+                    k = int(np.argmax(f))
+                    rows.append((pf.surface_pair, float(f[k]), labels[k], pf.mating_only, 0))
             finite = [r[1] for r in rows if np.isfinite(r[1])]
             best = min(finite) if finite else None
             for name, mx, at, mo, bad in rows:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 from openpyxl import Workbook
+from openpyxl.cell.cell import ILLEGAL_CHARACTERS_RE
 from openpyxl.chart import LineChart, Reference
 from openpyxl.chart.axis import ChartLines
 from openpyxl.styles import Alignment, Font, PatternFill
@@ -35,6 +36,7 @@ def _text(ws, row: int, col: int, value):
     """Write a cell; strings are always text (a leading = + - @ never becomes a formula)."""
     cell = ws.cell(row=row, column=col)
     if isinstance(value, str):
+        value = ILLEGAL_CHARACTERS_RE.sub("", value)  # control characters break the file
         cell.value = value
         cell.data_type = "s"
         if value[:1] in ("=", "+", "-", "@"):
@@ -64,6 +66,8 @@ def _widths(ws, widths: dict[int, float]):
 
 def _sheet_name(name: str, used: set[str]) -> str:
     base = re.sub(r"[\[\]:*?/\\']", "_", name).strip() or "cable"
+    if base.lower() == "history":  # reserved by Excel
+        base = f"{base} (cable)"
     base = base[:28]
     cand, k = base, 2
     while cand.lower() in used:
@@ -116,9 +120,13 @@ def _summary_sheet(ws, res: StudyResult) -> None:
     _row(ws, 7, head, head=True)
     r = 8
     for s in pair_summaries(res):
-        vals = [s.cable, s.gripper, s.surface_pair, s.at or NA, s.max_force,
-                s.max_force * sf if np.isfinite(s.max_force) else s.max_force, s.mating_only,
-                "yes" if s.recommended else ""]
+        if s.unavailable:
+            missing = f"n/a: {s.unavailable} waypoint(s) without a cable wrench"
+            vals = [s.cable, s.gripper, s.surface_pair, missing, NA, NA, s.mating_only, ""]
+        else:
+            vals = [s.cable, s.gripper, s.surface_pair, s.at, s.max_force,
+                    s.max_force * sf if np.isfinite(s.max_force) else s.max_force,
+                    s.mating_only, "yes" if s.recommended else ""]
         _row(ws, r, vals, fmt="0.0")
         if s.recommended:
             for j in range(1, len(vals) + 1):
@@ -128,6 +136,10 @@ def _summary_sheet(ws, res: StudyResult) -> None:
         for g, gr in cab.grippers.items():
             if gr.plug is None:
                 _row(ws, r, [cab.name, g, "-", "no plug at this end: cable wrench only"])
+                r += 1
+            elif not gr.pairs:
+                _row(ws, r, [cab.name, g, "-", f"plug {gr.plug} has no surface pairs: cable "
+                             "wrench only"])
                 r += 1
     _widths(ws, {1: 18, 2: 9, 3: 13, 4: 16, 5: 14, 6: 16, 7: 13, 8: 13})
     ws.row_dimensions[7].height = 45

@@ -41,7 +41,7 @@ def force_rows(res: StudyResult) -> list[list[str]]:
         n = cab.n_waypoints
         for g, gr in cab.grippers.items():
             times = cab.times
-            if gr.plug is None:
+            if gr.plug is None or not gr.pairs:  # no plug, or a plug without surface pairs
                 for k in range(n):
                     t = None if times is None else times[k]
                     rows.append([cab.name, g, "-", labels[k], fmt(t),

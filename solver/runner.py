@@ -32,6 +32,19 @@ def check_not_open(out: Path) -> None:
                          field="--out")
 
 
+def check_output_folder(out: Path) -> None:
+    """Refuse an output path that cannot be a writable folder, before any solving."""
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a folder", file=out, field="--out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder: {exc.strerror}", file=out,
+                         field="--out") from None
+    if not os.access(out, os.W_OK):
+        raise InputError("the folder is not writable", file=out, field="--out")
+
+
 def write_outputs(res: StudyResult, out: Path, *, plots: bool = True) -> list[Path]:
     """Write every result file into ``out``: first into a temporary folder beside it, then
     moved in file by file, so an error never leaves half-written files behind."""
@@ -83,6 +96,9 @@ def summary_table(res: StudyResult) -> str:
         for g, gr in cab.grippers.items():
             if gr.plug is None:
                 lines.append(f"{cab.name:<14} {g:<7} (no plug: cable wrenches only)")
+            elif not gr.pairs:
+                lines.append(f"{cab.name:<14} {g:<7} (plug without surface pairs: cable "
+                             "wrenches only)")
     return "\n".join(lines)
 
 
@@ -92,6 +108,7 @@ def run_command(args) -> int:
     sc = load_scenario(args.scenario)
     warnings = validate_geometry(sc)  # bad geometry fails here, before any progress output
     out: Path = args.out
+    check_output_folder(out)
     if not args.force:
         check_not_open(out)
     quiet = args.quiet

@@ -250,6 +250,9 @@ class _Reader:
         v = data[key]
         if not isinstance(v, str):
             raise self.err(_join(path, key), f"expected a string, got {v!r}")
+        bad = [c for c in v if ord(c) < 32 and c not in "\t"]
+        if bad:
+            raise self.err(_join(path, key), f"contains the control character {bad[0]!r}")
         if choices is not None and v not in choices:
             hint = difflib.get_close_matches(v, choices, n=1)
             raise self.err(_join(path, key), f"{v!r} is not one of {', '.join(choices)}"
@@ -423,13 +426,12 @@ def _read_plug(r: _Reader, data: dict, p: str) -> Plug:
 
 def _default_cci(r: _Reader, mesh: Path, scale: float, field_: str) -> PoseSpec:
     """Default CCI (SPEC section 3): on the plug axis at the back face, +z away from the plug."""
-    import trimesh  # heavy import, needed only here
+    from solver.contact.mesh import load_mesh  # heavy import, needed only here
 
     try:
-        m = trimesh.load(mesh, force="mesh")
-        zmin = float(m.bounds[0][2]) * scale
-    except Exception as exc:
-        raise r.err(field_, f"cannot read the mesh to place the default CCI: {exc}") from None
+        zmin = float(load_mesh(mesh, scale, field=field_).bounds[0][2])
+    except InputError as exc:
+        raise exc.with_context(file=r.file, field=field_) from None
     return PoseSpec((0.0, 0.0, zmin), (np.pi, 0.0, 0.0), None)
 
 
@@ -530,7 +532,12 @@ def _read_cable(r: _Reader, data: dict, p: str, plugs: tuple[Plug, ...], lib: Ca
         waypoints = tuple(wps)
     else:
         table = r.file_path(d, "wrench_table", p, (".csv",))
-        read_wrench_table(table, field=f"{p}.wrench_table")
+        rows = read_wrench_table(table, field=f"{p}.wrench_table")
+        for g, key in (("a", "plug_a"), ("b", "plug_b")):
+            if d.get(key) is not None and not any(k[1] == g for k in rows):
+                raise InputError(f"no rows for gripper {g}, whose end has plug "
+                                 f"{d[key]!r} ({p}.{key})", file=table,
+                                 field=f"{p}.wrench_table")
     delays = []
     for i, dl in enumerate(_array(r, d, "delays", p)):
         dp = f"{p}.delays[{i}]"
@@ -571,11 +578,16 @@ def read_wrench_table(path: Path, field: str = "wrench_table"
     """Read a cable-wrench CSV (SPEC section 5): {(waypoint, gripper): wrench in CCI frame}."""
     out: dict[tuple[int, str], np.ndarray] = {}
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
+        with open(path, newline="", encoding="utf-8-sig") as fh:  # -sig: Excel's BOM
             rows = list(csv.reader(fh))
     except OSError as exc:
         raise InputError(f"cannot read the wrench table: {exc.strerror}", file=path,
                          field=field) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start}); save the table "
+                         "as CSV UTF-8", file=path, field=field) from None
+    except csv.Error as exc:
+        raise InputError(f"not a readable CSV file: {exc}", file=path, field=field) from None
     if not rows or [h.strip() for h in rows[0]] != WRENCH_TABLE_HEADER:
         raise InputError(f"the header must be exactly {','.join(WRENCH_TABLE_HEADER)}",
                          file=path, field=f"{field} line 1")

@@ -23,6 +23,11 @@ def validate_geometry(sc: Scenario) -> list[str]:
             mesh = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
         except InputError as exc:
             raise exc.with_context(file=plug.mesh) from None
+        dropped = mesh.metadata.get("dropped_degenerate_faces", 0)
+        if dropped and any(sp.jaw_a_faces or sp.jaw_b_faces for sp in plug.surface_pairs):
+            warnings.append(f"plugs[{i}].mesh has {dropped} zero-area triangles, which are "
+                            "dropped: face indices count the remaining triangles (as the "
+                            "desktop app shows them), not the file's order")
         if not mesh.is_watertight:
             warnings.append(f"plugs[{i}].mesh ({plug.mesh.name}) is not watertight")
         if plug.name not in used:

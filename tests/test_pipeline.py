@@ -184,3 +184,35 @@ def test_bad_input_in_run_exit_2(box_study, tmp_path):
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert "plugs[0].surface_pairs[0]" in r.stderr
+
+
+def test_out_path_that_is_a_file_fails_before_solving(box_study, tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert main(["run", str(box_study), "--out", str(afile), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "not a folder" in err
+
+
+def test_plug_without_pairs_keeps_the_cable_wrench_rows(box_study, tmp_path):
+    text = box_study.read_text()
+    start = text.index("[[plugs.surface_pairs]]")
+    end = text.index("[[cables]]")
+    box_study.write_text(text[:start] + text[end:])
+    out = tmp_path / "out"
+    assert main(["run", str(box_study), "--out", str(out), "--quiet"]) == 0
+    rows = [r for r in read_csv(out / "grasp_forces.csv") if r["cable"] == "measured"]
+    assert [r["waypoint"] for r in rows] == ["1", "2", "3", "4"]
+    assert {r["surface_pair"] for r in rows} == {"-"} and rows[1]["Fz_N"] == "75"
+
+
+def test_summary_gives_no_number_when_a_waypoint_has_none(box_study, tmp_path):
+    from solver.governing import pair_summaries
+    from solver.pipeline import run_study
+    from solver.scenario import load_scenario
+
+    res = run_study(load_scenario(box_study))
+    pf = res.cable("measured").grippers["a"].pairs[0]
+    pf.forces[1] = np.nan  # as for a waypoint whose rod solution did not converge
+    s = [x for x in pair_summaries(res) if x.cable == "measured"][0]
+    assert math.isnan(s.max_force) and s.unavailable == 1 and not s.recommended

@@ -136,3 +136,25 @@ def test_trajectory_given_twice(scenario_dir):
              'mating = { position = [0,0,0] }')
     msg = one_line_error(p)
     assert "cables[2]" in msg and "exactly one way" in msg
+
+
+def test_wrench_table_encoding_and_bom(scenario_dir):
+    table = scenario_dir / "wrenches.csv"
+    text = table.read_text()
+    table.write_bytes(b"\xef\xbb\xbf" + text.encode())  # Excel's "CSV UTF-8" adds a BOM
+    load_scenario(scenario_dir / "study.toml")
+    table.write_bytes(text.encode().replace(b"0,0,0,0,0,0", b"0,0,0,0,0,\xff", 1))
+    msg = one_line_error(scenario_dir / "study.toml", table)
+    assert "UTF-8" in msg
+
+
+def test_wrench_table_needs_rows_for_each_plugged_end(scenario_dir):
+    (scenario_dir / "wrenches.csv").write_text(
+        "waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n1,b,0,0,0,0,0,0\n")
+    msg = one_line_error(scenario_dir / "study.toml", scenario_dir / "wrenches.csv")
+    assert "no rows for gripper a" in msg
+
+
+def test_control_characters_in_names_refused(scenario_dir):
+    p = edit(scenario_dir / "study.toml", 'name = "cable 2"', 'name = "cable\\u0001 2"')
+    assert "cables[1].name" in one_line_error(p)

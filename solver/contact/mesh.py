@@ -124,6 +124,9 @@ def clean_mesh(mesh: trimesh.Trimesh, *, file: str | Path | None = None,
     out = trimesh.Trimesh(vertices=verts, faces=np.asarray(mesh.faces)[keep], process=True)
     if out.is_watertight and out.volume < 0:
         out.invert()
+    # Face indices (jaw_*_faces, GUI picks) refer to this cleaned mesh; record what differs
+    # from the file's own face order so that callers can warn.
+    out.metadata["dropped_degenerate_faces"] = int((~keep).sum())
     return out
 
 
