@@ -36,6 +36,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from solver.contact.blas import single_threaded_blas
+from solver.contact.conic import GaugeProgram
 from solver.contact.jaw import JawSurface
 
 
@@ -121,20 +122,7 @@ class ConicExactSolver:
             vals = np.concatenate([-muc, -np.ones(2 * mtot)])
             rows_a.append(sp.csc_matrix((vals, (rows, cols)), shape=(3 * mtot, nvar)))
             cones += [clarabel.SecondOrderConeT(3)] * mtot
-        self.A = sp.vstack(rows_a, format="csc")
-        self.q = np.zeros(nvar)
-        self.q[0] = 1.0
-        self.P = sp.csc_matrix((nvar, nvar))
-        self.cones = cones
-        self.nrows = self.A.shape[0]
-        s = clarabel.DefaultSettings()
-        s.verbose = False
-        s.tol_gap_abs = tol
-        s.tol_gap_rel = tol
-        s.tol_feas = tol
-        s.presolve_enable = False
-        self.settings = s
-        self._solver: clarabel.DefaultSolver | None = None
+        self.program = GaugeProgram(sp.vstack(rows_a, format="csc"), cones, tol)
 
     def solve(self, x: np.ndarray) -> ExactSolution:
         """Required force for the wrench x (6,) the jaws must supply (physical units)."""
@@ -144,14 +132,7 @@ class ConicExactSolver:
         if scale == 0:
             return ExactSolution(0.0, np.zeros(2), "zero wrench", True, 0.0, 0,
                                  time.perf_counter() - t0)
-        b = np.zeros(self.nrows)
-        b[:6] = xs / scale
-        if self._solver is None or not self._solver.is_data_update_allowed():
-            self._solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones,
-                                                  self.settings)
-        else:
-            self._solver.update(b=b)
-        sol = self._solver.solve()
+        sol = self.program.solve(xs / scale)
         status = str(sol.status)
         dt = time.perf_counter() - t0
         if "Solved" in status and "Infeasible" not in status:

@@ -26,6 +26,8 @@ import scipy.sparse as sp
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
+from solver.contact.conic import GaugeProgram
+
 
 def sphere_points(dim: int, n: int, seed: int = 0) -> np.ndarray:
     """n deterministic, well spread unit vectors in R^dim.
@@ -178,17 +180,7 @@ class EllipsoidSOCP:
             blk[1:, off:off + k] = -np.eye(k)
             rows.append(blk)
             cones.append(clarabel.SecondOrderConeT(k + 1))
-        self.A = sp.csc_matrix(np.concatenate(rows))
-        self.P = sp.csc_matrix((nvar, nvar))
-        self.q = np.zeros(nvar)
-        self.q[0] = 1.0
-        self.cones = cones
-        s = clarabel.DefaultSettings()
-        s.verbose = False
-        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = tol
-        s.presolve_enable = False
-        self.settings = s
-        self._solver: clarabel.DefaultSolver | None = None
+        self.program = GaugeProgram(sp.csc_matrix(np.concatenate(rows)), cones, tol)
         self.last_dual: np.ndarray | None = None
 
     def solve(self, x: np.ndarray) -> tuple[float, str]:
@@ -198,14 +190,7 @@ class EllipsoidSOCP:
         nx = float(np.linalg.norm(xs))
         if nx == 0:
             return 0.0, "zero wrench"
-        b = np.zeros(self.A.shape[0])
-        b[:6] = xs / nx
-        if self._solver is None:
-            self._solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones,
-                                                  self.settings)
-        else:
-            self._solver.update(b=b)
-        sol = self._solver.solve()
+        sol = self.program.solve(xs / nx)
         status = str(sol.status)
         self.last_dual = None
         if "Infeasible" in status:
@@ -234,31 +219,15 @@ class VertexLP:
         ub[0, 1:1 + na] = 1.0
         ub[1, 1 + na:] = 1.0
         nn = np.concatenate([np.zeros((nvar - 1, 1)), -np.eye(nvar - 1)], axis=1)
-        self.A = sp.csc_matrix(np.concatenate([eq, ub, nn]))
-        self.P = sp.csc_matrix((nvar, nvar))
-        self.q = np.zeros(nvar)
-        self.q[0] = 1.0
-        self.cones = [clarabel.ZeroConeT(6), clarabel.NonnegativeConeT(2 + nvar - 1)]
-        s = clarabel.DefaultSettings()
-        s.verbose = False
-        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = tol
-        s.presolve_enable = False
-        self.settings = s
-        self._solver: clarabel.DefaultSolver | None = None
+        cones = [clarabel.ZeroConeT(6), clarabel.NonnegativeConeT(2 + nvar - 1)]
+        self.program = GaugeProgram(sp.csc_matrix(np.concatenate([eq, ub, nn])), cones, tol)
 
     def solve(self, x: np.ndarray) -> tuple[float, str]:
         xs = _scale(x, self.length)
         nx = float(np.linalg.norm(xs))
         if nx == 0:
             return 0.0, "zero wrench"
-        b = np.zeros(self.A.shape[0])
-        b[:6] = xs / nx
-        if self._solver is None:
-            self._solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones,
-                                                  self.settings)
-        else:
-            self._solver.update(b=b)
-        sol = self._solver.solve()
+        sol = self.program.solve(xs / nx)
         status = str(sol.status)
         if "Infeasible" in status:
             return np.inf, status

@@ -1,0 +1,43 @@
+"""One clarabel program per surface pair, built once, re-solved for each wrench.
+
+Every gauge problem of this package (ellipsoid SOCP, vertex LP, exact element cones) has
+the form: minimise the first variable f subject to ``A z + s = b``, ``s ∈ cones``, where
+only the first six entries of ``b`` — the unit direction of the wrench to hold — change
+between calls. Building the KKT structure once and updating ``b`` is what makes a solve
+cost a fraction of a millisecond.
+"""
+
+from __future__ import annotations
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+
+class GaugeProgram:
+    """``min f`` over ``z = [f, …]`` with ``A z + s = b(d)``, ``s ∈ cones``."""
+
+    def __init__(self, A: sp.csc_matrix, cones: list, tol: float):
+        self.A = sp.csc_matrix(A)
+        nvar = self.A.shape[1]
+        self.P = sp.csc_matrix((nvar, nvar))
+        self.q = np.zeros(nvar)
+        self.q[0] = 1.0
+        self.cones = cones
+        s = clarabel.DefaultSettings()
+        s.verbose = False
+        s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = tol
+        s.presolve_enable = False
+        self.settings = s
+        self._solver: clarabel.DefaultSolver | None = None
+
+    def solve(self, direction: np.ndarray):
+        """Solve for the unit wrench ``direction`` (6,); returns clarabel's solution."""
+        b = np.zeros(self.A.shape[0])
+        b[:6] = direction
+        if self._solver is None or not self._solver.is_data_update_allowed():
+            self._solver = clarabel.DefaultSolver(self.P, self.q, self.A, b, self.cones,
+                                                  self.settings)
+        else:
+            self._solver.update(b=b)
+        return self._solver.solve()
