@@ -115,6 +115,8 @@ class PlugView(QWidget):
 
         self.pair_list = QListWidget()
         self.pair_list.currentRowChanged.connect(lambda _r: self._show_pair_info())
+        self.pair_list.currentRowChanged.connect(lambda _r: self._update_axis())
+        self._axis_actor = None
         self.new_pair = QPushButton("New pair")
         self.new_pair.clicked.connect(self.start_pair)
         self.rename_pair = QPushButton("Rename…")
@@ -304,6 +306,7 @@ class PlugView(QWidget):
         camera = None if getattr(self, "_first_view", True) else p.camera_position
         p.clear()
         self.actor = None
+        self._axis_actor = None
         if self.mesh is None:
             p.render()
             return
@@ -403,7 +406,17 @@ class PlugView(QWidget):
         start = mid - 1.1 * length * g["axis"]
         arrow = pv.Arrow(start=start, direction=g["axis"], scale=2.2 * length, tip_length=0.1,
                          tip_radius=0.03, shaft_radius=0.008)
-        self.plotter.add_mesh(arrow, color="black", pickable=False)
+        self._axis_actor = self.plotter.add_mesh(arrow, color="black", pickable=False)
+
+    def _update_axis(self) -> None:
+        """Redraw only the grasp-axis arrow (another pair was selected)."""
+        if self.mesh is None:
+            return
+        if self._axis_actor is not None:
+            self.plotter.remove_actor(self._axis_actor)
+            self._axis_actor = None
+        self._draw_axis()
+        self.plotter.render()
 
     def _draw_cci(self, plug: Plug | None) -> None:
         """The CCI frame as a small x/y/z triad (red/green/blue) in the EC frame."""
