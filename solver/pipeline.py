@@ -14,17 +14,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from solver.errors import InputError
+from solver.errors import Cancelled, InputError
 from solver.frames import Pose, transport_wrench
 from solver.scenario import Cable, Plug, Scenario, SurfacePair, read_wrench_table
 from solver.trajectory import Trajectory, automatic_trajectory
 
 GRIPPERS = ("a", "b")
 ROT_X_PI = Pose.rot_x(math.pi)
-
-
-class Cancelled(Exception):
-    """The user cancelled a running study."""
 
 
 ProgressFn = Callable[[float, str], None]  # (fraction 0..1, message)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from solver.errors import InputError
+from solver.errors import Cancelled, InputError
 
 from .energy import GeometryError
 from .geometry import expm, jl, logm, project_so3, rotation_angle, slerp
@@ -34,10 +34,6 @@ from .statics import (
     straight_state,
     tangent_predictor,
 )
-
-
-class Cancelled(Exception):
-    """Raised by :func:`solve_path` when the ``cancel`` callback returns True."""
 
 
 @dataclass
