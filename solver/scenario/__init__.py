@@ -1,0 +1,37 @@
+"""The study description (SPEC section 5): data model, TOML reading and writing.
+
+All quantities are held as SI floats; paths are absolute (resolved relative to the
+scenario file on load, written relative to it on save). Every error is an `InputError`
+naming the file, the key path (``cables[1].EI1``) and the reason.
+
+Modules: `model` (dataclasses), `fields` (key-path checks shared by all keys), `read`
+(TOML in), `write` (TOML out, atomic saves), `wrench_table` (measured cable wrenches).
+"""
+
+from solver.scenario.model import (
+    CONTACT_METHODS,
+    MESH_SUFFIXES,
+    PRESSURE_MODELS,
+    SCHEMA,
+    Cable,
+    EndSpec,
+    ExplicitWaypoint,
+    Motion,
+    Plug,
+    PoseSpec,
+    Scenario,
+    SceneObject,
+    Settings,
+    SurfacePair,
+)
+from solver.scenario.read import load_scenario, scenario_from_dict
+from solver.scenario.wrench_table import WRENCH_TABLE_HEADER, read_wrench_table
+from solver.scenario.write import atomic_write, dumps_scenario, save_scenario, scenario_to_dict
+
+__all__ = [
+    "CONTACT_METHODS", "MESH_SUFFIXES", "PRESSURE_MODELS", "SCHEMA", "WRENCH_TABLE_HEADER",
+    "Cable", "EndSpec", "ExplicitWaypoint", "Motion", "Plug", "PoseSpec", "Scenario",
+    "SceneObject", "Settings", "SurfacePair", "atomic_write", "dumps_scenario",
+    "load_scenario", "read_wrench_table", "save_scenario", "scenario_from_dict",
+    "scenario_to_dict",
+]

@@ -1,0 +1,166 @@
+"""The scenario data model (SPEC section 5): frozen dataclasses holding SI floats.
+
+Paths are absolute (resolved relative to the scenario file by the reader). Reading is in
+`solver.scenario.read`, writing in `solver.scenario.write`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from solver.frames import Pose
+from solver.trajectory import Delay, EndMotion, MotionSettings
+from solver.units import LENGTH, parse_quantity
+
+SCHEMA = "cablegrasp.scenario/1"
+PRESSURE_MODELS = ("uniform", "hertz")
+CONTACT_METHODS = ("exact", "lp", "socp", "hull")
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".step", ".stp")
+
+
+@dataclass(frozen=True)
+class PoseSpec:
+    """A pose as written in a file: position (m) and rpy (rad) or quat_wxyz."""
+
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] | None = (0.0, 0.0, 0.0)
+    quat_wxyz: tuple[float, float, float, float] | None = None
+
+    def pose(self) -> Pose:
+        if self.quat_wxyz is not None:
+            return Pose.from_quat_wxyz(self.position, self.quat_wxyz)
+        return Pose.from_rpy(self.position, self.rpy or (0.0, 0.0, 0.0))
+
+    @staticmethod
+    def from_pose(pose: Pose) -> PoseSpec:
+        return PoseSpec(tuple(float(v) for v in pose.position),
+                        tuple(float(v) for v in pose.rpy()))
+
+
+@dataclass(frozen=True)
+class Motion:
+    """Nominal speeds of the automatic trajectories (SI)."""
+
+    removal_speed: float = MotionSettings.removal_speed
+    transfer_speed: float = MotionSettings.transfer_speed
+    rotation_speed: float = MotionSettings.rotation_speed
+    mating_speed: float = MotionSettings.mating_speed
+
+    def settings(self) -> MotionSettings:
+        return MotionSettings(self.removal_speed, self.transfer_speed, self.rotation_speed,
+                              self.mating_speed)
+
+
+@dataclass(frozen=True)
+class Settings:
+    waypoints: int = 15
+    elements: int = 100
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    friction: float = 0.5
+    pressure: str = "uniform"
+    mating_wrench: tuple[float, ...] = (0.0, 0.0, -75.0, 0.0, 0.0, 0.0)
+    contact_method: str = "exact"
+    safety_factor: float = 2.0
+    element_size: float | None = None  # m, refine jaw patches to this edge length
+    twists: int = 600  # unit twists sampled per jaw for the 6DLS fit
+    ls_vertices: int = 40  # vertices per 6DLS ellipsoid (hull / LP methods)
+    motion: Motion = field(default_factory=Motion)
+
+
+@dataclass(frozen=True)
+class SurfacePair:
+    name: str
+    jaw_a: Path | None = None
+    jaw_b: Path | None = None
+    jaw_a_faces: tuple[int, ...] | None = None
+    jaw_b_faces: tuple[int, ...] | None = None
+    grasp_axis: tuple[float, float, float] | None = None  # EC frame, unit
+
+
+@dataclass(frozen=True)
+class Plug:
+    name: str
+    mesh: Path
+    mesh_unit: str = "m"
+    cci: PoseSpec = PoseSpec()
+    surface_pairs: tuple[SurfacePair, ...] = ()
+
+    @property
+    def mesh_scale(self) -> float:
+        return parse_quantity(f"1 {self.mesh_unit}", LENGTH)
+
+    def cci_pose(self) -> Pose:
+        """CCI frame in the EC frame."""
+        return self.cci.pose()
+
+
+@dataclass(frozen=True)
+class EndSpec:
+    """Automatic-trajectory input of one cable end: EC poses in world (SPEC section 4)."""
+
+    supply: PoseSpec
+    mating: PoseSpec
+    removal_height: float = 0.06
+    pre_pose_distance: float = 0.03
+
+    def motion(self) -> EndMotion:
+        return EndMotion(self.supply.pose(), self.mating.pose(), self.removal_height,
+                         self.pre_pose_distance)
+
+
+@dataclass(frozen=True)
+class ExplicitWaypoint:
+    end_a: PoseSpec
+    end_b: PoseSpec
+
+
+@dataclass(frozen=True)
+class Cable:
+    name: str
+    length: float
+    type: str | None = None
+    overrides: tuple[tuple[str, float], ...] = ()  # inline EA/EI1/... replacing the type's
+    plug_a: str | None = None
+    plug_b: str | None = None
+    end_a: EndSpec | None = None
+    end_b: EndSpec | None = None
+    delays: tuple[Delay, ...] = ()
+    waypoints: tuple[ExplicitWaypoint, ...] = ()
+    wrench_table: Path | None = None
+    parameters: dict[str, float] = field(default_factory=dict, compare=False)
+
+    @property
+    def trajectory_kind(self) -> str:
+        if self.wrench_table is not None:
+            return "wrench table"
+        if self.waypoints:
+            return "explicit waypoints"
+        return "automatic"
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    name: str
+    mesh: Path
+    mesh_unit: str = "m"
+    color: str | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    settings: Settings = Settings()
+    plugs: tuple[Plug, ...] = ()
+    cables: tuple[Cable, ...] = ()
+    scene: tuple[SceneObject, ...] = ()
+    path: Path | None = field(default=None, compare=False)
+
+    def plug(self, name: str | None) -> Plug | None:
+        if name is None:
+            return None
+        for p in self.plugs:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
