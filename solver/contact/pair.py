@@ -181,6 +181,18 @@ class SurfacePairModel:
         model.build_times = {"elements_s": t1 - t0, "limit_surfaces_s": t2 - t1}
         return model
 
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict:
+        """Element arrays, fits and settings only; solvers (clarabel, Qhull, compiled
+        kernels) are rebuilt lazily after unpickling (they are not picklable)."""
+        state = dict(self.__dict__)
+        state["_cache"] = {}
+        state["_last_dual"] = None
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
     # ------------------------------------------------------------------ lazy parts
     def _get(self, key: str):
         if key not in self._cache:
