@@ -27,8 +27,8 @@ from desktop.scene_view import SceneView
 from desktop.trajectory_editor import TrajectoryEditor
 from desktop.worker import StudyWorker
 from solver.errors import InputError
-from solver.pipeline import StudyResult
 from solver.scenario import Scenario
+from solver.study import StudyResult
 
 MAX_RECENT = 8
 SCENARIO_FILTER = "CableGrasp scenarios (*.toml)"

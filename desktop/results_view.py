@@ -21,8 +21,8 @@ from PySide6.QtWidgets import (
 )
 from scipy.spatial import ConvexHull, QhullError
 
-from solver.pipeline import CableResult, StudyResult
 from solver.plots import plot_gripper
+from solver.study import CableResult, StudyResult
 
 GWS_METHODS = ("hull", "exact")
 

@@ -19,8 +19,8 @@ from desktop.meshes import load_metric_mesh, pose_matrix, to_polydata
 from solver.errors import InputError
 from solver.frames import Pose
 from solver.library import default_library
-from solver.pipeline import StudyResult, cable_trajectory, clamp_poses
 from solver.scenario import Scenario
+from solver.study import StudyResult, cable_trajectory, clamp_poses
 from solver.trajectory import poses_at
 from solver.units import LENGTH, parse_quantity
 

@@ -8,12 +8,12 @@ import traceback
 from PySide6.QtCore import QThread, Signal
 
 from solver.errors import InputError
-from solver.pipeline import Cancelled, run_study
 from solver.scenario import Scenario
+from solver.study import Cancelled, run_study
 
 
 class StudyWorker(QThread):
-    """Runs :func:`solver.pipeline.run_study` in its own thread.
+    """Runs :func:`solver.study.run_study` in its own thread.
 
     Signals (delivered in the GUI thread): ``progress(float, str)``,
     ``finished_ok(StudyResult)``, ``failed(str)`` (message), ``cancelled()``.

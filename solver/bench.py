@@ -15,8 +15,8 @@ REFERENCE = RESOURCES.parent / "samples" / "battery_modules" / "battery_modules_
 
 def bench_study(report=print, repeats: int = 3) -> dict:
     """Whole reference study (3 cables × 2 grippers × 4 surface pairs × 16 evaluations)."""
-    from solver.pipeline import run_study
     from solver.scenario import load_scenario
+    from solver.study import run_study
 
     sc = load_scenario(REFERENCE)
     run_study(sc)  # warm-up (imports, caches)

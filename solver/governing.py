@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solver.pipeline import StudyResult
+from solver.study import StudyResult
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from solver.pipeline import CableResult, GripperResult, StudyResult  # noqa: E402
+from solver.study import CableResult, GripperResult, StudyResult  # noqa: E402
 
 
 def _safe(name: str) -> str:

@@ -20,8 +20,8 @@ from openpyxl.utils import get_column_letter
 
 from solver.governing import pair_summaries
 from solver.library import DISPLAY_UNITS, PARAMETERS, default_library
-from solver.pipeline import StudyResult
 from solver.results_io import provenance
+from solver.study import StudyResult
 from solver.units import format_quantity
 
 HEAD = Font(bold=True, color="FFFFFF")

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from solver import __version__
-from solver.pipeline import CableResult, StudyResult
 from solver.scenario import scenario_to_dict
+from solver.study import CableResult, StudyResult
 
 CSV_HEADER = ["cable", "gripper", "surface_pair", "waypoint", "time_s", "Fx_N", "Fy_N", "Fz_N",
               "Tx_Nm", "Ty_Nm", "Tz_Nm", "required_force_N"]

@@ -11,8 +11,8 @@ from pathlib import Path
 
 from solver.errors import InputError
 from solver.governing import pair_summaries, recommended
-from solver.pipeline import StudyResult, run_study
 from solver.scenario import load_scenario
+from solver.study import StudyResult, run_study
 
 OUTPUT_FILES = ("grasp_forces.csv", "results.json", "report.xlsx")
 

@@ -14,7 +14,7 @@ def validate_geometry(sc: Scenario) -> list[str]:
 
     from solver.contact import load_mesh
     from solver.contact.pair import build_jaws
-    from solver.pipeline import load_pair_patches
+    from solver.study import load_pair_patches
 
     warnings: list[str] = []
     used = {n for c in sc.cables for n in (c.plug_a, c.plug_b) if n is not None}

@@ -50,7 +50,7 @@ def test_bad_input_exit_2_one_line(scenario_dir, old, new, field):
 
 
 def test_no_qt_imported_by_solver(scenario_dir):
-    code = ("import sys, solver.cli, solver.pipeline, solver.report, solver.plots;"
+    code = ("import sys, solver.cli, solver.study, solver.report, solver.plots;"
             "solver.cli.main(['check', sys.argv[1]]);"
             "bad=[m for m in sys.modules if m.startswith(('PySide6','PyQt','pyvistaqt','qtpy'))];"
             "print('QT', bad)")

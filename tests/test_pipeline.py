@@ -208,8 +208,8 @@ def test_plug_without_pairs_keeps_the_cable_wrench_rows(box_study, tmp_path):
 
 def test_summary_gives_no_number_when_a_waypoint_has_none(box_study, tmp_path):
     from solver.governing import pair_summaries
-    from solver.pipeline import run_study
     from solver.scenario import load_scenario
+    from solver.study import run_study
 
     res = run_study(load_scenario(box_study))
     pf = res.cable("measured").grippers["a"].pairs[0]

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver.pipeline import run_study
 from solver.scenario import load_scenario
+from solver.study import run_study
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples" / "battery_modules"
 

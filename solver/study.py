@@ -1,0 +1,582 @@
+"""The study as public stages: scenario → :class:`Prepared` → :class:`CableResult` s.
+
+- :func:`prepare` — per cable the trajectory, the world EC poses and the rod clamp poses
+  (or the wrench table), and one contact model per (plug, surface pair), built once and
+  kept in a small cache so that variants which do not change the contact inputs
+  (geometry, friction, pressure, refinement, 6DLS sampling) reuse them.
+- :func:`solve_cable` — the rod statics of one cable and its required grasp forces.
+- :func:`run_study` — both, for every cable.
+
+Everything passed between the stages is plain data (numbers, strings, numpy arrays,
+dataclasses of those): :class:`Prepared` and :class:`StudyResult` pickle, so a worker
+process (or another machine) solves a cable without reading the mesh files.
+
+Frames (SPEC section 3): the rod works in world coordinates; cable wrenches are reported
+in each gripper's CCI frame and moved into the plug's EC frame for the contact model.
+
+Progress: ``progress(fraction, message)`` with the fraction of the work units done —
+one unit per contact model built, per rod waypoint solved and per grasp-force
+evaluation. ``cancel()`` returning True stops at the next unit with
+:class:`solver.errors.Cancelled`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from solver.errors import CableGraspError, Cancelled, InputError, SolveError
+from solver.frames import Pose, transport_wrench
+from solver.scenario import Cable, Plug, Scenario, SurfacePair, read_wrench_table
+from solver.trajectory import Trajectory, automatic_trajectory
+
+__all__ = ["GRIPPERS", "OK", "Cancelled", "CablePlan", "CableResult", "GripperResult",
+           "PairForces", "Prepared", "StudyResult", "cable_trajectory", "cci_in_ec",
+           "clamp_poses", "load_pair_patches", "prepare", "run_study", "solve_cable",
+           "waypoint_status", "world_to_cci"]
+
+GRIPPERS = ("a", "b")
+ROT_X_PI = Pose.rot_x(math.pi)
+OK = "ok"
+#: Axial strain above which a rod solution is outside the model's validity (SPEC 5).
+MAX_AXIAL_STRAIN = 0.01
+#: Contact models kept for reuse across variants (each a few MB at most).
+MODEL_CACHE_SIZE = 32
+
+ProgressFn = Callable[[float, str], None]  # (fraction 0..1, message)
+CancelFn = Callable[[], bool]
+
+
+# ------------------------------------------------------------------------------ results
+@dataclass
+class PairForces:
+    """Required grasp forces of one surface pair at one gripper.
+
+    ``forces[i]`` for waypoint i+1 (N values), then the mated evaluation ``N+1*``;
+    ``mating_only`` is the force for the mating wrench alone. inf = cannot hold,
+    nan = the waypoint's cable wrench is not available (rod did not converge).
+    ``forces_6dls`` are the same with the paper's 6DLS route (LP over the vertices,
+    identical to the hull). ``reasons``: the contact solve's reason per evaluation
+    (N+2 entries, "" when fine). ``status``: per evaluation (N+2) ``"ok"`` or why the
+    number is outside the model's validity (the rod's status of that waypoint, or a
+    contact solve that failed).
+    """
+
+    surface_pair: str
+    forces: np.ndarray
+    mating_only: float
+    forces_6dls: np.ndarray
+    mating_only_6dls: float
+    reasons: list[str]
+    status: list[str] = field(default_factory=list)
+
+
+@dataclass
+class GripperResult:
+    gripper: str  # "a" | "b"
+    plug: str | None
+    wrench_cci: np.ndarray  # (N, 6) cable wrench on the plug, CCI frame, N / N·m
+    wrench_ec: np.ndarray | None  # (N, 6) the same in the EC frame (None without plug)
+    mating_cci: np.ndarray | None  # (6,) mating wrench moved into the CCI frame
+    pairs: list[PairForces] = field(default_factory=list)
+
+    def pair(self, name: str) -> PairForces:
+        for p in self.pairs:
+            if p.surface_pair == name:
+                return p
+        raise KeyError(name)
+
+
+@dataclass
+class CableResult:
+    """One cable's results. ``status[k]``: waypoint k+1 ``"ok"`` or why not (rod)."""
+
+    name: str
+    n_waypoints: int
+    times: np.ndarray | None  # (N,) s, None when the trajectory has no clock
+    kind: str  # automatic | explicit waypoints | wrench table
+    grippers: dict[str, GripperResult]
+    poses_ec: dict[str, list[Pose]] | None  # world EC pose of each end per waypoint
+    rod: list | None  # list[solver.rod.WaypointSolution] or None (wrench table)
+    trajectory: Trajectory | None = None
+    status: list[str] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def labels(self) -> list[str]:
+        return [str(i + 1) for i in range(self.n_waypoints)] + [f"{self.n_waypoints + 1}*"]
+
+    def status_of(self, label: str) -> str:
+        """Status of a waypoint label (``"3"``, ``"16*"`` = the last waypoint's)."""
+        if label == "mating-only" or not self.status:
+            return OK
+        k = int(label.rstrip("*")) - 1
+        return self.status[min(k, self.n_waypoints - 1)]
+
+
+@dataclass
+class StudyResult:
+    scenario: Scenario
+    method: str
+    cables: list[CableResult]
+    pair_models: dict[tuple[str, str], object]  # (plug, pair) → SurfacePairModel
+    timings: dict[str, float]
+
+    def cable(self, name: str) -> CableResult:
+        for c in self.cables:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+
+# ------------------------------------------------------------------------------ prepared
+@dataclass
+class CablePlan:
+    """What a cable's solve needs besides the contact models (plain data).
+
+    ``clamps``: rod material frames (position (3,), rotation (3,3)) at s = 0 and s = L per
+    waypoint; ``table``: the wrench table {(waypoint, gripper): (6,) CCI frame} instead.
+    """
+
+    cable: Cable
+    trajectory: Trajectory | None
+    poses_ec: dict[str, list[Pose]] | None
+    clamps: tuple[list, list] | None
+    table: dict[tuple[int, str], np.ndarray] | None = None
+
+
+@dataclass
+class Prepared:
+    """A scenario ready to solve: cable plans and contact models (picklable)."""
+
+    scenario: Scenario
+    method: str
+    plans: dict[str, CablePlan]
+    pair_models: dict[tuple[str, str], object]  # (plug, pair) → SurfacePairModel
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def plan(self, cable: str | Cable) -> CablePlan:
+        """The plan of a cable given by name, or of a (possibly edited) :class:`Cable`.
+
+        An edited cable whose trajectory inputs equal the prepared one's reuses its plan;
+        otherwise its trajectory is computed here (its plugs must be in the scenario).
+        """
+        if isinstance(cable, str):
+            try:
+                return self.plans[cable]
+            except KeyError:
+                raise KeyError(f"no cable {cable!r} in the prepared study") from None
+        old = self.plans.get(cable.name)
+        if old is not None and _same_path(old.cable, cable):
+            return dataclasses.replace(old, cable=cable)
+        return plan_cable(self.scenario, cable)
+
+
+def _same_path(a: Cable, b: Cable) -> bool:
+    keys = ("plug_a", "plug_b", "end_a", "end_b", "delays", "waypoints", "wrench_table")
+    return all(getattr(a, k) == getattr(b, k) for k in keys)
+
+
+# ------------------------------------------------------------------------------ geometry
+def cable_trajectory(sc: Scenario, cable: Cable) -> tuple[Trajectory | None,
+                                                         dict[str, list[Pose]] | None]:
+    """World EC poses of both ends per waypoint (None for a wrench table)."""
+    if cable.trajectory_kind == "automatic":
+        traj = automatic_trajectory(cable.end_a.motion(), cable.end_b.motion(),
+                                    sc.settings.waypoints, sc.settings.motion.settings(),
+                                    cable.delays)
+        return traj, {"a": list(traj.poses_a), "b": list(traj.poses_b)}
+    if cable.trajectory_kind == "explicit waypoints":
+        return None, {"a": [w.end_a.pose() for w in cable.waypoints],
+                      "b": [w.end_b.pose() for w in cable.waypoints]}
+    return None, None
+
+
+def cci_in_ec(plug: Plug | None) -> Pose:
+    """CCI pose in the EC frame; without a plug the EC frame is the CCI frame."""
+    return plug.cci_pose() if plug is not None else Pose.identity()
+
+
+def clamp_poses(sc: Scenario, cable: Cable, poses_ec: dict[str, list[Pose]]
+                ) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[tuple[np.ndarray,
+                                                                            np.ndarray]]]:
+    """Rod material frames at s = 0 and s = L (SPEC section 3 clamping convention)."""
+    ca = cci_in_ec(sc.plug(cable.plug_a))
+    cb = cci_in_ec(sc.plug(cable.plug_b))
+    out_a, out_b = [], []
+    for pa, pb in zip(poses_ec["a"], poses_ec["b"], strict=True):
+        A = pa @ ca
+        B = pb @ cb @ ROT_X_PI
+        out_a.append((A.position.copy(), A.rotation.copy()))
+        out_b.append((B.position.copy(), B.rotation.copy()))
+    return out_a, out_b
+
+
+def world_to_cci(w_world: np.ndarray, cci_world: Pose) -> np.ndarray:
+    """A wrench with world components about the CCI origin → CCI-frame components."""
+    R = cci_world.rotation
+    w = np.asarray(w_world, float)
+    return np.concatenate([w[..., :3] @ R, w[..., 3:] @ R], axis=-1)
+
+
+def plan_cable(sc: Scenario, cable: Cable) -> CablePlan:
+    """Trajectory, EC poses and clamp poses of one cable (or its wrench table, read now)."""
+    traj, poses = cable_trajectory(sc, cable)
+    if poses is None:
+        return CablePlan(cable, None, None, None, read_wrench_table(cable.wrench_table))
+    return CablePlan(cable, traj, poses, clamp_poses(sc, cable, poses))
+
+
+# ------------------------------------------------------------------------------ contact
+_MODELS: OrderedDict[tuple, object] = OrderedDict()
+
+
+def _file_key(path: Path | None) -> tuple | None:
+    if path is None:
+        return None
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return (str(path),)
+    return (str(path), st.st_size, st.st_mtime_ns)
+
+
+def model_key(sc: Scenario, plug: Plug, sp: SurfacePair) -> tuple:
+    """Every input a surface pair's contact model depends on (files by name, size, mtime)."""
+    s = sc.settings
+    return (_file_key(plug.mesh), plug.mesh_scale, sp.name, _file_key(sp.jaw_a),
+            _file_key(sp.jaw_b), sp.jaw_a_faces, sp.jaw_b_faces, sp.grasp_axis,
+            s.friction, s.pressure, s.twists, s.ls_vertices, s.element_size)
+
+
+def _used_pairs(sc: Scenario) -> list[tuple[Plug, SurfacePair]]:
+    used = {n for c in sc.cables for n in (c.plug_a, c.plug_b) if n is not None}
+    return [(p, sp) for p in sc.plugs if p.name in used for sp in p.surface_pairs]
+
+
+def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
+                      cancel: CancelFn | None = None, *, cache: bool = True
+                      ) -> dict[tuple[str, str], object]:
+    """One contact model per (plug, surface pair) used by a cable.
+
+    ``progress(done, total)`` after each model; with ``cache`` models of identical inputs
+    (:func:`model_key`) come from a bounded in-process cache.
+    """
+    from solver.contact import SurfacePairModel, load_mesh
+
+    todo = _used_pairs(sc)
+    meshes = {}
+    models: dict[tuple[str, str], object] = {}
+    s = sc.settings
+    for k, (plug, sp) in enumerate(todo):
+        _check(cancel)
+        key = model_key(sc, plug, sp)
+        if cache and key in _MODELS:
+            _MODELS.move_to_end(key)
+            models[(plug.name, sp.name)] = _MODELS[key]
+            continue
+        i = sc.plugs.index(plug)
+        if plug.name not in meshes:
+            meshes[plug.name] = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
+        try:
+            pa, pb = load_pair_patches(sc, plug, sp, meshes[plug.name])
+            model = SurfacePairModel.build(
+                pa, pb, mu=s.friction, pressure=s.pressure,
+                grasp_axis=None if sp.grasp_axis is None else np.array(sp.grasp_axis),
+                n_twists=s.twists, n_vertices=s.ls_vertices, name=sp.name,
+                max_edge=s.element_size if s.element_size is not None else "auto")
+        except InputError as exc:
+            j = plug.surface_pairs.index(sp)
+            raise exc.with_context(file=sc.path, field=f"plugs[{i}].surface_pairs[{j}]"
+                                   ) from None
+        models[(plug.name, sp.name)] = model
+        if cache:
+            _MODELS[key] = model
+            while len(_MODELS) > MODEL_CACHE_SIZE:
+                _MODELS.popitem(last=False)
+        if progress:
+            progress(k + 1, len(todo))
+    return models
+
+
+def clear_model_cache() -> None:
+    """Forget the cached contact models (e.g. after editing a mesh file in place)."""
+    _MODELS.clear()
+
+
+def load_pair_patches(sc: Scenario, plug: Plug, sp: SurfacePair, mesh=None):
+    """Both jaw patches of a pair (EC frame, m), checked to lie on the plug mesh.
+
+    ``mesh``: the plug mesh if already loaded (metres).
+    """
+    from solver.contact import Patch, load_mesh
+
+    i = sc.plugs.index(plug)
+    j = plug.surface_pairs.index(sp)
+    where = f"plugs[{i}].surface_pairs[{j}]"
+    if mesh is None:
+        mesh = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
+    patches = []
+    for jaw in ("jaw_a", "jaw_b"):
+        f = getattr(sp, jaw)
+        if f is not None:
+            patch = Patch.from_file(f, plug.mesh_scale, field=f"{where}.{jaw}", plug=mesh)
+        else:
+            patch = Patch.from_faces(mesh, np.array(getattr(sp, f"{jaw}_faces")),
+                                     field=f"{where}.{jaw}_faces")
+        patches.append(patch)
+    return patches
+
+
+# ------------------------------------------------------------------------------ stages
+def _check(cancel: CancelFn | None) -> None:
+    if cancel is not None and cancel():
+        raise Cancelled()
+
+
+def _clamped(progress: ProgressFn | None) -> ProgressFn | None:
+    if progress is None:
+        return None
+    return lambda f, m: progress(min(max(float(f), 0.0), 1.0), m)
+
+
+def prepare(sc: Scenario, *, progress: ProgressFn | None = None,
+            cancel: CancelFn | None = None, method: str | None = None) -> Prepared:
+    """Trajectories and clamp poses per cable, contact models per (plug, surface pair).
+
+    ``progress``: contact models built of their total; ``method``: the contact method
+    :func:`solve_cable` uses (default the scenario's).
+    """
+    t0 = time.perf_counter()
+    plans = _plans(sc, cancel)
+    return _prepare(sc, plans, time.perf_counter() - t0, _clamped(progress), cancel, method)
+
+
+def _plans(sc: Scenario, cancel: CancelFn | None) -> dict[str, CablePlan]:
+    plans: dict[str, CablePlan] = {}
+    for cable in sc.cables:
+        _check(cancel)
+        plans[cable.name] = plan_cable(sc, cable)
+    return plans
+
+
+def _prepare(sc: Scenario, plans: dict[str, CablePlan], t_plans: float,
+             progress: ProgressFn | None, cancel: CancelFn | None,
+             method: str | None) -> Prepared:
+    def model_progress(done: int, total: int) -> None:
+        if progress:
+            progress(done / total, f"contact model {done}/{total}")
+
+    if progress:
+        progress(0.0, "building contact models")
+    t0 = time.perf_counter()
+    models = build_pair_models(sc, model_progress, cancel)
+    return Prepared(sc, method or sc.settings.contact_method, plans, models,
+                    {"trajectories_s": t_plans, "contact_models_s": time.perf_counter() - t0})
+
+
+def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn | None = None,
+                cancel: CancelFn | None = None, method: str | None = None) -> CableResult:
+    """Rod statics along the cable's trajectory and the required grasp forces.
+
+    ``cable``: a name of the prepared scenario, or a :class:`Cable` (e.g. with edited
+    parameters). Progress: rod waypoints solved plus grasp-force evaluations made, of
+    their total for this cable.
+    """
+    progress = _clamped(progress)
+    plan = prepared.plan(cable)
+    cab = plan.cable
+    sc = prepared.scenario
+    method = method or prepared.method
+    pairs_of = {g: _pairs(sc, cab, g) for g in GRIPPERS}
+    n = _plan_size(plan)[0]
+    total = max(_plan_units(sc, plan), 1)
+    done = [0]
+
+    def step(units: int, msg: str) -> None:
+        done[0] += units
+        if progress:
+            progress(done[0] / total, f"{cab.name}: {msg}")
+
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    rod = None
+    wrench_cci: dict[str, np.ndarray] = {}
+    if plan.clamps is not None:
+        rod = _solve_rod(sc, cab, plan, step, cancel)
+        for g in GRIPPERS:
+            cci = cci_in_ec(sc.plug(cab.plug_a if g == "a" else cab.plug_b))
+            rows = []
+            for k, sol in enumerate(rod):
+                w = sol.wrench_a if g == "a" else sol.wrench_b
+                if not sol.converged or w is None:
+                    rows.append(np.full(6, np.nan))
+                else:
+                    rows.append(world_to_cci(w, plan.poses_ec[g][k] @ cci))
+            wrench_cci[g] = np.array(rows)
+        status = [waypoint_status(s, cab.parameters["EA"]) for s in rod]
+    else:
+        for g in GRIPPERS:
+            if any(k[1] == g for k in plan.table):
+                wrench_cci[g] = np.array([plan.table[(i + 1, g)] for i in range(n)])
+        status = [OK] * n
+    t1 = time.perf_counter()
+    timings["rod_s"] = t1 - t0
+    grippers: dict[str, GripperResult] = {}
+    for g, W in wrench_cci.items():
+        _check(cancel)
+        plug_name = cab.plug_a if g == "a" else cab.plug_b
+        plug = sc.plug(plug_name)
+        gr = GripperResult(g, plug_name, W, None, None)
+        if plug is not None:
+            cci = plug.cci_pose()
+            gr.wrench_ec = transport_wrench(cci, W)
+            mating = np.asarray(sc.settings.mating_wrench, float)
+            gr.mating_cci = transport_wrench(cci.inverse(), mating)
+            ext = np.vstack([gr.wrench_ec, gr.wrench_ec[-1] + mating, mating])
+            for sp in pairs_of[g]:
+                _check(cancel)
+                model = prepared.pair_models[(plug.name, sp.name)]
+                pf = _pair_forces(model, sp.name, ext, method, status)
+                gr.pairs.append(pf)
+                step(2 * len(ext), f"grasp forces {g} / {sp.name}")
+        grippers[g] = gr
+    timings["grasp_force_s"] = time.perf_counter() - t1
+    return CableResult(cab.name, n, None if plan.trajectory is None else
+                       np.asarray(plan.trajectory.times, float), cab.trajectory_kind,
+                       grippers, plan.poses_ec, rod, plan.trajectory, status, timings)
+
+
+def _pairs(sc: Scenario, cab: Cable, g: str) -> tuple[SurfacePair, ...]:
+    plug = sc.plug(cab.plug_a if g == "a" else cab.plug_b)
+    return () if plug is None else plug.surface_pairs
+
+
+def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel) -> list:
+    from solver.rod import RodProperties, solve_path
+
+    p = cab.parameters
+    props = RodProperties(EA=p["EA"], EI1=p["EI1"], EI2=p["EI2"], GJ=p["GJ"],
+                          rho_L=p["rho_L"], length=cab.length)
+    last = [0]
+
+    def rod_progress(k: int, total: int) -> None:
+        step(k - last[0], f"cable mechanics, waypoint {k}/{total}")
+        last[0] = k
+
+    ca, cb = plan.clamps
+    try:
+        return solve_path(props, sc.settings.elements, ca, cb, gravity=sc.settings.gravity,
+                          progress=rod_progress, cancel=cancel)
+    except CableGraspError:
+        raise
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        # numerical breakdown inside the rod solver: the input was valid, the solve is not
+        raise SolveError(f"cable mechanics failed: {exc}", cable=cab.name,
+                         waypoint=min(last[0] + 1, len(ca))) from exc
+
+
+def waypoint_status(sol, EA: float) -> str:
+    """``"ok"`` or why a rod solution is outside the model's validity (SPEC 5).
+
+    Not converged; overstretched (end distance above the cable length, or axial strain
+    N/EA above :data:`MAX_AXIAL_STRAIN`); the rod solver's flags (snap-through, and any
+    further ``flags`` it reports, e.g. a branch switch).
+    """
+    if not sol.converged:
+        return "not converged"
+    out = []
+    strain = 0.0
+    if sol.section_forces is not None and sol.frames is not None:
+        axial = np.einsum("ei,ei->e", sol.section_forces, sol.frames[:, :, 2])
+        strain = float(np.abs(axial).max(initial=0.0)) / EA
+    if sol.overstretch or strain > MAX_AXIAL_STRAIN:
+        out.append("overstretched")
+    if sol.snap_through:
+        out.append("snap-through")
+    for f in getattr(sol, "flags", ()) or ():
+        if f not in out:
+            out.append(str(f))
+    return "; ".join(out) if out else OK
+
+
+def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn | None = None,
+              method: str | None = None) -> StudyResult:
+    """Solve the whole study: :func:`prepare`, then :func:`solve_cable` for every cable.
+
+    ``progress(fraction, message)``: fraction of the work units (contact models built,
+    rod waypoints solved, grasp-force evaluations made) done; ``cancel()`` → True stops
+    with :class:`~solver.errors.Cancelled`.
+    """
+    progress = _clamped(progress)
+    t0 = time.perf_counter()
+    plans = _plans(sc, cancel)
+    t_plans = time.perf_counter() - t0
+    units = [len(_used_pairs(sc))] + [_plan_units(sc, plans[c.name]) for c in sc.cables]
+    total = max(sum(units), 1)
+    offsets = np.concatenate([[0], np.cumsum(units)])
+
+    def sub(i: int) -> ProgressFn | None:
+        if progress is None:
+            return None
+        return lambda f, m: progress((offsets[i] + f * units[i]) / total, m)
+
+    prep = _prepare(sc, plans, t_plans, sub(0), cancel, method)
+    results = []
+    for i, cable in enumerate(sc.cables):
+        _check(cancel)
+        results.append(solve_cable(prep, cable.name, progress=sub(i + 1), cancel=cancel))
+    timings = dict(prep.timings)
+    timings["rod_s"] = sum(c.timings["rod_s"] for c in results)
+    timings["grasp_force_s"] = sum(c.timings["grasp_force_s"] for c in results)
+    timings["total_s"] = time.perf_counter() - t0
+    if progress:
+        progress(1.0, "done")
+    return StudyResult(sc, prep.method, results, prep.pair_models, timings)
+
+
+def _plan_units(sc: Scenario, plan: CablePlan) -> int:
+    """Work units of a cable: rod waypoints plus grasp-force evaluations."""
+    n, rod = _plan_size(plan)
+    pairs = sum(len(_pairs(sc, plan.cable, g)) for g in GRIPPERS)
+    return rod + pairs * 2 * (n + 2)
+
+
+def _plan_size(plan: CablePlan) -> tuple[int, int]:
+    """(waypoints, rod waypoints to solve)."""
+    if plan.clamps is not None:
+        return len(plan.clamps[0]), len(plan.clamps[0])
+    return max(k[0] for k in plan.table), 0
+
+
+def _pair_forces(model, name: str, ext: np.ndarray, method: str,
+                 status: list[str]) -> PairForces:
+    """Forces for rows of external wrenches (EC frame): N waypoints, N+1*, mating-only.
+
+    Besides the selected method, the paper's 6DLS route (LP over the ellipsoid vertices,
+    equal to the hull) is always evaluated so that its deviation can be reported.
+    ``status``: the rod's status per waypoint (N).
+    """
+    forces = np.full(len(ext), np.nan)
+    forces_6dls = np.full(len(ext), np.nan)
+    reasons = ["cable wrench not available (rod solution did not converge)"] * len(ext)
+    ok = np.flatnonzero(np.all(np.isfinite(ext), axis=1))
+    # along a trajectory the wrenches change gradually: solve them as a warm-started sequence
+    for k, r in zip(ok, model.required_force_results(ext[ok], method), strict=True):
+        forces[k] = r.force
+        reasons[k] = r.reason
+    forces_6dls[ok] = forces[ok] if method == "lp" else model.required_forces(ext[ok], "lp")
+    rows = [*status, status[-1], OK]  # N waypoints, N+1* (rests on N), mating-only
+    pair_status = []
+    for k, st in enumerate(rows):
+        if st == OK and math.isnan(forces[k]):
+            st = reasons[k] or "contact solve failed"
+        pair_status.append(st)
+    return PairForces(name, forces[:-1], float(forces[-1]), forces_6dls[:-1],
+                      float(forces_6dls[-1]), reasons, pair_status)
