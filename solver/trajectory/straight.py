@@ -1,4 +1,4 @@
-"""Automatic trajectories of the two plugs of one cable (SPEC section 4, paper section 3.3).
+"""The paper's straight-line automatic trajectories (SPEC section 4, paper section 3.3).
 
 Every pose here is the pose of a plug's EC frame in the WORLD frame (m, rad); every time
 is in seconds.
@@ -310,10 +310,10 @@ def _phase_names(phase_times: tuple[float, float, float], taus: np.ndarray) -> t
     return tuple(PHASES[int(i)] for i in phase)
 
 
-def automatic_trajectory(end_a: EndMotion, end_b: EndMotion, n_waypoints: int = 15,
-                         settings: MotionSettings = MotionSettings(),
-                         delays: Sequence[Delay] = ()) -> Trajectory:
-    """Synchronised automatic trajectories of both plugs of one cable, sampled at waypoints.
+def straight_trajectory(end_a: EndMotion, end_b: EndMotion, n_waypoints: int = 15,
+                        settings: MotionSettings = MotionSettings(),
+                        delays: Sequence[Delay] = ()) -> Trajectory:
+    """The paper's synchronised straight-line trajectories of both plugs, at waypoints.
 
     end_a, end_b: supply/mating EC poses in world, removal height and pre-pose distance (m).
     n_waypoints: number of waypoints (≥ 2), at a constant time rate over the whole motion.
