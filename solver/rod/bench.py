@@ -18,8 +18,10 @@ from scipy.optimize import minimize
 from . import energy as en
 from .geometry import expm, jl
 from .model import Discretization, RodProperties
+from .newton import newton
 from .path import PathOptions, solve_path
-from .statics import Clamps, RodState, newton, tangent_predictor
+from .predictor import tangent_predictor
+from .problem import Clamps, RodState
 
 PROPS = RodProperties(EA=1e7, EI1=1.0, EI2=1.0, GJ=0.77, rho_L=0.3, length=0.5)
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -79,7 +81,7 @@ def _baseline(n: int, states: list[RodState], a, b, start: int, count: int
         new = Clamps(a[k][0], a[k][1], b[k][0], b[k][1])
         tol = 1e-7 * disc.moment_scale
         t0 = time.perf_counter()
-        guess = tangent_predictor(disc, loads, states[k - 1], None, old, new)
+        guess, _ = tangent_predictor(disc, loads, states[k - 1], None, old, new)
         frames, nit = _lbfgs_solve(disc, new, loads, guess, tol)
         times.append(time.perf_counter() - t0)
         its.append(nit)

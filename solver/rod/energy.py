@@ -15,6 +15,7 @@ two nodes, so the matrix has half-bandwidth 11 and is stored in LAPACK lower ban
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -217,19 +218,13 @@ def eliminate_from_chords(disc: Discretization, ct: tuple, p_a: np.ndarray,
     return x, t, sig
 
 
-def positions_for_force(disc: Discretization, r: np.ndarray, p_a: np.ndarray,
-                        t0: np.ndarray, loads: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Positions for fixed frames and a given sectional force ``t_0`` of the first element
-    (mixed formulation): force balance and the constitutive law hold exactly, the chords
-    are summed from clamp A, and end B's position is whatever results (the closure gap is
-    an equation of the Newton iteration, not re-solved). Returns ``(X, t, sig)``."""
-    return positions_from_chords(disc, _chord_terms(disc, r, loads), p_a, t0)
-
-
 def positions_from_chords(disc: Discretization, ct: tuple, p_a: np.ndarray, t0: np.ndarray
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`positions_for_force` from precomputed :func:`chord_terms`."""
+    """Positions for fixed frames and a given sectional force ``t_0`` of the first element
+    (mixed formulation), from precomputed :func:`chord_terms`: force balance and the
+    constitutive law hold exactly, the chords are summed from clamp A, and end B's position
+    is whatever results (the closure gap is an equation of the Newton iteration).
+    Returns ``(X, t, sig)``."""
     p, chord0, s, cum = ct[:4]
     t = np.asarray(t0, dtype=float) - cum
     x, sig = _positions(disc, p, chord0, s, t, p_a)
@@ -376,16 +371,14 @@ def element_hessians_analytic(disc: Discretization, r: np.ndarray, et: ElementTe
     return out
 
 
-_PERT = None
-
-
+@lru_cache(maxsize=4)
 def _perturbations(eps: float) -> np.ndarray:
-    """(12, 3, 3): expm(+eps e_j) then expm(-eps e_j), j = 0..5 (node a: 0..2, node b: 3..5)."""
-    global _PERT
-    if _PERT is None or _PERT[0] != eps:
-        base = np.concatenate([np.eye(3), np.eye(3)]) * eps
-        _PERT = (eps, expm(np.concatenate([base, -base])))
-    return _PERT[1]
+    """(12, 3, 3): expm(+eps e_j) then expm(-eps e_j), j = 0..5 (node a: 0..2, node b: 3..5).
+    Read-only (shared between calls)."""
+    base = np.concatenate([np.eye(3), np.eye(3)]) * eps
+    out = expm(np.concatenate([base, -base]))
+    out.setflags(write=False)
+    return out
 
 
 def element_hessians(disc: Discretization, r: np.ndarray, x: np.ndarray, et: ElementTerms,
@@ -423,17 +416,17 @@ def element_hessians(disc: Discretization, r: np.ndarray, x: np.ndarray, et: Ele
     return h9
 
 
-_BAND_INDEX: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-
-
+@lru_cache(maxsize=8)
 def _band_index(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    if n not in _BAND_INDEX:
-        rr, cc = np.tril_indices(12)
-        ndof = 6 * (n + 1)
-        e = np.arange(n)[:, None]
-        flat = (rr - cc)[None, :] * ndof + 6 * e + cc[None, :]
-        _BAND_INDEX[n] = (_P[rr] * 9 + _P[cc], _S[rr] * _S[cc], flat.ravel())
-    return _BAND_INDEX[n]
+    """Gather indices, signs and flat band positions of the element Hessian entries."""
+    rr, cc = np.tril_indices(12)
+    ndof = 6 * (n + 1)
+    e = np.arange(n)[:, None]
+    flat = (rr - cc)[None, :] * ndof + 6 * e + cc[None, :]
+    out = (_P[rr] * 9 + _P[cc], _S[rr] * _S[cc], flat.ravel())
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def assemble_band(disc: Discretization, h9: np.ndarray) -> np.ndarray:

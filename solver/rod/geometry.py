@@ -77,11 +77,6 @@ def logm(r: np.ndarray) -> np.ndarray:
     return _log_parts(r)[0]
 
 
-def log_jl(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(logm(r), jl(logm(r)))`` with the trigonometric values of the logarithm reused."""
-    return log_jl_parts(r)[:2]
-
-
 def log_jl_parts(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(phi, J_l(phi), hat(phi), hat(phi)^2)`` for ``phi = logm(r)``."""
     phi, th, sn, c = _log_parts(r)

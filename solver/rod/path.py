@@ -24,16 +24,10 @@ from solver.errors import Cancelled, InputError
 from .energy import GeometryError
 from .geometry import expm, jl, logm, project_so3, rotation_angle, slerp
 from .model import Discretization, RodProperties
+from .newton import SolverOptions, StaticResult, newton
+from .predictor import tangent_predictor
+from .problem import Clamps, RodState, straight_state
 from .shape import hermite_frames, total_twist
-from .statics import (
-    Clamps,
-    RodState,
-    SolverOptions,
-    StaticResult,
-    newton,
-    straight_state,
-    tangent_predictor,
-)
 
 
 @dataclass
@@ -198,7 +192,7 @@ class _Tracker:
             try:
                 guess, force = tangent_predictor(self.disc, self.loads, cur, band,
                                                  self._clamps(cur_a, cur_b), new_clamps,
-                                                 o.newton, return_force=True)
+                                                 o.newton)
             except GeometryError:
                 guess = predict_frames(cur.frames, cur_a[1], na[1],
                                        None if cur_b is None else cur_b[1],
@@ -300,8 +294,7 @@ class _Tracker:
         old_clamps = self._clamps(a_old, b_old)
         try:
             back, force = tangent_predictor(disc, self.loads, res.state, res.hessian_band,
-                                            new_clamps, old_clamps, o.newton,
-                                            return_force=True)
+                                            new_clamps, old_clamps, o.newton)
         except GeometryError:
             return None, its
         budget = replace(o.newton, max_iterations=max(o.newton.max_iterations // 2,

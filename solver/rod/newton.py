@@ -1,0 +1,232 @@
+"""Newton on the frames with exact position elimination: one static equilibrium.
+
+For fixed node frames the energy is quadratic in the positions; they are eliminated
+exactly, so the unknowns are the interior node frames (and the frame of a free end B).
+Each iteration assembles the full banded Hessian (positions and rotations), whose Newton
+step restricted to the rotations equals the Newton step of the reduced problem (Schur
+complement), then updates the frames on the group ``R_i <- R_i expm(dw_i)``.
+
+Mixed formulation (clamped end B): the iterate is (frames, sectional force ``t_0`` of the
+first element), the positions follow from force balance and the constitutive law summed
+from clamp A, and the end-B closure gap is prescribed in the linearised equilibrium; the
+Newton update of the end force comes from the linearised reaction, so a small frame error
+never turns into a large false axial force (error x EA). Steps are accepted on the exact
+reduced energy. If the undamped step fails or the Hessian is indefinite, the iterate is
+reset to the exact elimination and Levenberg-Marquardt damping / negative-curvature escape
+steps are used (:mod:`steps`); a solution is only accepted when the Hessian there is
+positive definite (a stable equilibrium).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import energy as en
+from .banded import ScaledHessian, sub_band
+from .model import Discretization
+from .problem import Clamps, Evaluation, Problem, RodState, linear_step
+from .steps import damped_step, escape_step
+from .threads import single_blas_thread
+
+
+@dataclass
+class SolverOptions:
+    """Newton settings. Tolerances are relative to the moment scale max(EI)/L + |load| L."""
+
+    rtol: float = 1e-10
+    max_iterations: int = 40
+    max_rotation_step: float = 0.6      # rad, per node and Newton step
+    fd_step: float = 1e-5               # rad, finite-difference step (analytic_hessian off)
+    central_differences: bool = True
+    analytic_hessian: bool = True       # exact element Hessians (else finite differences)
+    mixed: bool = True                  # keep the end force as a Newton unknown (clamped B)
+    line_search_min: float = 1.0 / 256
+    max_negative_steps: int | None = None   # give up after this many escape steps (None: no)
+
+
+@dataclass
+class StaticResult:
+    """Outcome of one static solve. Wrenches: exerted BY the cable ON the clamp, world
+    components, torque about the clamp point, ``[F (N), T (N*m)]`` (NaN if not converged).
+    ``residual``: max free-rotation gradient, N*m. ``energy``: elastic + load potential, J.
+    ``section_forces`` (N,3) world, N. ``hessian_band``: full lower band (all dofs) of the
+    last Hessian."""
+
+    converged: bool
+    reason: str
+    residual: float
+    iterations: int
+    state: RodState
+    energy: float
+    wrench_a: np.ndarray
+    wrench_b: np.ndarray | None
+    stable: bool
+    negative_curvature_steps: int = 0
+    section_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    hessian_band: np.ndarray | None = None
+
+
+def element_hessians(disc: Discretization, r: np.ndarray, x: np.ndarray, et: en.ElementTerms,
+                     opt: SolverOptions) -> np.ndarray:
+    """Element Hessians: analytic by default, finite differences on request."""
+    if opt.analytic_hessian:
+        return en.element_hessians_analytic(disc, r, et)
+    return en.element_hessians(disc, r, x, et, opt.fd_step, opt.central_differences)
+
+
+def full_hessian(disc: Discretization, r: np.ndarray, ev: Evaluation, opt: SolverOptions
+                 ) -> np.ndarray:
+    """Full lower band (12, 6(N+1)) of the Hessian at the iterate ``(r, ev)``."""
+    return en.assemble_band(disc, element_hessians(disc, r, ev.x, ev.et, opt))
+
+
+def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.ndarray,
+           options: SolverOptions | None = None, force0: np.ndarray | None = None
+           ) -> StaticResult:
+    """Minimise the energy from the initial frames ``frames0`` (ends are overwritten).
+
+    ``force0``: initial sectional force ``t_0`` of the first element, N, world (e.g. from
+    the tangent predictor); None starts from the exact position elimination.
+    """
+    with single_blas_thread():
+        return _Newton(disc, clamps, loads, options or SolverOptions()).run(frames0, force0)
+
+
+class _Newton:
+    """State of one Newton solve (see :func:`newton`)."""
+
+    def __init__(self, disc: Discretization, clamps: Clamps, loads: np.ndarray,
+                 opt: SolverOptions):
+        self.disc = disc
+        self.clamps = clamps
+        self.loads = loads
+        self.opt = opt
+        self.prob = Problem(disc, clamps, loads)
+        self.iterations = 0
+        self.negative_steps = 0
+        self.shift = 0.0
+        self.full_band: np.ndarray | None = None
+        self.pd_here: bool | None = None   # Hessian positive definite at the iterate?
+
+    def _failure(self, r: np.ndarray, reason: str, residual: float, energy: float,
+                 ev: Evaluation | None) -> StaticResult:
+        nan6 = np.full(6, np.nan)
+        x = np.full((self.disc.n + 1, 3), np.nan) if ev is None else ev.x
+        forces = np.zeros((0, 3)) if ev is None else ev.t
+        return StaticResult(
+            converged=False, reason=reason, residual=residual, iterations=self.iterations,
+            state=RodState(r, x), energy=energy, wrench_a=nan6,
+            wrench_b=None if self.clamps.free_b else nan6.copy(), stable=False,
+            negative_curvature_steps=self.negative_steps, section_forces=forces,
+            hessian_band=self.full_band)
+
+    def _success(self, r: np.ndarray, residual: float, energy: float, ev: Evaluation
+                 ) -> StaticResult:
+        w_a, w_b = self.prob.wrenches(r, ev)
+        state = RodState(r, ev.x)
+        state.cache = (self.clamps.copy(), np.array(self.loads, dtype=float), r.copy(), ev)
+        return StaticResult(
+            converged=True, reason="", residual=residual, iterations=self.iterations,
+            state=state, energy=energy, wrench_a=w_a, wrench_b=w_b, stable=True,
+            negative_curvature_steps=self.negative_steps, section_forces=ev.t,
+            hessian_band=self.full_band)
+
+    def run(self, frames0: np.ndarray, force0: np.ndarray | None) -> StaticResult:
+        opt, prob = self.opt, self.prob
+        r = frames0.copy()
+        prob.fix_ends(r)
+        t0 = None
+        if force0 is not None and opt.mixed and not self.clamps.free_b:
+            t0 = np.asarray(force0, dtype=float).copy()
+        try:
+            ev = prob.evaluate(r, t0)
+        except en.GeometryError as exc:
+            return self._failure(r, f"initial state invalid: {exc}", np.inf, np.nan, None)
+        energy = prob.energy_at(ev)
+        length = self.disc.props.length
+        roundoff = 1e-13 * (abs(energy) + prob.scale * length) if np.isfinite(energy) else 0.0
+        while True:
+            g_red = prob.free_rotation_gradient(ev.g_w)
+            res = float(np.abs(g_red).max())
+            tol = opt.rtol * (prob.scale + float(np.abs(ev.t).max()) * length)
+            if not np.isfinite(res):
+                return self._failure(r, "non-finite residual", res, energy, ev)
+            if res <= tol and self.pd_here:
+                if ev.gap is None:
+                    return self._success(r, res, energy, ev)
+                ev = prob.evaluate(r, None, ev.ct)   # close the gap exactly, then re-check
+                continue
+            if self.iterations >= opt.max_iterations:
+                return self._failure(
+                    r, f"no convergence in {opt.max_iterations} Newton iterations", res,
+                    energy, ev)
+            self.iterations += 1
+            self.full_band = full_hessian(self.disc, r, ev, opt)
+            lin = ScaledHessian(sub_band(self.full_band, prob.lo, prob.hi))
+            pd = lin.positive_definite
+            self.pd_here = pd
+            if res <= tol and pd and ev.gap is None:
+                continue
+            g_all = np.concatenate([ev.g_x, ev.g_w], axis=1).ravel()
+            if pd and self.shift == 0.0:
+                moved = self._undamped(r, ev, lin, g_all, energy, roundoff)
+                if moved is not None:
+                    r, ev, energy = moved
+                    continue
+            if ev.gap is not None:
+                # fall back to the exact elimination at the same frames
+                ev = prob.evaluate(r, None, ev.ct)
+                self.pd_here = None
+                continue
+            g_full = g_all.reshape(-1, 6)[prob.free].ravel()
+            if pd:
+                out = damped_step(prob, lin, r, g_full, g_red, energy,
+                                  max(self.shift, 1e-10), opt.max_rotation_step)
+            else:
+                if opt.max_negative_steps is not None and \
+                        self.negative_steps >= opt.max_negative_steps:
+                    return self._failure(
+                        r, f"indefinite Hessian after {self.negative_steps} negative-curvature "
+                        f"steps (residual {res:.3e} N*m)", res, energy, ev)
+                self.negative_steps += 1
+                out = escape_step(prob, lin, r, g_full, g_red, energy, self.shift,
+                                  opt.max_rotation_step)
+            if not out.accepted:
+                if res <= 10.0 * tol and pd:
+                    return self._success(r, res, energy, ev)
+                return self._failure(r, f"no descent step found (residual {res:.3e} N*m)",
+                                     res, energy, ev)
+            self.pd_here = False
+            self.shift = 0.0 if out.shift < 1e-9 else out.shift / 8.0
+            r = out.frames
+            ev = prob.evaluate(r, None)
+            energy = out.energy
+
+    def _undamped(self, r: np.ndarray, ev: Evaluation, lin: ScaledHessian, g_all: np.ndarray,
+                  energy: float, roundoff: float
+                  ) -> tuple[np.ndarray, Evaluation, float] | None:
+        """The undamped (mixed) Newton step if it does not increase the exact reduced
+        energy: (frames, evaluation, energy), else None."""
+        prob, opt = self.prob, self.opt
+        step = linear_step(self.full_band, lin, prob, g_all, prob.clamp_increments(ev.gap))
+        if step is None:
+            return None
+        dz, df = step
+        dw = dz.reshape(-1, 6)[prob.free, 3:]
+        big = float(np.abs(dw).max())
+        scale = min(1.0, opt.max_rotation_step / big) if big > 0.0 else 1.0
+        r_try = prob.update(r, dw, scale)
+        e_try, ct = prob.energy_chords(r_try)
+        if not e_try <= energy + roundoff:
+            return None
+        t_try = None
+        if not self.clamps.free_b and opt.mixed:
+            t_try = ev.t[0] + scale * df
+        try:
+            ev_new = prob.evaluate(r_try, t_try, ct)
+        except en.GeometryError:
+            return None
+        self.pd_here = scale == 1.0
+        return r_try, ev_new, e_try

@@ -1,0 +1,197 @@
+"""One static problem: clamps, loads, the rod state, and the state quantities at an iterate.
+
+For fixed node frames the energy is quadratic in the positions; they are eliminated exactly
+(:func:`energy.eliminate_from_chords`), or, in the mixed formulation (clamped end B), follow
+from a given sectional force ``t_0`` of the first element (the end-B closure gap is then an
+equation of the Newton iteration).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import energy as en
+from .banded import band_matvec, sparse_band_matvec
+from .geometry import expm
+from .model import Discretization
+
+
+@dataclass
+class Clamps:
+    """End conditions: clamp A (position (3,), rotation (3,3)); clamp B or None (free)."""
+
+    p_a: np.ndarray
+    r_a: np.ndarray
+    p_b: np.ndarray | None
+    r_b: np.ndarray | None
+
+    @property
+    def free_b(self) -> bool:
+        return self.p_b is None
+
+    def copy(self) -> Clamps:
+        return Clamps(*(None if v is None else np.array(v, dtype=float) for v in
+                        (self.p_a, self.r_a, self.p_b, self.r_b)))
+
+
+@dataclass
+class RodState:
+    """Node frames (N+1,3,3) and positions (N+1,3), world."""
+
+    frames: np.ndarray
+    positions: np.ndarray
+    # evaluation at these frames from the solve that produced the state (clamps, loads,
+    # frames, Evaluation), reused by the tangent predictor when everything still matches
+    cache: tuple | None = field(default=None, repr=False, compare=False)
+
+    def copy(self) -> RodState:
+        return RodState(self.frames.copy(), self.positions.copy())
+
+
+def straight_state(disc: Discretization, p_a: np.ndarray, r_a: np.ndarray) -> RodState:
+    """Stress-free straight rod along d3 of clamp A, frames equal to clamp A's rotation."""
+    s = np.linspace(0.0, disc.props.length, disc.n + 1)
+    return RodState(np.repeat(r_a[None], disc.n + 1, axis=0),
+                    p_a + s[:, None] * r_a[:, 2][None, :])
+
+
+@dataclass
+class Evaluation:
+    """Positions, forces and gradient at one iterate (``gap``: end-B closure, mixed only)."""
+
+    x: np.ndarray
+    t: np.ndarray
+    sig: np.ndarray
+    gap: np.ndarray | None
+    g_x: np.ndarray
+    g_w: np.ndarray
+    et: en.ElementTerms
+    ct: tuple | None = None   # chord data at the same frames (energy.chord_terms)
+
+
+class Problem:
+    """Fixed data of one static solve (discretisation, clamps, loads) and the operations on
+    an iterate (frames ``r``)."""
+
+    def __init__(self, disc: Discretization, clamps: Clamps, loads: np.ndarray):
+        self.disc = disc
+        self.clamps = clamps
+        self.loads = loads
+        n = disc.n
+        self.lo = 6
+        self.hi = 6 * (n + 1) if clamps.free_b else 6 * n
+        self.free = slice(1, None) if clamps.free_b else slice(1, -1)
+        total = float(np.abs(loads).sum())
+        self.scale = disc.moment_scale + total * disc.props.length
+
+    def fix_ends(self, r: np.ndarray) -> None:
+        r[0] = self.clamps.r_a
+        if not self.clamps.free_b:
+            r[-1] = self.clamps.r_b
+
+    def evaluate(self, r: np.ndarray, t0: np.ndarray | None, ct: tuple | None = None
+                 ) -> Evaluation:
+        """State quantities at frames ``r``: exact position elimination (``t0`` None) or the
+        mixed state with sectional force ``t0`` of the first element (clamped end B)."""
+        c = self.clamps
+        if ct is None:
+            ct = en.chord_terms(self.disc, r, self.loads, check=True)
+        if t0 is None or c.free_b:
+            x, t, sig = en.eliminate_from_chords(self.disc, ct, c.p_a, c.p_b, self.loads)
+            gap = None
+        else:
+            x, t, sig = en.positions_from_chords(self.disc, ct, c.p_a, t0)
+            gap = c.p_b - x[-1]
+        g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig, ct[4], ct[5])
+        return Evaluation(x, t, sig, gap, g_x, g_w, et, ct)
+
+    def energy_at(self, ev: Evaluation) -> float:
+        """Exact reduced energy at the frames of ``ev`` (from its chord data)."""
+        if ev.gap is None:
+            x, t = ev.x, ev.t
+        else:
+            c = self.clamps
+            x, t, _ = en.eliminate_from_chords(self.disc, ev.ct, c.p_a, c.p_b, self.loads)
+        return en.reduced_energy(self.disc, ev.ct, x, t, self.loads)
+
+    def energy(self, r: np.ndarray) -> float:
+        return self.energy_chords(r)[0]
+
+    def energy_chords(self, r: np.ndarray) -> tuple[float, tuple | None]:
+        """Exact reduced energy (positions eliminated) and the chord data, (inf, None) for
+        an invalid geometry."""
+        try:
+            ct = en.chord_terms(self.disc, r, self.loads, check=True)
+        except en.GeometryError:
+            return np.inf, None
+        c = self.clamps
+        x, t, _ = en.eliminate_from_chords(self.disc, ct, c.p_a, c.p_b, self.loads)
+        return en.reduced_energy(self.disc, ct, x, t, self.loads), ct
+
+    def free_rotation_gradient(self, g_w: np.ndarray) -> np.ndarray:
+        return g_w[self.free]
+
+    def update(self, r: np.ndarray, dw: np.ndarray, alpha: float) -> np.ndarray:
+        """Frames after the body increment ``alpha * dw`` on the free nodes."""
+        out = r.copy()
+        out[self.free] = r[self.free] @ expm(alpha * dw)
+        return out
+
+    def wrenches(self, r: np.ndarray, ev: Evaluation) -> tuple[np.ndarray, np.ndarray | None]:
+        """Wrench of the cable on each clamp: minus the energy gradient w.r.t. the clamp
+        pose (world components, torque about the clamp point)."""
+        w_a = np.concatenate([-ev.g_x[0], -(r[0] @ ev.g_w[0])])
+        if self.clamps.free_b:
+            return w_a, None
+        return w_a, np.concatenate([-ev.g_x[-1], -(r[-1] @ ev.g_w[-1])])
+
+    def clamp_increments(self, gap: np.ndarray | None) -> np.ndarray | None:
+        """Prescribed increments of all dofs closing the end-B gap (mixed state), else None."""
+        if gap is None:
+            return None
+        zc = np.zeros(6 * (self.disc.n + 1))
+        zc[-6:-3] = gap
+        return zc
+
+
+def linear_step(full_band: np.ndarray, lin, prob: Problem, g_all: np.ndarray,
+                zc: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """Undamped Newton step of the (mixed) linearised equilibrium with the clamp increments
+    ``zc`` prescribed (``lin``: the :class:`banded.ScaledHessian` of the free dofs):
+    returns (all-dof increment, increment of the end-B reaction force), None if the
+    Hessian is not positive definite."""
+    rhs = g_all if zc is None else g_all + sparse_band_matvec(full_band, zc)
+    d = lin.solve(-rhs[prob.lo:prob.hi], 0.0)
+    if d is None:
+        return None
+    dz = np.zeros_like(g_all) if zc is None else zc.copy()
+    dz[prob.lo:prob.hi] += d
+    # rows -6..-4 of H dz only involve the last 6 + (band - 1) dofs
+    w = dz.size - 6 - (full_band.shape[0] - 1)
+    df = band_matvec(full_band[:, w:], dz[w:])[-6:-3]
+    return dz, df
+
+
+def same_pose(p: np.ndarray | None, q: np.ndarray | None) -> bool:
+    """Equal up to round-off (a clamp pose interpolated to t = 1 vs. the waypoint pose)."""
+    if p is None or q is None:
+        return p is None and q is None
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    return p.shape == q.shape and float(np.abs(p - q).max()) <= 1e-14 * max(
+        1.0, float(np.abs(q).max()))
+
+
+def cached_evaluation(state: RodState, clamps: Clamps, loads: np.ndarray) -> Evaluation | None:
+    """The exact-elimination evaluation stored with ``state`` if it is for the same clamps,
+    loads and (unchanged) frames, else None."""
+    if state.cache is None:
+        return None
+    c, ld, frames, ev = state.cache
+    if not (same_pose(c.p_a, clamps.p_a) and same_pose(c.r_a, clamps.r_a)
+            and same_pose(c.p_b, clamps.p_b) and same_pose(c.r_b, clamps.r_b)
+            and np.array_equal(ld, loads) and np.array_equal(frames, state.frames)):
+        return None
+    return ev

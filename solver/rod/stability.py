@@ -1,0 +1,71 @@
+"""Stability of an equilibrium: lowest eigenpairs of the reduced Hessian.
+
+The reduced Hessian is the Hessian of the energy with the positions eliminated (the Schur
+complement of the full banded Hessian on the rotation dofs). An equilibrium is stable when
+it is positive definite; along a path its smallest eigenvalue crossing zero marks a
+bifurcation or a fold (see docs/rod.md, "Bifurcations").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import LinAlgError
+
+from .banded import ScaledHessian, band_matvec, cho_solve, cholesky
+
+# deterministic start vectors of the inverse iterations (no random state)
+_START_FREQ = 0.7
+_ROT_START_FREQ = 0.37
+
+
+def lowest_scaled_eigenpair(lin: ScaledHessian) -> tuple[float, np.ndarray, float]:
+    """Most negative eigenpair of the Jacobi-scaled Hessian by shifted inverse iteration.
+
+    Returns (eigenvalue estimate, unscaled eigenvector, positive-definite shift found).
+    """
+    tau = 1e-8
+    while lin.factor(tau) is None and tau < 1e8:
+        tau *= 4.0
+    cb = lin.factor(tau)
+    m = lin.scaled.shape[1]
+    v = np.cos(np.arange(m) * _START_FREQ) + 0.1
+    if cb is None:
+        return -tau, v * lin.dsc, tau
+    for _ in range(8):
+        v = cho_solve(cb, v)
+        v /= np.linalg.norm(v)
+    lam = float(v @ band_matvec(lin.scaled, v))
+    return lam, v * lin.dsc, tau
+
+
+def _rotation_factor(band: np.ndarray, rot: np.ndarray) -> np.ndarray | None:
+    """Cholesky factor of the band with the smallest rotation-only diagonal shift (a
+    geometric sequence) that makes it positive definite, None if none up to 1e8 x scale."""
+    scale = float(np.abs(band[0][rot]).max())
+    tau = 1e-10 * scale
+    while tau < 1e8 * scale:
+        mat = band.copy()
+        mat[0, rot] += tau
+        try:
+            return cholesky(mat)
+        except LinAlgError:
+            tau *= 4.0
+    return None
+
+
+def rotation_mode(band: np.ndarray) -> np.ndarray:
+    """Lowest eigenvector of the rotation Schur complement (positions eliminated) in the
+    Euclidean metric of the rotation dofs, by inverse iteration with a rotation-only
+    diagonal shift that makes the matrix positive definite. Under compression this is the
+    lowest buckling mode (the Jacobi-scaled eigenvector can be a short wave).
+    ``band``: free-dof band, node order ``[x_i, w_i]``. Returns the rotation part (k, 3)."""
+    m = band.shape[1]
+    rot = (np.arange(m) % 6) >= 3
+    cb = _rotation_factor(band, rot)
+    v = np.where(rot, np.cos(np.arange(m) * _ROT_START_FREQ) + 0.2, 0.0)
+    if cb is None:
+        return v.reshape(-1, 6)[:, 3:]
+    for _ in range(10):
+        v = np.where(rot, cho_solve(cb, v), 0.0)
+        v /= np.linalg.norm(v)
+    return v.reshape(-1, 6)[:, 3:]
