@@ -20,6 +20,15 @@ class PairSummary:
     mating_only: float  # N
     unavailable: int  # waypoints without a value (rod did not converge)
     recommended: bool  # lowest maximum among this gripper's pairs
+    #: "ok", or why the governing waypoint's value is outside the model's validity
+    #: (e.g. "WP 12: overstretched"): the maximum and a recommendation resting on it say so
+    status: str = "ok"
+    #: labels of every waypoint (1..N, N+1*) of this pair whose status is not "ok"
+    invalid: tuple[str, ...] = ()
+
+    @property
+    def valid(self) -> bool:
+        return self.status == "ok"
 
 
 def pair_summaries(res: StudyResult) -> list[PairSummary]:
@@ -32,19 +41,33 @@ def pair_summaries(res: StudyResult) -> list[PairSummary]:
                 f = np.asarray(pf.forces, float)
                 ok = ~np.isnan(f)
                 bad = int((~ok).sum())
+                status = [_status(pf, cab, k) for k in range(len(f))]
+                invalid = tuple(lab for lab, st in zip(labels, status, strict=True)
+                                if st != "ok")
                 if bad:
                     # a maximum over the waypoints that happen to have a value could hide
                     # the governing case: no number, never recommended
-                    rows.append((pf.surface_pair, float("nan"), "", pf.mating_only, bad))
+                    k = int(np.flatnonzero(~ok)[0])
+                    rows.append((pf.surface_pair, float("nan"), "", pf.mating_only, bad,
+                                 f"WP {labels[k]}: {status[k]}", invalid))
                 else:
                     k = int(np.argmax(f))
-                    rows.append((pf.surface_pair, float(f[k]), labels[k], pf.mating_only, 0))
+                    st = "ok" if status[k] == "ok" else f"WP {labels[k]}: {status[k]}"
+                    rows.append((pf.surface_pair, float(f[k]), labels[k], pf.mating_only, 0,
+                                 st, invalid))
             finite = [r[1] for r in rows if np.isfinite(r[1])]
             best = min(finite) if finite else None
-            for name, mx, at, mo, bad in rows:
+            for name, mx, at, mo, bad, st, invalid in rows:
                 out.append(PairSummary(cab.name, g, name, mx, at, mo, bad,
-                                       best is not None and mx == best))
+                                       best is not None and mx == best, st, invalid))
     return out
+
+
+def _status(pf, cab, k: int) -> str:
+    """Status of a pair's evaluation k (0..N-1 waypoints, N = N+1*)."""
+    if pf.status:
+        return pf.status[k]
+    return cab.status_of(cab.labels()[k])
 
 
 def recommended(summaries: list[PairSummary], cable: str, gripper: str) -> str:
@@ -52,3 +75,11 @@ def recommended(summaries: list[PairSummary], cable: str, gripper: str) -> str:
         if s.cable == cable and s.gripper == gripper and s.recommended:
             return s.surface_pair
     return "-"
+
+
+def recommendation_status(summaries: list[PairSummary], cable: str, gripper: str) -> str:
+    """"ok", or why the recommended pair's governing value is outside the model's validity."""
+    for s in summaries:
+        if s.cable == cable and s.gripper == gripper and s.recommended:
+            return s.status
+    return "ok"

@@ -18,7 +18,7 @@ from solver.scenario import scenario_to_dict
 from solver.study import CableResult, StudyResult
 
 CSV_HEADER = ["cable", "gripper", "surface_pair", "waypoint", "time_s", "Fx_N", "Fy_N", "Fz_N",
-              "Tx_Nm", "Ty_Nm", "Tz_Nm", "required_force_N"]
+              "Tx_Nm", "Ty_Nm", "Tz_Nm", "required_force_N", "status"]
 
 
 def fmt(x: float | None) -> str:
@@ -45,17 +45,25 @@ def force_rows(res: StudyResult) -> list[list[str]]:
                 for k in range(n):
                     t = None if times is None else times[k]
                     rows.append([cab.name, g, "-", labels[k], fmt(t),
-                                 *map(fmt, gr.wrench_cci[k]), ""])
+                                 *map(fmt, gr.wrench_cci[k]), "", cab.status_of(labels[k])])
                 continue
             for pf in gr.pairs:
                 for k in range(n + 1):
                     w = gr.wrench_cci[k] if k < n else gr.wrench_cci[n - 1] + gr.mating_cci
                     t = None if times is None else times[min(k, n - 1)]
                     rows.append([cab.name, g, pf.surface_pair, labels[k], fmt(t), *map(fmt, w),
-                                 fmt(pf.forces[k])])
+                                 fmt(pf.forces[k]), _pair_status(pf, cab, k)])
                 rows.append([cab.name, g, pf.surface_pair, "mating-only", "",
-                             *map(fmt, gr.mating_cci), fmt(pf.mating_only)])
+                             *map(fmt, gr.mating_cci), fmt(pf.mating_only),
+                             _pair_status(pf, cab, n + 1)])
     return rows
+
+
+def _pair_status(pf, cab: CableResult, k: int) -> str:
+    """Row k (0..N-1 waypoints, N = N+1*, N+1 = mating-only) of a pair: ``ok`` or why not."""
+    if pf.status:
+        return pf.status[k]
+    return "ok" if k > cab.n_waypoints else cab.status_of(cab.labels()[k])
 
 
 def csv_text(res: StudyResult) -> str:
@@ -114,6 +122,7 @@ def provenance(res: StudyResult) -> dict:
 def _cable_json(cab: CableResult, res: StudyResult) -> dict:
     d: dict = {"name": cab.name, "trajectory": cab.kind, "waypoints": cab.n_waypoints,
                "labels": cab.labels(),
+               "status": list(cab.status),
                "time_s": None if cab.times is None else _arr(cab.times)}
     if cab.trajectory is not None:
         d["phase_durations_s"] = [float(x) for x in cab.trajectory.phase_times]
@@ -147,6 +156,7 @@ def _cable_json(cab: CableResult, res: StudyResult) -> dict:
                     "mating_only_6dls_N": _num(pf.mating_only_6dls),
                     "relative_deviation_6dls": dev,
                     "reasons": pf.reasons,
+                    "status": list(pf.status),
                 }
         grippers[g] = e
     d["grippers"] = grippers
@@ -171,6 +181,10 @@ def results_json(res: StudyResult) -> str:
             "frame", "required_force": "force of EACH jaw along the grasp axis, N; 'inf' = "
             "cannot hold; 'nan' = not available",
             "labels": "waypoints 1..N, then N+1* = cable wrench at N plus mating wrench",
+            "status": "per waypoint 'ok' or why the value is outside the model's validity "
+                      "(not converged, overstretched = axial strain > 1 % or ends farther "
+                      "apart than the cable length, snap-through, ...); per surface pair "
+                      "N+2 entries (waypoints, N+1*, mating-only)",
         },
         "timings_s": {k: float(v) for k, v in res.timings.items()},
         "contact_models": models,
