@@ -48,6 +48,8 @@ LINEAR_DENSITY = Dimension("mass per length", "kg/m")
 ACCELERATION = Dimension("acceleration", "m/s^2")
 VELOCITY = Dimension("velocity", "m/s")
 ANGULAR_VELOCITY = Dimension("angular velocity", "rad/s")
+MASS = Dimension("mass", "kg")
+PRESSURE = Dimension("pressure", "Pa")
 DIMENSIONLESS = Dimension("dimensionless", "")
 
 
@@ -108,7 +110,8 @@ def _describe_dimensionality(q: pint.Quantity) -> str:
     dims = {
         "length": LENGTH, "area": AREA, "force": FORCE, "torque or energy": TORQUE,
         "time": TIME, "bending stiffness": BENDING_STIFFNESS, "mass per length": LINEAR_DENSITY,
-        "acceleration": ACCELERATION, "velocity": VELOCITY,
+        "acceleration": ACCELERATION, "velocity": VELOCITY, "mass": MASS,
+        "pressure": PRESSURE,
     }
     for name, d in dims.items():
         if q.dimensionality == d.dimensionality:

@@ -158,3 +158,82 @@ def test_wrench_table_needs_rows_for_each_plugged_end(scenario_dir):
 def test_control_characters_in_names_refused(scenario_dir):
     p = edit(scenario_dir / "study.toml", 'name = "cable 2"', 'name = "cable\\u0001 2"')
     assert "cables[1].name" in one_line_error(p)
+
+
+SELECTION_KEYS = '''
+[selection]
+catalogue = ["cat.toml"]
+safety_factor = 2.5
+friction_min = 0.3
+robot_acceleration = "5 m/s^2"
+'''
+
+
+def _with_selection_keys(scenario_dir: Path) -> Path:
+    (scenario_dir / "cat.toml").write_text('schema = "cablegrasp.grippers/1"\n')
+    p = edit(scenario_dir / "study.toml", 'mesh_unit = "mm"\n',
+             'mesh_unit = "mm"\nmass = "0.12 kg"\ncenter_of_mass = ["0 mm", "0 mm", "-20 mm"]\n'
+             'permissible_pressure = "20 MPa"\n')
+    edit(p, 'jaw_b = "sp1_b.stl"\n', 'jaw_b = "sp1_b.stl"\ngrasp_axis = [1, 0, 0]\n'
+         'approach = [0, 0, 2]\nfinger_length = "50 mm"\n')
+    p.write_text(p.read_text() + SELECTION_KEYS)
+    return p
+
+
+def test_selection_keys_load_and_round_trip(scenario_dir):
+    p = _with_selection_keys(scenario_dir)
+    sc = load_scenario(p)
+    sel = sc.selection
+    assert sel.catalogue == ((scenario_dir / "cat.toml").resolve(),)
+    assert (sel.safety_factor, sel.friction_min) == (2.5, 0.3)
+    assert sel.robot_acceleration == pytest.approx(5.0)
+    plug = sc.plugs[0]
+    assert plug.mass == pytest.approx(0.12)
+    assert plug.center_of_mass == pytest.approx((0.0, 0.0, -0.02))
+    assert plug.permissible_pressure == pytest.approx(20e6)
+    sp1 = plug.surface_pairs[0]
+    assert sp1.approach == (0.0, 0.0, 1.0)  # normalised
+    assert sp1.finger_length == pytest.approx(0.05)
+    assert plug.surface_pairs[1].approach is None and plug.surface_pairs[1].finger_length is None
+    out = scenario_dir / "sub" / "copy.toml"
+    save_scenario(sc, out)
+    assert load_scenario(out) == sc
+    assert "../cat.toml" in out.read_text()
+
+
+def test_selection_absent_is_none_and_all_is_default(scenario_dir):
+    assert load_scenario(scenario_dir / "study.toml").selection is None
+    p = scenario_dir / "study.toml"
+    p.write_text(p.read_text() + '\n[selection]\nsafety_factor = 3\n')
+    sc = load_scenario(p)
+    assert sc.selection.catalogue == "all" and sc.selection.friction_min is None
+
+
+@pytest.mark.parametrize("old,new,field,reason", [
+    ("approach = [0, 0, 2]", "approach = [0.05, 0, 1]", "surface_pairs[0].approach",
+     "off perpendicular"),
+    ("approach = [0, 0, 2]", "approach = [0, 0, 0]", "surface_pairs[0].approach", "zero length"),
+    ('finger_length = "50 mm"', 'finger_length = "0 mm"', "surface_pairs[0].finger_length",
+     "outside the physical range"),
+    ('finger_length = "50 mm"', 'finger_length = "50 N"', "surface_pairs[0].finger_length",
+     "expected a length"),
+    ('mass = "0.12 kg"', 'mass = "-1 kg"', "plugs[0].mass", "outside"),
+    ('mass = "0.12 kg"', 'mass = "1 m"', "plugs[0].mass", "expected a mass"),
+    ('permissible_pressure = "20 MPa"', 'permissible_pressure = "20 N"',
+     "plugs[0].permissible_pressure", "expected a pressure"),
+    ('center_of_mass = ["0 mm", "0 mm", "-20 mm"]', 'center_of_mass = [0, 0]',
+     "plugs[0].center_of_mass", "expected 3 values"),
+    ('catalogue = ["cat.toml"]', 'catalogue = ["nope.toml"]', "selection.catalogue[0]",
+     "not found"),
+    ('catalogue = ["cat.toml"]', 'catalogue = "some"', "selection.catalogue",
+     "unsupported file type"),
+    ('catalogue = ["cat.toml"]', 'catalogue = []', "selection.catalogue", "expected"),
+    ("friction_min = 0.3", "friction_min = 1e300", "selection.friction_min", "outside"),
+    ("safety_factor = 2.5", "safety_factor = 0.5", "selection.safety_factor", "outside"),
+    ('robot_acceleration = "5 m/s^2"', 'robot_acceleration = "5 m/s"',
+     "selection.robot_acceleration", "expected an acceleration"),
+])
+def test_selection_key_errors(scenario_dir, old, new, field, reason):
+    p = edit(_with_selection_keys(scenario_dir), old, new)
+    msg = one_line_error(p)
+    assert field in msg and reason in msg, msg

@@ -21,17 +21,19 @@ from solver.scenario.model import (
     PoseSpec,
     Scenario,
     SceneObject,
+    Selection,
     Settings,
     SurfacePair,
 )
-from solver.scenario.read import load_scenario, scenario_from_dict
+from solver.scenario.read import check_approach, load_scenario, scenario_from_dict
 from solver.scenario.wrench_table import WRENCH_TABLE_HEADER, read_wrench_table
 from solver.scenario.write import atomic_write, dumps_scenario, save_scenario, scenario_to_dict
 
 __all__ = [
     "CONTACT_METHODS", "MESH_SUFFIXES", "PRESSURE_MODELS", "SCHEMA", "WRENCH_TABLE_HEADER",
     "Cable", "EndSpec", "ExplicitWaypoint", "Motion", "Plug", "PoseSpec", "Scenario",
-    "SceneObject", "Settings", "SurfacePair", "atomic_write", "dumps_scenario",
+    "SceneObject", "Selection", "Settings", "SurfacePair", "atomic_write", "check_approach",
+    "dumps_scenario",
     "load_scenario", "read_wrench_table", "save_scenario", "scenario_from_dict",
     "scenario_to_dict",
 ]

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from solver.frames import Pose
-from solver.trajectory import Delay, EndMotion, MotionSettings
+from solver.trajectory import Delay, EndMotion, MotionSettings, TrajectoryPlan
 from solver.units import LENGTH, parse_quantity
 
 SCHEMA = "cablegrasp.scenario/1"
@@ -76,6 +76,8 @@ class SurfacePair:
     jaw_a_faces: tuple[int, ...] | None = None
     jaw_b_faces: tuple[int, ...] | None = None
     grasp_axis: tuple[float, float, float] | None = None  # EC frame, unit
+    approach: tuple[float, float, float] | None = None  # EC frame, unit (SPEC 7.2)
+    finger_length: float | None = None  # m, jaw guide to grasp centre along −approach
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,9 @@ class Plug:
     mesh_unit: str = "m"
     cci: PoseSpec = PoseSpec()
     surface_pairs: tuple[SurfacePair, ...] = ()
+    mass: float | None = None  # kg (SPEC 7.2)
+    center_of_mass: tuple[float, float, float] | None = None  # m, EC; None: mesh centroid
+    permissible_pressure: float | None = None  # Pa, the plug material's limit
 
     @property
     def mesh_scale(self) -> float:
@@ -128,6 +133,7 @@ class Cable:
     delays: tuple[Delay, ...] = ()
     waypoints: tuple[ExplicitWaypoint, ...] = ()
     wrench_table: Path | None = None
+    trajectory: TrajectoryPlan = TrajectoryPlan()  # [cables.trajectory], docs/trajectories.md
     parameters: dict[str, float] = field(default_factory=dict, compare=False)
 
     @property
@@ -148,13 +154,26 @@ class SceneObject:
 
 
 @dataclass(frozen=True)
+class Selection:
+    """The ``[selection]`` table (SPEC 7.2): how grippers are chosen from catalogues."""
+
+    catalogue: str | tuple[Path, ...] = "all"  # "all" (shipped) or absolute file paths
+    safety_factor: float | None = None  # replaces settings.safety_factor when given
+    friction_min: float | None = None  # select at this friction (SPEC 7.3)
+    robot_acceleration: float | None = None  # m/s^2, plug inertia in the worst direction
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     settings: Settings = Settings()
     plugs: tuple[Plug, ...] = ()
     cables: tuple[Cable, ...] = ()
     scene: tuple[SceneObject, ...] = ()
+    selection: Selection | None = None  # None: no [selection] table
     path: Path | None = field(default=None, compare=False)
+    #: Reader warnings (allowed but worth a look), each "key.path: text".
+    warnings: tuple[str, ...] = field(default=(), compare=False)
 
     def plug(self, name: str | None) -> Plug | None:
         if name is None:

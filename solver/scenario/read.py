@@ -15,7 +15,8 @@ import numpy as np
 
 from solver.errors import InputError
 from solver.library import PARAMETERS, CableLibrary, default_library
-from solver.scenario.fields import TableReader, array
+from solver.scenario import limits
+from solver.scenario.fields import TableReader, _short, array
 from solver.scenario.model import (
     CONTACT_METHODS,
     MESH_SUFFIXES,
@@ -29,50 +30,77 @@ from solver.scenario.model import (
     PoseSpec,
     Scenario,
     SceneObject,
+    Selection,
     Settings,
     SurfacePair,
 )
 from solver.scenario.wrench_table import read_wrench_table
-from solver.trajectory import Delay
+from solver.trajectory import KINDS, Delay, EndPlan, TrajectoryPlan
 from solver.units import (
     ACCELERATION,
     ANGULAR_VELOCITY,
     DIMENSIONLESS,
     FORCE,
     LENGTH,
+    MASS,
+    PRESSURE,
     TIME,
     TORQUE,
     VELOCITY,
     parse_quantity,
-    parse_vector,
 )
+
+MAX_FILE_BYTES = 50_000_000  # a scenario is text a person writes; tables go in CSV files
+#: The physical range of each cable parameter (SPEC section 6).
+PARAMETER_LIMITS = {"EA": limits.AXIAL_STIFFNESS, "EI1": limits.BENDING_STIFFNESS,
+                    "EI2": limits.BENDING_STIFFNESS, "GJ": limits.BENDING_STIFFNESS,
+                    "rho_L": limits.LINE_DENSITY}
 
 
 def load_scenario(path: str | Path, library: CableLibrary | None = None) -> Scenario:
-    """Load and validate a scenario TOML file."""
-    file = Path(path).resolve()
+    """Load and validate a scenario TOML file (no mesh is read: see `Plug.cci`)."""
+    file = _scenario_file(path)
     try:
         text = file.read_bytes()
     except FileNotFoundError:
         raise InputError("scenario file not found", file=file) from None
     except OSError as exc:
         raise InputError(f"cannot read the file: {exc.strerror}", file=file) from None
+    if len(text) > MAX_FILE_BYTES:
+        raise InputError(f"the file has {len(text)} bytes; a scenario is at most "
+                         f"{MAX_FILE_BYTES} (put wrenches in a wrench_table CSV)", file=file)
     try:
-        data = tomllib.loads(text.decode("utf-8"))
+        data = tomllib.loads(text.decode("utf-8-sig"))  # -sig: accept an editor's BOM
     except UnicodeDecodeError as exc:
         raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start})",
                          file=file) from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"TOML syntax error: {exc}", file=file) from None
+    except RecursionError:
+        raise InputError("arrays or tables are nested too deeply", file=file) from None
     return scenario_from_dict(data, file, library)
+
+
+def _scenario_file(path: str | Path) -> Path:
+    """The absolute path of a scenario file, refusing what no file system can open."""
+    text = str(path)
+    if not text.strip():
+        raise InputError("empty scenario path", file=repr(text))
+    if "\0" in text:
+        raise InputError("the path contains a null byte", file=repr(text))
+    try:
+        return Path(path).resolve()
+    except (OSError, RuntimeError) as exc:  # RuntimeError: a symlink loop
+        raise InputError(f"cannot open the file: {getattr(exc, 'strerror', None) or exc}",
+                         file=text) from None
 
 
 def scenario_from_dict(data: dict, file: Path, library: CableLibrary | None = None
                        ) -> Scenario:
     r = TableReader(file, file.parent)
     lib = library or default_library()
-    r.table(data, "", {"schema", "name", "settings", "plugs", "cables", "scene"},
-            {"schema", "name", "cables"})
+    r.table(data, "", {"schema", "name", "settings", "plugs", "cables", "scene",
+                       "selection"}, {"schema", "name", "cables"})
     if data["schema"] != SCHEMA:
         raise r.err("schema", f"expected {SCHEMA!r}, got {data['schema']!r}")
     name = r.string(data, "name", "")
@@ -93,8 +121,31 @@ def scenario_from_dict(data: dict, file: Path, library: CableLibrary | None = No
             raise r.err(f"cables[{i}].name", f"duplicate cable name {n!r}")
     scene = tuple(_read_scene(r, s, f"scene[{i}]")
                   for i, s in enumerate(array(r, data, "scene", "")))
+    selection = _read_selection(r, data["selection"]) if "selection" in data else None
     return Scenario(name=name, settings=settings, plugs=plugs, cables=cables, scene=scene,
-                    path=file)
+                    selection=selection, path=file, warnings=tuple(r.warnings))
+
+
+def _read_selection(r: TableReader, data: Any) -> Selection:
+    p = "selection"
+    d = r.table(data, p, {"catalogue", "safety_factor", "friction_min", "robot_acceleration"})
+    catalogue: str | tuple[Path, ...] = "all"
+    raw = d.get("catalogue", "all")
+    if raw != "all":
+        files = [raw] if isinstance(raw, str) else raw
+        if not isinstance(files, list) or not files:
+            raise r.err(f"{p}.catalogue", "expected \"all\", a catalogue file or a list of "
+                        f"files, got {_short(raw)}")
+        where = [f"{p}.catalogue"] if isinstance(raw, str) else [
+            f"{p}.catalogue[{i}]" for i in range(len(files))]
+        catalogue = tuple(r.path_value(f, w, (".toml",)) for f, w in zip(files, where,
+                                                                          strict=True))
+    return Selection(
+        catalogue=catalogue,
+        safety_factor=r.qty(d, "safety_factor", p, DIMENSIONLESS, limit=limits.SAFETY_FACTOR),
+        friction_min=r.qty(d, "friction_min", p, DIMENSIONLESS, limit=limits.FRICTION),
+        robot_acceleration=r.qty(d, "robot_acceleration", p, ACCELERATION,
+                                 limit=limits.ROBOT_ACCELERATION))
 
 
 
@@ -110,51 +161,54 @@ def _read_settings(r: TableReader, data: Any) -> Settings:
         raw = d["mating_wrench"]
         if not isinstance(raw, list) or len(raw) != 6:
             raise r.err(f"{p}.mating_wrench", "expected 6 values [Fx, Fy, Fz, Tx, Ty, Tz]")
-        mw = tuple(parse_quantity(v, FORCE if i < 3 else TORQUE, field=f"{p}.mating_wrench[{i}]",
-                                  file=str(r.file)) for i, v in enumerate(raw))
+        mw = tuple(r.bounded(parse_quantity(v, FORCE if i < 3 else TORQUE,
+                                            field=f"{p}.mating_wrench[{i}]", file=str(r.file)),
+                             f"{p}.mating_wrench[{i}]",
+                             limits.FORCE_COMPONENT if i < 3 else limits.TORQUE_COMPONENT)
+                   for i, v in enumerate(raw))
     motion = Motion()
     if "motion" in d:
         m = r.table(d["motion"], f"{p}.motion", {"removal_speed", "transfer_speed",
                                                  "rotation_speed", "mating_speed"})
         mp = f"{p}.motion"
         motion = Motion(
-            r.qty(m, "removal_speed", mp, VELOCITY, motion.removal_speed, positive=True),
-            r.qty(m, "transfer_speed", mp, VELOCITY, motion.transfer_speed, positive=True),
+            r.qty(m, "removal_speed", mp, VELOCITY, motion.removal_speed, positive=True,
+                  limit=limits.SPEED),
+            r.qty(m, "transfer_speed", mp, VELOCITY, motion.transfer_speed, positive=True,
+                  limit=limits.SPEED),
             r.qty(m, "rotation_speed", mp, ANGULAR_VELOCITY, motion.rotation_speed,
-                  positive=True, require_unit=True),
-            r.qty(m, "mating_speed", mp, VELOCITY, motion.mating_speed, positive=True))
-    friction = r.qty(d, "friction", p, DIMENSIONLESS, s.friction, nonneg=True)
+                  positive=True, require_unit=True, limit=limits.ROTATION_SPEED),
+            r.qty(m, "mating_speed", mp, VELOCITY, motion.mating_speed, positive=True,
+                  limit=limits.SPEED))
+    friction = r.qty(d, "friction", p, DIMENSIONLESS, s.friction, nonneg=True,
+                     limit=limits.FRICTION)
     return Settings(
-        waypoints=r.integer(d, "waypoints", p, s.waypoints, minimum=2),
-        elements=r.integer(d, "elements", p, s.elements, minimum=2),
-        gravity=r.vec(d, "gravity", p, ACCELERATION, 3, s.gravity),
+        waypoints=r.integer(d, "waypoints", p, s.waypoints, minimum=2, limit=limits.WAYPOINTS),
+        elements=r.integer(d, "elements", p, s.elements, minimum=2, limit=limits.ELEMENTS),
+        gravity=r.vec(d, "gravity", p, ACCELERATION, 3, s.gravity, limit=limits.GRAVITY),
         friction=friction,
         pressure=r.string(d, "pressure", p, s.pressure, PRESSURE_MODELS),
         mating_wrench=mw,
         contact_method=r.string(d, "contact_method", p, s.contact_method, CONTACT_METHODS),
         safety_factor=r.qty(d, "safety_factor", p, DIMENSIONLESS, s.safety_factor,
-                            positive=True),
-        element_size=r.qty(d, "element_size", p, LENGTH, None, positive=True),
-        twists=r.integer(d, "twists", p, s.twists, minimum=50),
-        ls_vertices=r.integer(d, "ls_vertices", p, s.ls_vertices, minimum=12),
+                            positive=True, limit=limits.SAFETY_FACTOR),
+        element_size=r.qty(d, "element_size", p, LENGTH, None, positive=True,
+                           limit=limits.ELEMENT_SIZE),
+        twists=r.integer(d, "twists", p, s.twists, minimum=50, limit=limits.TWISTS),
+        ls_vertices=r.integer(d, "ls_vertices", p, s.ls_vertices, minimum=12,
+                              limit=limits.LS_VERTICES),
         motion=motion)
 
 
 def _read_plug(r: TableReader, data: dict, p: str) -> Plug:
-    d = r.table(data, p, {"name", "mesh", "mesh_unit", "cci", "surface_pairs"},
-                {"name", "mesh"})
+    d = r.table(data, p, {"name", "mesh", "mesh_unit", "cci", "surface_pairs", "mass",
+                          "center_of_mass", "permissible_pressure"}, {"name", "mesh"})
     name = r.string(d, "name", p)
-    unit = r.string(d, "mesh_unit", p, "m")
-    try:
-        scale = parse_quantity(f"1 {unit}", LENGTH)
-    except InputError:
-        raise r.err(f"{p}.mesh_unit", f"{unit!r} is not a length unit") from None
-    if scale <= 0:
-        raise r.err(f"{p}.mesh_unit", f"{unit!r} is not a length unit")
+    unit = _mesh_unit(r, d, p)
     mesh = r.file_path(d, "mesh", p, MESH_SUFFIXES)
     cci = r.pose(d["cci"], f"{p}.cci") if "cci" in d else None
     if cci is None:
-        cci = _default_cci(r, mesh, scale, f"{p}.mesh")
+        cci = _default_cci(r, mesh, parse_quantity(f"1 {unit}", LENGTH), f"{p}.mesh")
     pairs = []
     for i, sp in enumerate(array(r, d, "surface_pairs", p)):
         pairs.append(_read_pair(r, sp, f"{p}.surface_pairs[{i}]"))
@@ -162,7 +216,28 @@ def _read_plug(r: TableReader, data: dict, p: str) -> Plug:
     for i, n in enumerate(names):
         if names.index(n) != i:
             raise r.err(f"{p}.surface_pairs[{i}].name", f"duplicate surface pair name {n!r}")
-    return Plug(name, mesh, unit, cci, tuple(pairs))
+    return Plug(name, mesh, unit, cci, tuple(pairs),
+                mass=r.qty(d, "mass", p, MASS, limit=limits.PLUG_MASS),
+                center_of_mass=r.vec(d, "center_of_mass", p, LENGTH, 3,
+                                     limit=limits.POSITION),
+                permissible_pressure=r.qty(d, "permissible_pressure", p, PRESSURE,
+                                           limit=limits.PERMISSIBLE_PRESSURE))
+
+
+def _mesh_unit(r: TableReader, d: dict, p: str) -> str:
+    """The length unit of a mesh's coordinates (an empty text is refused, not taken as m)."""
+    unit = r.string(d, "mesh_unit", p, "m")
+    if not unit.strip():
+        raise r.err(f"{p}.mesh_unit", "empty unit; give the unit the mesh is drawn in "
+                    "(e.g. \"mm\" or \"m\")")
+    try:
+        scale = parse_quantity(f"1 {unit}", LENGTH)
+    except InputError:
+        raise r.err(f"{p}.mesh_unit", f"{unit!r} is not a length unit") from None
+    why = limits.MESH_SCALE.violation(scale)
+    if why:
+        raise r.err(f"{p}.mesh_unit", f"{unit!r} is not a length unit for a mesh ({why})")
+    return unit
 
 
 def _default_cci(r: TableReader, mesh: Path, scale: float, field_: str) -> PoseSpec:
@@ -178,7 +253,7 @@ def _default_cci(r: TableReader, mesh: Path, scale: float, field_: str) -> PoseS
 
 def _read_pair(r: TableReader, data: dict, p: str) -> SurfacePair:
     d = r.table(data, p, {"name", "jaw_a", "jaw_b", "jaw_a_faces", "jaw_b_faces",
-                          "grasp_axis"}, {"name"})
+                          "grasp_axis", "approach", "finger_length"}, {"name"})
     jaws = {}
     for jaw in ("jaw_a", "jaw_b"):
         has_file, has_faces = jaw in d, f"{jaw}_faces" in d
@@ -195,15 +270,41 @@ def _read_pair(r: TableReader, data: dict, p: str) -> SurfacePair:
             jaws[f"{jaw}_faces"] = tuple(faces)
         else:
             jaws[jaw] = r.file_path(d, jaw, p, MESH_SUFFIXES)
-    axis = None
-    if "grasp_axis" in d:
-        a = np.array(parse_vector(d["grasp_axis"], DIMENSIONLESS, 3,
-                                  field=f"{p}.grasp_axis", file=str(r.file)))
-        n = np.linalg.norm(a)
-        if n < 1e-12:
-            raise r.err(f"{p}.grasp_axis", "the grasp axis has zero length")
-        axis = tuple(float(v) for v in a / n)
-    return SurfacePair(name=r.string(d, "name", p), grasp_axis=axis, **jaws)
+    axis = _unit_vector(r, d, "grasp_axis", p)
+    approach = _unit_vector(r, d, "approach", p)
+    if approach is not None and axis is not None:
+        try:
+            check_approach(approach, axis, field=f"{p}.approach")
+        except InputError as exc:
+            raise exc.with_context(file=r.file) from None
+    return SurfacePair(name=r.string(d, "name", p), grasp_axis=axis, approach=approach,
+                       finger_length=r.qty(d, "finger_length", p, LENGTH,
+                                           limit=limits.FINGER_LENGTH), **jaws)
+
+
+def _unit_vector(r: TableReader, d: dict, key: str, p: str
+                 ) -> tuple[float, float, float] | None:
+    """An EC direction, normalised; a zero or huge vector is refused."""
+    if key not in d:
+        return None
+    a = np.array(r.vec(d, key, p, DIMENSIONLESS, 3, limit=limits.DIRECTION))
+    n = float(np.linalg.norm(a))
+    if n < 1e-12:
+        raise r.err(f"{p}.{key}", f"the {key.replace('_', ' ')} has zero length")
+    return tuple(float(v) for v in a / n)
+
+
+def check_approach(approach, grasp_axis, *, field: str) -> None:
+    """Refuse an ``approach`` not perpendicular to ``grasp_axis`` within ±1° (SPEC 7.2).
+
+    Both are EC unit vectors. Called by the reader when the axis is explicit, and by
+    whoever derives the axis from the patches otherwise.
+    """
+    cos = abs(float(np.dot(approach, grasp_axis)))
+    angle = 90.0 - float(np.degrees(np.arccos(min(cos, 1.0))))
+    if angle > limits.APPROACH_TOLERANCE_DEG:
+        raise InputError(f"approach is {angle:.3g}° off perpendicular to the grasp axis "
+                         f"(allowed ±{limits.APPROACH_TOLERANCE_DEG:g}°)", field=field)
 
 
 def _read_end(r: TableReader, data: Any, p: str) -> EndSpec:
@@ -211,17 +312,19 @@ def _read_end(r: TableReader, data: Any, p: str) -> EndSpec:
                 {"supply", "mating"})
     e = EndSpec(PoseSpec(), PoseSpec())
     return EndSpec(r.pose(d["supply"], f"{p}.supply"), r.pose(d["mating"], f"{p}.mating"),
-                   r.qty(d, "removal_height", p, LENGTH, e.removal_height, nonneg=True),
-                   r.qty(d, "pre_pose_distance", p, LENGTH, e.pre_pose_distance, nonneg=True))
+                   r.qty(d, "removal_height", p, LENGTH, e.removal_height, nonneg=True,
+                         limit=limits.APPROACH_DISTANCE),
+                   r.qty(d, "pre_pose_distance", p, LENGTH, e.pre_pose_distance, nonneg=True,
+                         limit=limits.APPROACH_DISTANCE))
 
 
 def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib: CableLibrary,
                 settings: Settings) -> Cable:
     keys = {"name", "type", "length", "plug_a", "plug_b", "end_a", "end_b", "delays",
-            "waypoints", "wrench_table", *PARAMETERS}
+            "waypoints", "wrench_table", "trajectory", *PARAMETERS}
     d = r.table(data, p, keys, {"name", "length"})
     name = r.string(d, "name", p)
-    length = r.qty(d, "length", p, LENGTH, positive=True)
+    length = r.qty(d, "length", p, LENGTH, positive=True, limit=limits.CABLE_LENGTH)
     ctype = r.string(d, "type", p)
     params: dict[str, float] = {}
     if ctype is not None:
@@ -234,9 +337,13 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
     overrides = []
     for key, dim in PARAMETERS.items():
         if key in d:
-            v = r.qty(d, key, p, dim, positive=True)
+            v = r.qty(d, key, p, dim, positive=True, limit=PARAMETER_LIMITS[key])
             params[key] = v
             overrides.append((key, v))
+        elif key in params:
+            why = PARAMETER_LIMITS[key].violation(params[key])
+            if why:
+                raise r.err(f"{p}.type", f"library type {ctype!r}: {key} {why}")
     missing = [k for k in PARAMETERS if k not in params]
     if missing:
         raise r.err(f"{p}.{missing[0]}", "missing cable parameter (give a library type or "
@@ -250,7 +357,7 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
                         + (f"; did you mean {hint[0]!r}?" if hint else ""))
     kinds = [k for k in ("end_a", "waypoints", "wrench_table") if k in d]
     if "end_b" in d and "end_a" not in d:
-        kinds.append("end_b")
+        kinds.append("end_b (without end_a)")
     if len(kinds) != 1 or (kinds == ["end_a"] and "end_b" not in d):
         raise r.err(p, "give the trajectory exactly one way: end_a + end_b (automatic), "
                     "[[waypoints]] (explicit) or wrench_table (measured wrenches)"
@@ -270,6 +377,9 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
                                         r.pose(w["end_b"], f"{wp}.end_b")))
         if len(wps) < 1:
             raise r.err(f"{p}.waypoints", "needs at least one waypoint")
+        if len(wps) > limits.WAYPOINTS.hi:
+            raise r.err(f"{p}.waypoints", f"{len(wps)} waypoints; at most "
+                        f"{limits.WAYPOINTS.hi:g}")
         waypoints = tuple(wps)
     else:
         table = r.file_path(d, "wrench_table", p, (".csv",))
@@ -279,37 +389,76 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
                 raise InputError(f"no rows for gripper {g}, whose end has plug "
                                  f"{d[key]!r} ({p}.{key})", file=table,
                                  field=f"{p}.wrench_table")
-    delays = []
+    if "delays" in d and end_a is None:
+        raise r.err(f"{p}.delays", "delays adapt automatic trajectories; this cable has none")
+    delays = _read_delays(r, d, p, settings)
+    return Cable(name=name, length=length, type=ctype, overrides=tuple(overrides),
+                 plug_a=d.get("plug_a"), plug_b=d.get("plug_b"), end_a=end_a, end_b=end_b,
+                 delays=delays, waypoints=waypoints, wrench_table=table,
+                 trajectory=_read_trajectory(r, d, p, end_a is not None),
+                 parameters=params)
+
+
+def _read_trajectory(r: TableReader, d: dict, p: str, automatic: bool) -> TrajectoryPlan:
+    """``[cables.trajectory]``: options of the automatic trajectory (docs/trajectories.md)."""
+    if "trajectory" not in d:
+        return TrajectoryPlan()
+    tp = f"{p}.trajectory"
+    if not automatic:
+        raise r.err(tp, "trajectory options adapt automatic trajectories; this cable has none")
+    t = r.table(d["trajectory"], tp, {"kind", "transfer_time_scale", "relax_exponent",
+                                      "end_a", "end_b"})
+    dflt, e0 = TrajectoryPlan(), EndPlan()
+    ends = []
+    for key in ("end_a", "end_b"):
+        ep = f"{tp}.{key}"
+        e = r.table(t.get(key, {}), ep, {"via_height", "via_lateral", "rotation_start",
+                                         "rotation_end"})
+        ends.append(EndPlan(*(r.qty(e, k, ep, dim, getattr(e0, k)) for k, dim in (
+            ("via_height", LENGTH), ("via_lateral", LENGTH),
+            ("rotation_start", DIMENSIONLESS), ("rotation_end", DIMENSIONLESS)))))
+    plan = TrajectoryPlan(r.string(t, "kind", tp, dflt.kind, choices=KINDS),
+                          r.qty(t, "transfer_time_scale", tp, DIMENSIONLESS,
+                                dflt.transfer_time_scale),
+                          r.qty(t, "relax_exponent", tp, DIMENSIONLESS, dflt.relax_exponent),
+                          *ends)
+    try:
+        plan.check()
+    except InputError as exc:
+        raise r.err(f"{tp}.{exc.field}", exc.reason) from None
+    return plan
+
+
+def _read_delays(r: TableReader, d: dict, p: str, settings: Settings) -> tuple[Delay, ...]:
+    """``[[cables.delays]]``: within 1…waypoints, and one gripper's ranges never overlap."""
+    delays: list[Delay] = []
     for i, dl in enumerate(array(r, d, "delays", p)):
         dp = f"{p}.delays[{i}]"
         dd = r.table(dl, dp, {"gripper", "from_waypoint", "to_waypoint", "delay"},
                      {"gripper", "from_waypoint", "to_waypoint", "delay"})
-        if end_a is None:
-            raise r.err(dp, "delays adapt automatic trajectories; this cable has none")
         delay = Delay(r.string(dd, "gripper", dp, choices=("a", "b")),
                       r.integer(dd, "from_waypoint", dp, minimum=1),
                       r.integer(dd, "to_waypoint", dp, minimum=1),
-                      r.qty(dd, "delay", dp, TIME, nonneg=True))
+                      r.qty(dd, "delay", dp, TIME, nonneg=True, limit=limits.DELAY))
         if delay.to_waypoint < delay.from_waypoint:
             raise r.err(f"{dp}.to_waypoint", f"to_waypoint ({delay.to_waypoint}) is before "
                         f"from_waypoint ({delay.from_waypoint})")
         if delay.to_waypoint > settings.waypoints:
             raise r.err(f"{dp}.to_waypoint", f"waypoint {delay.to_waypoint} is beyond the "
                         f"last waypoint ({settings.waypoints})")
+        for j, other in enumerate(delays):
+            if (other.gripper == delay.gripper and delay.from_waypoint <= other.to_waypoint
+                    and other.from_waypoint <= delay.to_waypoint):
+                raise r.err(f"{dp}.from_waypoint", f"waypoints {delay.from_waypoint}–"
+                            f"{delay.to_waypoint} of gripper {delay.gripper!r} overlap "
+                            f"{p}.delays[{j}] ({other.from_waypoint}–{other.to_waypoint})")
         delays.append(delay)
-    return Cable(name=name, length=length, type=ctype, overrides=tuple(overrides),
-                 plug_a=d.get("plug_a"), plug_b=d.get("plug_b"), end_a=end_a, end_b=end_b,
-                 delays=tuple(delays), waypoints=waypoints, wrench_table=table,
-                 parameters=params)
+    return tuple(delays)
 
 
 def _read_scene(r: TableReader, data: dict, p: str) -> SceneObject:
     d = r.table(data, p, {"name", "mesh", "mesh_unit", "color"}, {"name", "mesh"})
-    unit = r.string(d, "mesh_unit", p, "m")
-    try:
-        parse_quantity(f"1 {unit}", LENGTH)
-    except InputError:
-        raise r.err(f"{p}.mesh_unit", f"{unit!r} is not a length unit") from None
+    unit = _mesh_unit(r, d, p)
     return SceneObject(r.string(d, "name", p), r.file_path(d, "mesh", p, MESH_SUFFIXES), unit,
                        r.string(d, "color", p))
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from solver.errors import InputError
+from solver.scenario import limits
 
 WRENCH_TABLE_HEADER = ["waypoint", "gripper", "Fx_N", "Fy_N", "Fz_N", "Tx_Nm", "Ty_Nm", "Tz_Nm"]
 
@@ -30,6 +31,10 @@ def read_wrench_table(path: Path, field: str = "wrench_table"
     if not rows or [h.strip() for h in rows[0]] != WRENCH_TABLE_HEADER:
         raise InputError(f"the header must be exactly {','.join(WRENCH_TABLE_HEADER)}",
                          file=path, field=f"{field} line 1")
+    if len(rows) - 1 > limits.WRENCH_TABLE_ROWS:
+        raise InputError(f"{len(rows) - 1} rows; at most {limits.WRENCH_TABLE_ROWS:g} "
+                         f"({limits.WAYPOINTS.hi:g} waypoints × 2 grippers)", file=path,
+                         field=field)
     for lineno, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
@@ -42,8 +47,9 @@ def read_wrench_table(path: Path, field: str = "wrench_table"
         except ValueError:
             raise InputError(f"waypoint {row[0]!r} is not an integer", file=path,
                              field=where) from None
-        if wp < 1:
-            raise InputError(f"waypoint must be ≥ 1, got {wp}", file=path, field=where)
+        if not 1 <= wp <= limits.WAYPOINTS.hi:
+            raise InputError(f"waypoint must be 1 … {limits.WAYPOINTS.hi:g}, got {wp}",
+                             file=path, field=where)
         gripper = row[1].strip()
         if gripper not in ("a", "b"):
             raise InputError(f"gripper must be 'a' or 'b', got {gripper!r}", file=path,
@@ -55,6 +61,11 @@ def read_wrench_table(path: Path, field: str = "wrench_table"
                              field=where) from None
         if not np.all(np.isfinite(w)):
             raise InputError("wrench values must be finite", file=path, field=where)
+        for col, value in zip(WRENCH_TABLE_HEADER[2:], w, strict=True):
+            why = (limits.FORCE_COMPONENT if col.startswith("F")
+                   else limits.TORQUE_COMPONENT).violation(float(value))
+            if why:
+                raise InputError(f"{col} {why}", file=path, field=where)
         if (wp, gripper) in out:
             raise InputError(f"duplicate row for waypoint {wp}, gripper {gripper}", file=path,
                              field=where)

@@ -10,7 +10,17 @@ from typing import Any
 import tomli_w
 
 from solver.library import DISPLAY_UNITS
-from solver.scenario.model import SCHEMA, Cable, EndSpec, Plug, PoseSpec, Scenario, Settings
+from solver.scenario.model import (
+    SCHEMA,
+    Cable,
+    EndSpec,
+    Plug,
+    PoseSpec,
+    Scenario,
+    Selection,
+    Settings,
+)
+from solver.trajectory import TrajectoryPlan
 from solver.units import format_quantity
 
 
@@ -41,11 +51,25 @@ def scenario_to_dict(sc: Scenario, base: Path) -> dict:
     if sc.plugs:
         out["plugs"] = [_plug_dict(p, base) for p in sc.plugs]
     out["cables"] = [_cable_dict(c, base) for c in sc.cables]
+    if sc.selection is not None:
+        out["selection"] = _selection_dict(sc.selection, base)
     if sc.scene:
         out["scene"] = [{k: v for k, v in (("name", o.name), ("mesh", _rel(o.mesh, base)),
                                            ("mesh_unit", o.mesh_unit), ("color", o.color))
                          if v is not None} for o in sc.scene]
     return out
+
+
+def _selection_dict(sel: Selection, base: Path) -> dict:
+    d: dict[str, Any] = {"catalogue": sel.catalogue if isinstance(sel.catalogue, str)
+                         else [_rel(f, base) for f in sel.catalogue]}
+    if sel.safety_factor is not None:
+        d["safety_factor"] = sel.safety_factor
+    if sel.friction_min is not None:
+        d["friction_min"] = sel.friction_min
+    if sel.robot_acceleration is not None:
+        d["robot_acceleration"] = format_quantity(sel.robot_acceleration, "m/s^2")
+    return d
 
 
 def _rel(path: Path, base: Path) -> str:
@@ -64,6 +88,12 @@ def _pose_dict(ps: PoseSpec) -> dict:
 def _plug_dict(p: Plug, base: Path) -> dict:
     d: dict[str, Any] = {"name": p.name, "mesh": _rel(p.mesh, base), "mesh_unit": p.mesh_unit,
                          "cci": _pose_dict(p.cci)}
+    if p.mass is not None:
+        d["mass"] = format_quantity(p.mass, "kg")
+    if p.center_of_mass is not None:
+        d["center_of_mass"] = [format_quantity(v, "mm") for v in p.center_of_mass]
+    if p.permissible_pressure is not None:
+        d["permissible_pressure"] = format_quantity(p.permissible_pressure, "MPa")
     pairs = []
     for sp in p.surface_pairs:
         e: dict[str, Any] = {"name": sp.name}
@@ -74,6 +104,10 @@ def _plug_dict(p: Plug, base: Path) -> dict:
                 e[f"{jaw}_faces"] = list(getattr(sp, f"{jaw}_faces"))
         if sp.grasp_axis is not None:
             e["grasp_axis"] = list(sp.grasp_axis)
+        if sp.approach is not None:
+            e["approach"] = list(sp.approach)
+        if sp.finger_length is not None:
+            e["finger_length"] = format_quantity(sp.finger_length, "mm")
         pairs.append(e)
     if pairs:
         d["surface_pairs"] = pairs
@@ -105,6 +139,19 @@ def _cable_dict(c: Cable, base: Path) -> dict:
         d["delays"] = [{"gripper": dl.gripper, "from_waypoint": dl.from_waypoint,
                         "to_waypoint": dl.to_waypoint, "delay": format_quantity(dl.delay, "s")}
                        for dl in c.delays]
+    if not c.trajectory.is_default:
+        d["trajectory"] = _trajectory_dict(c.trajectory)
+    return d
+
+
+def _trajectory_dict(t: TrajectoryPlan) -> dict:
+    """``[cables.trajectory]``: every option of a non-default plan, floats exact."""
+    d: dict[str, Any] = {"kind": t.kind, "transfer_time_scale": t.transfer_time_scale,
+                         "relax_exponent": t.relax_exponent}
+    for key, e in (("end_a", t.end_a), ("end_b", t.end_b)):
+        d[key] = {"via_height": format_quantity(e.via_height, "mm"),
+                  "via_lateral": format_quantity(e.via_lateral, "mm"),
+                  "rotation_start": e.rotation_start, "rotation_end": e.rotation_end}
     return d
 
 
