@@ -14,6 +14,7 @@ from pathlib import Path
 
 from solver import __version__
 from solver.errors import InputError
+from solver.formats import CONTACT_METHODS
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -28,11 +29,27 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="solve a scenario and write results into a folder")
     r.add_argument("scenario", type=Path, help="scenario TOML file")
     r.add_argument("--out", type=Path, required=True, help="output folder")
-    r.add_argument("--method", choices=("exact", "lp", "socp", "hull"),
+    r.add_argument("--method", choices=CONTACT_METHODS,
                    help="contact method (overrides settings.contact_method)")
     r.add_argument("--force", action="store_true",
                    help="overwrite results in --out even if a report there looks open")
     r.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    o = sub.add_parser("optimize", help="search grasp-force-minimal trajectories "
+                       "(docs/trajectories.md) and write the optimised scenario and its results")
+    o.add_argument("scenario", type=Path, help="scenario TOML file")
+    o.add_argument("--out", type=Path, required=True, help="output folder")
+    o.add_argument("--objective", default="peak", choices=("peak", "best-pair", "ratio"))
+    o.add_argument("--max-duration", type=float, default=1.3,
+                   help="duration limit as a multiple of the original (default 1.3)")
+    o.add_argument("--evaluations", type=int, default=60, help="candidates per cable")
+    o.add_argument("--samples", type=int, default=16, help="Sobol points per cable")
+    o.add_argument("--seed", type=int, default=1)
+    par = o.add_mutually_exclusive_group()
+    par.add_argument("--workers", type=int, help="worker processes (1: in this process)")
+    par.add_argument("--dask", metavar="ADDRESS", help="Dask scheduler address or 'local'")
+    o.add_argument("--force", action="store_true",
+                   help="overwrite results in --out even if a report there looks open")
+    o.add_argument("--quiet", action="store_true", help="no progress on stderr")
     b = sub.add_parser("bench", help="run benchmarks and print medians and ratios")
     b.add_argument("which", nargs="?", default="all", choices=("all", "rod", "contact", "study"))
     b.add_argument("--json", type=Path, help="also write the figures to this JSON file")
@@ -51,6 +68,10 @@ def main(argv: list[str] | None = None) -> int:
             from solver.runner import run_command
 
             return run_command(args)
+        if args.command == "optimize":
+            from solver.optimize.command import optimize_command
+
+            return optimize_command(args)
         if args.command == "bench":
             from solver.bench import run_benchmarks
 
@@ -74,11 +95,10 @@ def main(argv: list[str] | None = None) -> int:
 def _check(args) -> int:
     from solver.scenario import load_scenario
     from solver.summary import scenario_summary
+    from solver.validation import resolve_mesh_defaults, validate_geometry
 
-    sc = load_scenario(args.scenario)
-    from solver.validation import validate_geometry
-
-    warnings = validate_geometry(sc)
+    sc = resolve_mesh_defaults(load_scenario(args.scenario))
+    warnings = [*sc.warnings, *validate_geometry(sc)]
     print(scenario_summary(sc))
     for w in warnings:
         print(f"warning: {w}")

@@ -103,10 +103,11 @@ def summary_table(res: StudyResult) -> str:
 
 
 def run_command(args) -> int:
-    from solver.validation import validate_geometry
+    from solver.validation import resolve_mesh_defaults, validate_geometry
 
-    sc = load_scenario(args.scenario)
-    warnings = validate_geometry(sc)  # bad geometry fails here, before any progress output
+    sc = resolve_mesh_defaults(load_scenario(args.scenario))
+    # bad geometry fails here, before any progress output
+    warnings = [*sc.warnings, *validate_geometry(sc)]
     out: Path = args.out
     check_output_folder(out)
     if not args.force:

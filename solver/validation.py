@@ -3,8 +3,31 @@ face indices exist, the jaws of each pair face each other."""
 
 from __future__ import annotations
 
+import dataclasses
+
 from solver.errors import InputError
-from solver.scenario import Scenario
+from solver.scenario import Scenario, default_cci
+
+
+def resolve_mesh_defaults(sc: Scenario) -> Scenario:
+    """``sc`` with what it leaves to the meshes filled in: each plug's default CCI (SPEC
+    section 3: on the plug axis at the back face). Reads only the meshes of plugs that
+    need it; returns ``sc`` itself when none does."""
+    from solver.contact import load_mesh
+
+    plugs = []
+    for i, plug in enumerate(sc.plugs):
+        if plug.cci is None:
+            field = f"plugs[{i}].mesh"
+            try:
+                zmin = float(load_mesh(plug.mesh, plug.mesh_scale, field=field).bounds[0][2])
+            except InputError as exc:
+                raise exc.with_context(file=sc.path, field=field) from None
+            plug = dataclasses.replace(plug, cci=default_cci(zmin))
+        plugs.append(plug)
+    if all(a is b for a, b in zip(plugs, sc.plugs, strict=True)):
+        return sc
+    return dataclasses.replace(sc, plugs=tuple(plugs))
 
 
 def validate_geometry(sc: Scenario) -> list[str]:

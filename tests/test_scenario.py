@@ -237,3 +237,39 @@ def test_selection_key_errors(scenario_dir, old, new, field, reason):
     p = edit(_with_selection_keys(scenario_dir), old, new)
     msg = one_line_error(p)
     assert field in msg and reason in msg, msg
+
+
+def test_parsing_reads_no_mesh_and_default_cci_is_resolved_later(scenario_dir):
+    from solver.validation import resolve_mesh_defaults
+
+    p = edit(scenario_dir / "study.toml",
+             'cci = { position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", '
+             '"0 deg"] }\n', "")
+    (scenario_dir / "plug.stl").write_bytes(b"not a mesh at all")
+    sc = load_scenario(p)  # the broken mesh is not read while parsing
+    assert sc.plugs[0].cci is None
+    with pytest.raises(InputError, match="not been resolved"):
+        sc.plugs[0].cci_pose()
+    with pytest.raises(InputError) as e:
+        resolve_mesh_defaults(sc)
+    assert "plugs[0].mesh" in str(e.value)
+    from conftest import write_box_stl
+
+    write_box_stl(scenario_dir / "plug.stl")
+    resolved = resolve_mesh_defaults(sc)
+    assert resolved.plugs[0].cci_pose().position[2] == pytest.approx(-0.05)
+    assert resolved.plugs[0].cci.rpy[0] == pytest.approx(math.pi)
+    assert resolve_mesh_defaults(resolved) is resolved
+    save_scenario(sc, scenario_dir / "copy.toml")  # the default stays a default
+    assert load_scenario(scenario_dir / "copy.toml") == sc
+
+
+def test_import_of_scenario_loads_no_contact_module():
+    import subprocess
+    import sys
+
+    code = ("import sys, solver.scenario as s; s.load_scenario; "
+            "print([m for m in sys.modules if m.startswith(('solver.contact', 'trimesh'))])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

@@ -8,10 +8,9 @@ Modules: `model` (dataclasses), `fields` (key-path checks shared by all keys), `
 (TOML in), `write` (TOML out, atomic saves), `wrench_table` (measured cable wrenches).
 """
 
+from solver.formats import CONTACT_METHODS, PRESSURE_MODELS
 from solver.scenario.model import (
-    CONTACT_METHODS,
     MESH_SUFFIXES,
-    PRESSURE_MODELS,
     SCHEMA,
     Cable,
     EndSpec,
@@ -24,6 +23,7 @@ from solver.scenario.model import (
     Selection,
     Settings,
     SurfacePair,
+    default_cci,
 )
 from solver.scenario.read import check_approach, load_scenario, scenario_from_dict
 from solver.scenario.wrench_table import WRENCH_TABLE_HEADER, read_wrench_table
@@ -35,5 +35,5 @@ __all__ = [
     "SceneObject", "Selection", "Settings", "SurfacePair", "atomic_write", "check_approach",
     "dumps_scenario",
     "load_scenario", "read_wrench_table", "save_scenario", "scenario_from_dict",
-    "scenario_to_dict",
+    "scenario_to_dict", "default_cci",
 ]

@@ -6,17 +6,18 @@ Paths are absolute (resolved relative to the scenario file by the reader). Readi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from solver.errors import InputError
+from solver.formats import ALL_MESH_SUFFIXES
 from solver.frames import Pose
 from solver.trajectory import Delay, EndMotion, MotionSettings, TrajectoryPlan
 from solver.units import LENGTH, parse_quantity
 
 SCHEMA = "cablegrasp.scenario/1"
-PRESSURE_MODELS = ("uniform", "hertz")
-CONTACT_METHODS = ("exact", "lp", "socp", "hull")
-MESH_SUFFIXES = (".stl", ".obj", ".ply", ".step", ".stp")
+MESH_SUFFIXES = ALL_MESH_SUFFIXES  # every mesh file a scenario may name
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,9 @@ class Plug:
     name: str
     mesh: Path
     mesh_unit: str = "m"
-    cci: PoseSpec = PoseSpec()
+    #: CCI frame in the EC frame; None: the SPEC default (on the plug axis at the mesh's
+    #: back face, +z away from the plug), which needs the mesh: see `default_cci`.
+    cci: PoseSpec | None = None
     surface_pairs: tuple[SurfacePair, ...] = ()
     mass: float | None = None  # kg (SPEC 7.2)
     center_of_mass: tuple[float, float, float] | None = None  # m, EC; None: mesh centroid
@@ -96,8 +99,22 @@ class Plug:
         return parse_quantity(f"1 {self.mesh_unit}", LENGTH)
 
     def cci_pose(self) -> Pose:
-        """CCI frame in the EC frame."""
+        """CCI frame in the EC frame.
+
+        A plug without an explicit ``cci`` must first be resolved by
+        ``solver.validation.resolve_mesh_defaults`` (``solver.study.prepare`` and
+        ``python -m solver check`` do): the scenario layer reads no meshes.
+        """
+        if self.cci is None:
+            raise InputError("the default CCI comes from the plug mesh's back face and has "
+                             "not been resolved (solver.validation.resolve_mesh_defaults)",
+                             field=f"plug {self.name!r}.cci")
         return self.cci.pose()
+
+
+def default_cci(back_face_z: float) -> PoseSpec:
+    """The SPEC section 3 default CCI in the EC frame, given the mesh's lowest z (m)."""
+    return PoseSpec((0.0, 0.0, float(back_face_z)), (math.pi, 0.0, 0.0), None)
 
 
 @dataclass(frozen=True)

@@ -14,13 +14,12 @@ from typing import Any
 import numpy as np
 
 from solver.errors import InputError
+from solver.formats import CONTACT_METHODS, PRESSURE_MODELS
 from solver.library import PARAMETERS, CableLibrary, default_library
 from solver.scenario import limits
 from solver.scenario.fields import TableReader, _short, array
 from solver.scenario.model import (
-    CONTACT_METHODS,
     MESH_SUFFIXES,
-    PRESSURE_MODELS,
     SCHEMA,
     Cable,
     EndSpec,
@@ -206,9 +205,7 @@ def _read_plug(r: TableReader, data: dict, p: str) -> Plug:
     name = r.string(d, "name", p)
     unit = _mesh_unit(r, d, p)
     mesh = r.file_path(d, "mesh", p, MESH_SUFFIXES)
-    cci = r.pose(d["cci"], f"{p}.cci") if "cci" in d else None
-    if cci is None:
-        cci = _default_cci(r, mesh, parse_quantity(f"1 {unit}", LENGTH), f"{p}.mesh")
+    cci = r.pose(d["cci"], f"{p}.cci") if "cci" in d else None  # None: from the mesh, later
     pairs = []
     for i, sp in enumerate(array(r, d, "surface_pairs", p)):
         pairs.append(_read_pair(r, sp, f"{p}.surface_pairs[{i}]"))
@@ -238,17 +235,6 @@ def _mesh_unit(r: TableReader, d: dict, p: str) -> str:
     if why:
         raise r.err(f"{p}.mesh_unit", f"{unit!r} is not a length unit for a mesh ({why})")
     return unit
-
-
-def _default_cci(r: TableReader, mesh: Path, scale: float, field_: str) -> PoseSpec:
-    """Default CCI (SPEC section 3): on the plug axis at the back face, +z away from the plug."""
-    from solver.contact.mesh import load_mesh  # heavy import, needed only here
-
-    try:
-        zmin = float(load_mesh(mesh, scale, field=field_).bounds[0][2])
-    except InputError as exc:
-        raise exc.with_context(file=r.file, field=field_) from None
-    return PoseSpec((0.0, 0.0, zmin), (np.pi, 0.0, 0.0), None)
 
 
 def _read_pair(r: TableReader, data: dict, p: str) -> SurfacePair:

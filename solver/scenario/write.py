@@ -86,8 +86,9 @@ def _pose_dict(ps: PoseSpec) -> dict:
 
 
 def _plug_dict(p: Plug, base: Path) -> dict:
-    d: dict[str, Any] = {"name": p.name, "mesh": _rel(p.mesh, base), "mesh_unit": p.mesh_unit,
-                         "cci": _pose_dict(p.cci)}
+    d: dict[str, Any] = {"name": p.name, "mesh": _rel(p.mesh, base), "mesh_unit": p.mesh_unit}
+    if p.cci is not None:  # None: the default from the mesh, which needs no key
+        d["cci"] = _pose_dict(p.cci)
     if p.mass is not None:
         d["mass"] = format_quantity(p.mass, "kg")
     if p.center_of_mass is not None:
