@@ -92,6 +92,7 @@ class MainWindow(QMainWindow):
         self.doc.path_changed.connect(lambda _p: self._update_title())
         self.scene.waypoint_changed.connect(self.results.set_waypoint)
         self.results.waypoint_clicked.connect(self.scene.set_waypoint)
+        self.plug_view.error.connect(lambda msg: self.show_message(msg, error=True))
         if self.doc.scenario is not None:
             self._scenario_changed(self.doc.scenario)
         self._update_title()

@@ -8,87 +8,160 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 import trimesh
-from PySide6.QtCore import Qt, Signal
-from PySide6.QtGui import QColor, QIcon, QPixmap
+from PySide6.QtCore import QEvent, QObject, QPoint, Qt, Signal
+from PySide6.QtGui import QColor, QIcon, QKeySequence, QPainter, QPixmap, QShortcut
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
+    QDialog,
+    QDoubleSpinBox,
     QFileDialog,
     QFormLayout,
     QGroupBox,
     QHBoxLayout,
-    QInputDialog,
     QLabel,
     QListWidget,
     QListWidgetItem,
     QPushButton,
-    QSlider,
     QSplitter,
     QTabWidget,
+    QToolButton,
     QVBoxLayout,
     QWidget,
 )
-from pyvistaqt import QtInteractor
 from vtkmodules.vtkRenderingCore import vtkCellPicker
 
 from desktop.document import ScenarioDocument
-from desktop.meshes import grow_selection, load_metric_mesh, to_polydata
+from desktop.meshes import (
+    GROW_MODES,
+    FaceGraph,
+    GrowRule,
+    compact_ranges,
+    load_metric_mesh,
+    to_polydata,
+)
+from desktop.plug_dialogs import FaceSelectDialog, MeshChangeDialog
+from desktop.render import display_to_qt, make_plotter, one_render, qt_to_display
+from desktop.render import world_to_display as _world_to_display
 from desktop.trajectory_editor import PoseEditor
 from desktop.widgets import INVALID_STYLE, QuantityEdit
 from solver.errors import InputError
 from solver.scenario import Plug, PoseSpec, SurfacePair
 from solver.units import DIMENSIONLESS
 
-PAIR_COLORS = ["#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"]
-BASE_RGB = (200, 200, 200)
-SELECTION_RGB = (255, 60, 60)
+# (jaw A, jaw B) colours per pair: two different hues, so the jaws are told apart too
+PAIR_COLORS = [("#d62728", "#1f77b4"), ("#ff7f0e", "#17becf"), ("#9467bd", "#2ca02c"),
+               ("#8c564b", "#e377c2"), ("#bcbd22", "#393b79")]
+DRAFT_COLORS = ("#444444", "#999999")
+BASE_RGB = (205, 205, 205)
+SELECTION_RGB = (255, 215, 0)
 MESH_FILTER = "Meshes (*.stl *.obj *.ply *.STL *.OBJ *.PLY)"
 MESH_UNITS = ("mm", "m", "cm", "in")
 EDGE_LIMIT = 2000  # draw triangle edges only on meshes with at most this many faces
 TRIAD_RGB = ("#d62728", "#2ca02c", "#1f77b4")  # CCI x, y, z
 ZERO_AXIS = "the grasp axis must not be the zero vector"
+CLICK_SLOP_PX = 3  # a press and release further apart than this is a drag (rotates)
+STANDARD_VIEWS = {"front": "view_xz", "top": "view_xy", "side": "view_yz",
+                  "iso": "view_isometric"}
+SIDE_PANEL_MAX_PX = 330
 
 
-def _rgb(hex_color: str, lighten: float = 0.0) -> tuple[int, int, int]:
+def _rgb(hex_color: str) -> tuple[int, int, int]:
     c = QColor(hex_color)
-    rgb = np.array([c.red(), c.green(), c.blue()], float)
-    rgb = rgb + (255 - rgb) * lighten
-    return tuple(int(v) for v in rgb)
+    return c.red(), c.green(), c.blue()
 
 
-def pair_color(index: int) -> str:
-    return PAIR_COLORS[index % len(PAIR_COLORS)]
+class _MouseFilter(QObject):
+    """Left clicks on the VTK widget → PlugView; the event still reaches VTK, so a drag
+    rotates the camera as before."""
+
+    def __init__(self, view: PlugView) -> None:
+        super().__init__(view)
+        self.view = view
+        self.press: QPoint | None = None
+
+    def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt API
+        t = event.type()
+        if t == QEvent.Type.MouseButtonPress and event.button() == Qt.MouseButton.LeftButton:
+            self.press = event.position().toPoint()
+        elif (t == QEvent.Type.MouseButtonRelease
+              and event.button() == Qt.MouseButton.LeftButton and self.press is not None):
+            pos = event.position().toPoint()
+            moved = (pos - self.press).manhattanLength()
+            self.press = None
+            if moved <= CLICK_SLOP_PX:
+                self.view.clicked(pos, event.modifiers())
+        return False
 
 
 class PlugView(QWidget):
     """Pick plug faces and build surface pairs (stored as jaw_a_faces / jaw_b_faces).
 
-    Click selects the smooth region around the picked face (normal-angle threshold from
-    the slider); shift+click adds to the selection, ctrl+click removes from it.
+    A left click selects the smooth region around the face under the cursor (rules in
+    the "Selection" box); shift+click adds to the selection, ctrl+click removes from it,
+    a drag rotates. ``error(str)`` carries messages the main window shows as errors.
     """
 
     selection_changed = Signal(int)
+    error = Signal(str)
 
     def __init__(self, doc: ScenarioDocument, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.doc = doc
         self.mesh: trimesh.Trimesh | None = None
+        self.graph: FaceGraph | None = None
         self.poly: pv.PolyData | None = None
         self.actor = None
         self.selection: set[int] = set()
         self.draft: dict[str, tuple[int, ...] | None] | None = None
         self._mesh_key: tuple[str, float] | None = None
-        self._press: tuple[int, int] | None = None
+        self._colour_slots: dict[tuple[str, str], int] = {}
+        self._geometry: dict[tuple, dict] = {}
+        self._axis_actor = None
+        self._measure_actors: list = []
+        self.measure_points: list[np.ndarray] = []
+        self.measured_mm: float | None = None
+        self.face_dialog: FaceSelectDialog | None = None  # while open (tests reach it)
+        self.mesh_dialog: MeshChangeDialog | None = None
         self.picker = vtkCellPicker()
         self.picker.SetTolerance(0.0005)
+        self.plotter = make_plotter(self)
+        self.plotter.add_axes(color="black")
+        self._mouse = _MouseFilter(self)
+        self.plotter.interactor.installEventFilter(self._mouse)
 
-        # --- widgets
+        top = self._build_top_bar()
+        views = self._build_view_bar()
+        side = self._build_side_panel()
+        left = QWidget()
+        ll = QVBoxLayout(left)
+        ll.setContentsMargins(0, 0, 0, 0)
+        ll.addLayout(views)
+        ll.addWidget(self.plotter.interactor, 1)
+        self.split = QSplitter()
+        self.split.addWidget(left)
+        self.split.addWidget(side)
+        self.split.setStretchFactor(0, 1)
+        self.split.setStretchFactor(1, 0)
+        self.split.setCollapsible(0, False)
+        lay = QVBoxLayout(self)
+        lay.setContentsMargins(2, 2, 2, 2)
+        lay.addLayout(top)
+        lay.addWidget(self.split, 1)
+        doc.changed.connect(lambda _s: self.refresh())
+        self.refresh()
+
+    # ------------------------------------------------------------------ widgets
+    def _build_top_bar(self) -> QHBoxLayout:
         self.plug_combo = QComboBox()
+        self.plug_combo.setToolTip("the plug whose mesh and surface pairs are shown")
         self.plug_combo.currentIndexChanged.connect(lambda _i: self.refresh())
         self.load_button = QPushButton("Load mesh…")
+        self.load_button.setToolTip("give the current plug another mesh (STL, OBJ, PLY)")
         self.load_button.clicked.connect(self._load_mesh_dialog)
         self.unit_combo = QComboBox()
         self.unit_combo.addItems(MESH_UNITS)
+        self.unit_combo.setToolTip("length unit of the numbers in the mesh file")
         self.unit_combo.activated.connect(self._unit_changed)
         top = QHBoxLayout()
         top.addWidget(QLabel("Plug"))
@@ -96,66 +169,143 @@ class PlugView(QWidget):
         top.addWidget(QLabel("unit"))
         top.addWidget(self.unit_combo)
         top.addWidget(self.load_button)
+        return top
 
-        self.plotter = QtInteractor(self)
-        self.plotter.set_background("white")
-        iren = self.plotter.iren
-        iren.add_observer("LeftButtonPressEvent", self._on_press)
-        iren.add_observer("LeftButtonReleaseEvent", self._on_release)
+    def _build_view_bar(self) -> QHBoxLayout:
+        bar = QHBoxLayout()
+        bar.setSpacing(2)
+        self.view_buttons: dict[str, QToolButton] = {}
+        for name in (*STANDARD_VIEWS, "fit"):
+            b = QToolButton()
+            b.setText(name)
+            b.setToolTip("fit the plug into the view" if name == "fit" else
+                         f"look at the plug from the {name} (EC frame)")
+            b.clicked.connect(lambda _c=False, n=name: self.set_view(n))
+            bar.addWidget(b)
+            self.view_buttons[name] = b
+        self.grid_box = QCheckBox("grid [mm]")
+        self.grid_box.setToolTip("bounding grid with labels in millimetres")
+        self.grid_box.setChecked(True)
+        self.grid_box.toggled.connect(lambda _on: self._rebuild())
+        self.measure_button = QToolButton()
+        self.measure_button.setText("measure")
+        self.measure_button.setCheckable(True)
+        self.measure_button.setToolTip("click two points on the plug: their distance in mm")
+        self.measure_button.toggled.connect(self._measure_toggled)
+        self.measure_label = QLabel("")
+        self.panel_button = QToolButton()
+        self.panel_button.setText("panel ▸")
+        self.panel_button.setCheckable(True)
+        self.panel_button.setChecked(True)
+        self.panel_button.setToolTip("show or hide the surface-pair / CCI panel")
+        self.panel_button.toggled.connect(self._panel_toggled)
+        bar.addSpacing(8)
+        bar.addWidget(self.grid_box)
+        bar.addWidget(self.measure_button)
+        bar.addWidget(self.measure_label, 1)
+        bar.addWidget(self.panel_button)
+        return bar
 
-        self.angle = QSlider(Qt.Orientation.Horizontal)
-        self.angle.setRange(0, 90)
-        self.angle.setValue(20)
-        self.angle_label = QLabel()
-        self.angle.valueChanged.connect(self._angle_changed)
-        self._angle_changed(self.angle.value())
+    def _spin(self, value: float, tip: str, top: float = 90.0) -> QDoubleSpinBox:
+        s = QDoubleSpinBox()
+        s.setRange(0.0, top)
+        s.setDecimals(1)
+        s.setSuffix(" °")
+        s.setValue(value)
+        s.setToolTip(tip)
+        return s
+
+    def _build_side_panel(self) -> QTabWidget:
+        rule = GrowRule()
+        self.mode_combo = QComboBox()
+        self.mode_combo.addItems(["flat surface", "curved surface"])
+        self.mode_combo.setToolTip("flat: faces close to the clicked face's normal; curved: "
+                                   "faces whose normals stay in a band around the "
+                                   "surface's axis (cylinders, cones)")
+        self.mode_combo.currentIndexChanged.connect(self._mode_changed)
+        self.neighbour_spin = self._spin(rule.neighbour_deg, "largest angle between the "
+                                         "normals of two neighbouring faces")
+        self.seed_spin = self._spin(rule.seed_deg, "flat: largest angle between a face's "
+                                    "normal and the clicked face's normal", 180.0)
+        self.band_spin = self._spin(rule.band_deg, "curved: largest angle between a face's "
+                                    "normal and the plane perpendicular to the axis")
+        self.sweep_spin = self._spin(rule.sweep_deg, "curved: largest angle between a "
+                                     "face's normal and the clicked face's normal "
+                                     "(90° = half a cylinder)", 180.0)
         self.sel_label = QLabel("no faces selected")
-        self.clear_button = QPushButton("Clear selection")
+        self.sel_label.setWordWrap(True)
+        self.clear_button = QPushButton("Clear")
+        self.clear_button.setToolTip("clear the selection")
         self.clear_button.clicked.connect(self.clear_selection)
+        self.select_button = QPushButton("By index / normal…")
+        self.select_button.setToolTip("select faces from the keyboard (Ctrl+I)")
+        self.select_button.clicked.connect(self.select_dialog)
+        QShortcut(QKeySequence("Ctrl+I"), self, self.select_dialog)
+
+        sel_box = QGroupBox("Selection")
+        sf = QFormLayout(sel_box)
+        sf.addRow("grow", self.mode_combo)
+        sf.addRow("neighbours ≤", self.neighbour_spin)
+        self._seed_row = QLabel("from clicked ≤")
+        sf.addRow(self._seed_row, self.seed_spin)
+        self._band_row = QLabel("band around axis ≤")
+        sf.addRow(self._band_row, self.band_spin)
+        self._sweep_row = QLabel("sweep ≤")
+        sf.addRow(self._sweep_row, self.sweep_spin)
+        row = QHBoxLayout()
+        row.addWidget(self.select_button)
+        row.addWidget(self.clear_button)
+        sf.addRow(row)
+        sf.addRow(self.sel_label)
+        hint = QLabel("click: region · shift: add · ctrl: remove · drag: rotate")
+        hint.setWordWrap(True)
+        hint.setStyleSheet("color: #555;")
+        sf.addRow(hint)
+        self._mode_changed(0)
 
         self.pair_list = QListWidget()
-        self.pair_list.currentRowChanged.connect(lambda _r: self._show_pair_info())
-        self.pair_list.currentRowChanged.connect(lambda _r: self._update_axis())
-        self._axis_actor = None
+        self.pair_list.setToolTip("surface pairs of this plug (F2 renames, Delete deletes)")
+        self.pair_list.currentRowChanged.connect(lambda _r: self._pair_row_changed())
+        self.pair_list.itemChanged.connect(self._item_renamed)
+        QShortcut(QKeySequence(Qt.Key.Key_Delete), self.pair_list, self.remove_pair,
+                  context=Qt.ShortcutContext.WidgetShortcut)
         self.new_pair = QPushButton("New pair")
+        self.new_pair.setToolTip("start a pair; it is added when jaw A and jaw B have faces")
         self.new_pair.clicked.connect(self.start_pair)
-        self.rename_pair = QPushButton("Rename…")
-        self.rename_pair.clicked.connect(self._rename_dialog)
+        self.rename_pair = QPushButton("Rename")
+        self.rename_pair.setToolTip("rename the pair (F2)")
+        self.rename_pair.clicked.connect(self._rename_current)
         self.delete_pair = QPushButton("Delete")
+        self.delete_pair.setToolTip("delete the pair (Delete)")
         self.delete_pair.clicked.connect(self.remove_pair)
         self.assign_a = QPushButton("Selection → jaw A")
+        self.assign_a.setToolTip("the selected faces become jaw A's contact patch")
         self.assign_a.clicked.connect(lambda: self.assign("a"))
         self.assign_b = QPushButton("Selection → jaw B")
+        self.assign_b.setToolTip("the selected faces become jaw B's contact patch")
         self.assign_b.clicked.connect(lambda: self.assign("b"))
         self.pair_info = QLabel("")
         self.pair_info.setWordWrap(True)
         self.pair_info.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
 
-        # CCI pose (EC frame) of the current plug
         self.cci_editor = PoseEditor()
         self.cci_editor.committed.connect(self.set_cci)
         cci_box = QGroupBox("CCI pose (in the EC frame)")
         QVBoxLayout(cci_box).addWidget(self.cci_editor)
         self.cci_box = cci_box
 
-        # grasp axis of the current pair: from the patch normals, or given (EC frame)
         self.axis_auto = QCheckBox("from patch normals")
         self.axis_auto.setChecked(True)
+        self.axis_auto.setToolTip("grasp axis from the jaw patches' normals, or given (EC)")
         self.axis_auto.clicked.connect(self._axis_auto_clicked)
         self.axis_edits = [QuantityEdit(DIMENSIONLESS, "") for _ in range(3)]
-        axis_row = QHBoxLayout()  # x, y, z of a given axis (below the checkbox row)
+        axis_row = QHBoxLayout()
         for name, e in zip("xyz", self.axis_edits, strict=True):
+            e.setToolTip(f"grasp axis {name} component (EC frame, any length)")
             axis_row.addWidget(QLabel(name))
             axis_row.addWidget(e)
             e.committed.connect(lambda _v: self._axis_edited())
 
-        sel_box = QGroupBox("Selection")
-        sf = QFormLayout(sel_box)
-        sf.addRow("smooth up to", self.angle_label)
-        sf.addRow(self.angle)
-        sf.addRow(self.sel_label)
-        sf.addRow(self.clear_button)
-        sf.addRow(QLabel("click: region · shift: add · ctrl: remove"))
         pair_box = QGroupBox("Surface pairs")
         pl = QVBoxLayout(pair_box)
         pl.addWidget(self.pair_list, 1)
@@ -174,7 +324,6 @@ class PlugView(QWidget):
         pl.addLayout(axis_head)
         pl.addLayout(axis_row)
         pl.addWidget(self.pair_info)
-        # Two tabs keep the side panel narrow, so the 3-D view keeps most of the width.
         pairs_tab = QWidget()
         pt = QVBoxLayout(pairs_tab)
         pt.setContentsMargins(0, 0, 0, 0)
@@ -188,20 +337,27 @@ class PlugView(QWidget):
         side = QTabWidget()
         side.addTab(pairs_tab, "Surface pairs")
         side.addTab(cci_tab, "CCI pose")
+        side.setMaximumWidth(SIDE_PANEL_MAX_PX)
         self.side_tabs = side
+        return side
 
-        split = QSplitter()
-        split.addWidget(self.plotter.interactor)
-        split.addWidget(side)
-        split.setStretchFactor(0, 3)
-        split.setStretchFactor(1, 1)
-        split.setSizes([600, 300])
-        lay = QVBoxLayout(self)
-        lay.setContentsMargins(2, 2, 2, 2)
-        lay.addLayout(top)
-        lay.addWidget(split, 1)
-        doc.changed.connect(lambda _s: self.refresh())
-        self.refresh()
+    def _panel_toggled(self, on: bool) -> None:
+        self.side_tabs.setVisible(on)
+        self.panel_button.setText("panel ▸" if on else "◂ panel")
+
+    def _mode_changed(self, index: int) -> None:
+        curved = GROW_MODES[index] == "curved"
+        for w in (self._seed_row, self.seed_spin):
+            w.setVisible(not curved)
+        for w in (self._band_row, self.band_spin, self._sweep_row, self.sweep_spin):
+            w.setVisible(curved)
+
+    def grow_rule(self) -> GrowRule:
+        """The region-growing rule set in the "Selection" box."""
+        return GrowRule(neighbour_deg=self.neighbour_spin.value(),
+                        seed_deg=self.seed_spin.value(),
+                        mode=GROW_MODES[self.mode_combo.currentIndex()],
+                        band_deg=self.band_spin.value(), sweep_deg=self.sweep_spin.value())
 
     # ------------------------------------------------------------------ model access
     def plug(self) -> Plug | None:
@@ -222,11 +378,31 @@ class PlugView(QWidget):
             cables = tuple(dataclasses.replace(
                 c, plug_a=new.name if c.plug_a == old.name else c.plug_a,
                 plug_b=new.name if c.plug_b == old.name else c.plug_b) for c in sc.cables)
+            self.plug_combo.blockSignals(True)
+            self.plug_combo.setItemText(i, new.name)
+            self.plug_combo.blockSignals(False)
         self.doc.apply(dataclasses.replace(sc, plugs=tuple(plugs), cables=cables), text)
+
+    def pair_colors(self, name: str) -> tuple[str, str]:
+        """(jaw A, jaw B) colours of a pair of the current plug; a pair keeps its colours
+        while others are added or deleted."""
+        plug = self.plug()
+        key = (plug.name if plug else "", name)
+        if key not in self._colour_slots:
+            used = {v for (p, _n), v in self._colour_slots.items() if p == key[0]}
+            self._colour_slots[key] = next(k for k in range(len(used) + 1) if k not in used)
+        return PAIR_COLORS[self._colour_slots[key] % len(PAIR_COLORS)]
+
+    def _forget_colours(self, plug: Plug | None) -> None:
+        if plug is None:
+            return
+        names = {sp.name for sp in plug.surface_pairs}
+        for key in [k for k in self._colour_slots if k[0] == plug.name and k[1] not in names]:
+            del self._colour_slots[key]
 
     # ------------------------------------------------------------------ refresh
     def refresh(self) -> None:
-        """Re-read plugs and pairs from the document and redraw."""
+        """Re-read plugs and pairs from the document and redraw (one render)."""
         sc = self.doc.scenario
         names = [p.name for p in sc.plugs] if sc is not None else []
         current = self.plug_combo.currentText()
@@ -243,25 +419,42 @@ class PlugView(QWidget):
         if plug is not None:
             self.cci_editor.set_pose(plug.cci)
         self._load_plug_mesh(plug)
+        self._forget_colours(plug)
+        self._fill_pair_list(plug)
+        self._rebuild()
+        self._show_pair_info()
+
+    def _fill_pair_list(self, plug: Plug | None) -> None:
         row = self.pair_list.currentRow()
         self.pair_list.blockSignals(True)
         self.pair_list.clear()
         if plug is not None:
-            for j, sp in enumerate(plug.surface_pairs):
-                kind = "faces" if sp.jaw_a_faces is not None else "patch files"
-                item = QListWidgetItem(_icon(pair_color(j)), f"{sp.name}  ({kind})")
+            for sp in plug.surface_pairs:
+                item = QListWidgetItem(_icon(*self.pair_colors(sp.name)), sp.name)
+                item.setFlags(item.flags() | Qt.ItemFlag.ItemIsEditable)
+                item.setData(Qt.ItemDataRole.UserRole, sp.name)
+                item.setToolTip(self._pair_tooltip(sp))
                 self.pair_list.addItem(item)
         if self.draft is not None:
-            item = QListWidgetItem(_icon("#000000"), f"{self.draft['name']}  (new, unfinished)")
+            item = QListWidgetItem(_icon(*DRAFT_COLORS), f"{self.draft['name']} (new)")
             f = item.font()
             f.setItalic(True)
             item.setFont(f)
+            item.setToolTip("unfinished: assign faces to jaw A and jaw B")
             self.pair_list.addItem(item)
-        self.pair_list.blockSignals(False)
         if self.pair_list.count():
             self.pair_list.setCurrentRow(min(max(row, 0), self.pair_list.count() - 1))
-        self.redraw()
-        self._show_pair_info()
+        self.pair_list.blockSignals(False)
+
+    @staticmethod
+    def _pair_tooltip(sp: SurfacePair) -> str:
+        parts = []
+        for jaw in ("a", "b"):
+            faces = getattr(sp, f"jaw_{jaw}_faces")
+            f = getattr(sp, f"jaw_{jaw}")
+            parts.append(f"jaw {jaw.upper()}: " + (f"faces {compact_ranges(faces)}" if faces
+                                                   else f"patch file {Path(f).name}"))
+        return "\n".join(parts)
 
     def _load_plug_mesh(self, plug: Plug | None) -> None:
         key = None if plug is None else (str(plug.mesh), plug.mesh_scale)
@@ -269,14 +462,18 @@ class PlugView(QWidget):
             return
         self._mesh_key = key
         self.selection.clear()
-        self.mesh = self.poly = None
+        self._geometry.clear()
+        self._clear_measure()
+        self.mesh = self.poly = self.graph = None
         if plug is None:
             return
         try:
             self.mesh = load_metric_mesh(plug.mesh, plug.mesh_scale)
         except InputError as exc:
             self.pair_info.setText(f"<span style='color:#b00'>{exc.one_line()}</span>")
+            self.error.emit(exc.one_line())
             return
+        self.graph = FaceGraph(self.mesh)
         self.poly = to_polydata(self.mesh)
         self.poly.cell_data["rgb"] = np.tile(np.array(BASE_RGB, np.uint8), (self.poly.n_cells, 1))
         self._first_view = True
@@ -285,60 +482,97 @@ class PlugView(QWidget):
         n = len(self.mesh.faces)
         rgb = np.tile(np.array(BASE_RGB, np.uint8), (n, 1))
         plug = self.plug()
-        pairs = list(plug.surface_pairs) if plug is not None else []
-        for j, sp in enumerate(pairs):
-            for jaw, light in (("a", 0.0), ("b", 0.45)):
-                faces = getattr(sp, f"jaw_{jaw}_faces")
+        for sp in plug.surface_pairs if plug is not None else ():
+            for faces, color in zip((sp.jaw_a_faces, sp.jaw_b_faces), self.pair_colors(sp.name),
+                                    strict=True):
                 if faces:
-                    idx = np.array([f for f in faces if 0 <= f < n], int)
-                    rgb[idx] = _rgb(pair_color(j), light)
+                    rgb[np.array([f for f in faces if 0 <= f < n], int)] = _rgb(color)
         if self.draft is not None:
-            for jaw, light in (("a", 0.0), ("b", 0.45)):
-                faces = self.draft.get(jaw)
-                if faces:
-                    rgb[np.array(faces, int)] = _rgb("#333333", light)
+            for jaw, color in zip("ab", DRAFT_COLORS, strict=True):
+                if self.draft.get(jaw):
+                    rgb[np.array(self.draft[jaw], int)] = _rgb(color)
         if self.selection:
             rgb[np.array(sorted(self.selection), int)] = SELECTION_RGB
         return rgb
 
     def redraw(self) -> None:
+        """Rebuild the plug scene (one render)."""
+        self._rebuild()
+
+    def _rebuild(self) -> None:
         p = self.plotter
-        camera = None if getattr(self, "_first_view", True) else p.camera_position
-        p.clear()
-        self.actor = None
-        self._axis_actor = None
-        if self.mesh is None:
-            p.render()
-            return
-        self.poly.cell_data["rgb"] = self._face_colors()
-        self.actor = p.add_mesh(self.poly, scalars="rgb", rgb=True,
-                                show_edges=self.poly.n_cells <= EDGE_LIMIT,
-                                edge_color="#707070", line_width=0.5, pickable=True)
-        plug = self.plug()
-        for j, sp in enumerate(plug.surface_pairs if plug else ()):
-            for jaw, light in (("a", 0.0), ("b", 0.45)):
-                f = getattr(sp, f"jaw_{jaw}")
+        with one_render(p):
+            camera = None if getattr(self, "_first_view", True) else p.camera_position
+            p.clear_actors()
+            p.remove_bounds_axes()
+            self.actor = None
+            self._axis_actor = None
+            self._measure_actors = []
+            if self.mesh is None:
+                return
+            self.poly.cell_data["rgb"] = self._face_colors()
+            self.actor = p.add_mesh(self.poly, scalars="rgb", rgb=True,
+                                    show_edges=self.poly.n_cells <= EDGE_LIMIT,
+                                    edge_color="#707070", line_width=0.5, pickable=True,
+                                    reset_camera=False)
+            plug = self.plug()
+            self._draw_patch_files(plug)
+            self._draw_axis()
+            self._draw_cci(plug)
+            self._draw_measure()
+            if self.grid_box.isChecked():
+                self._draw_grid()
+            if camera is None:
+                p.view_isometric()
+                p.reset_camera()
+                self._first_view = False
+            else:
+                p.camera_position = camera
+
+    def _draw_patch_files(self, plug: Plug | None) -> None:
+        for sp in plug.surface_pairs if plug else ():
+            for f, color in zip((sp.jaw_a, sp.jaw_b), self.pair_colors(sp.name), strict=True):
                 if f is not None:
                     try:
                         patch = to_polydata(load_metric_mesh(f, plug.mesh_scale))
                     except InputError:
                         continue
-                    p.add_mesh(patch, color=_rgb(pair_color(j), light), opacity=0.85,
-                               pickable=False)
-        self._draw_axis()
-        self._draw_cci(plug)
-        p.add_axes(color="black")
-        if camera is None:
-            p.view_isometric()
-            p.reset_camera()
-            self._first_view = False
-        else:
-            p.camera_position = camera
-        p.render()
+                    self.plotter.add_mesh(patch, color=color, opacity=0.85, pickable=False,
+                                          reset_camera=False)
+
+    def _draw_grid(self) -> None:
+        b = np.asarray(self.mesh.bounds, float)  # metres
+        mm = (b * 1000.0).T.ravel()  # xmin, xmax, ymin, ymax, zmin, zmax in mm
+        self.plotter.show_grid(bounds=b.T.ravel(), axes_ranges=mm, xtitle="x [mm]",
+                               ytitle="y [mm]", ztitle="z [mm]", color="#555555",
+                               font_size=9, n_xlabels=3, n_ylabels=3, n_zlabels=3,
+                               fmt="%.0f")
+
+    def set_view(self, name: str) -> None:
+        """A standard view (front, top, side, iso; EC frame) or "fit" (one render)."""
+        p = self.plotter
+        with one_render(p):
+            if name != "fit":
+                getattr(p, STANDARD_VIEWS[name])(render=False)
+            p.reset_camera(render=False)
+
+    def _recolor(self) -> None:
+        """New face colours only (selection or pair change without new geometry)."""
+        if self.poly is None or self.actor is None:
+            return
+        with one_render(self.plotter):
+            data = self.actor.mapper.dataset
+            data.cell_data["rgb"] = self._face_colors()
+            data.Modified()
 
     # ------------------------------------------------------------------ pair analysis
     def pair_geometry(self, sp: SurfacePair) -> dict:
         """Patches, triangle counts and grasp axis of a pair (via solver.contact)."""
+        key = (sp, self._mesh_key)
+        try:
+            return self._geometry[key]
+        except KeyError:
+            pass
         from solver.contact import Patch, default_grasp_axis
 
         plug = self.plug()
@@ -351,13 +585,21 @@ class PlugView(QWidget):
                 patches.append(Patch.from_faces(self.mesh, np.array(getattr(
                     sp, f"jaw_{jaw}_faces")), field=f"jaw_{jaw}_faces"))
         pa, pb = patches
-        if sp.grasp_axis is not None:
-            axis = np.array(sp.grasp_axis, float)
-        else:
-            axis = default_grasp_axis(pa, pb)
+        axis = (np.array(sp.grasp_axis, float) if sp.grasp_axis is not None
+                else default_grasp_axis(pa, pb))
         ca = pa.areas @ pa.centroids / pa.area
         cb = pb.areas @ pb.centroids / pb.area
-        return {"a": pa, "b": pb, "axis": axis, "centre_a": ca, "centre_b": cb}
+        out = {"a": pa, "b": pb, "axis": axis, "centre_a": ca, "centre_b": cb}
+        self._geometry[key] = out
+        return out
+
+    def pair_error(self, sp: SurfacePair, exc: InputError) -> str:
+        """An error of a pair's geometry, naming the plug and the pair."""
+        plug = self.plug()
+        where = exc.field.replace("jaw_a", "jaw A").replace("jaw_b", "jaw B") if exc.field \
+            else ""
+        return (f"plug “{plug.name if plug else '?'}”, surface pair “{sp.name}”"
+                f"{', ' + where if where else ''}: {exc.reason}")
 
     def current_pair(self) -> SurfacePair | None:
         plug = self.plug()
@@ -365,6 +607,10 @@ class PlugView(QWidget):
         if plug is None or r < 0 or r >= len(plug.surface_pairs):
             return None
         return plug.surface_pairs[r]
+
+    def _pair_row_changed(self) -> None:
+        self._show_pair_info()
+        self._update_axis()
 
     def _show_pair_info(self) -> None:
         sp = self.current_pair()
@@ -381,19 +627,22 @@ class PlugView(QWidget):
         try:
             g = self.pair_geometry(sp)
         except InputError as exc:
-            self.pair_info.setText(f"<b>{sp.name}</b><br><span style='color:#b00'>"
-                                   f"{exc.reason}</span>")
+            self.pair_info.setText(f"<span style='color:#b00'>{self.pair_error(sp, exc)}"
+                                   "</span>")
             return
-        ax = ", ".join(f"{v:+.3f}" for v in g["axis"])
+        ax = ", ".join(f"{_clean(v):+.3f}" for v in g["axis"])
         given = "given" if sp.grasp_axis is not None else "from the patch normals"
+        ca, cb = self.pair_colors(sp.name)
         self.pair_info.setText(
             f"<b>{sp.name}</b><br>grasp axis ({given}, EC frame): [{ax}]<br>"
-            f"jaw A: {g['a'].n_elements} triangles, {g['a'].area * 1e6:.1f} mm²<br>"
-            f"jaw B: {g['b'].n_elements} triangles, {g['b'].area * 1e6:.1f} mm²")
+            f"<span style='color:{ca}'>■</span> jaw A: {g['a'].n_elements} triangles, "
+            f"{g['a'].area * 1e6:.1f} mm²<br>"
+            f"<span style='color:{cb}'>■</span> jaw B: {g['b'].n_elements} triangles, "
+            f"{g['b'].area * 1e6:.1f} mm²")
 
     def _draw_axis(self) -> None:
         sp = self.current_pair()
-        if sp is None:
+        if sp is None or self.mesh is None:
             return
         try:
             g = self.pair_geometry(sp)
@@ -406,17 +655,18 @@ class PlugView(QWidget):
         start = mid - 1.1 * length * g["axis"]
         arrow = pv.Arrow(start=start, direction=g["axis"], scale=2.2 * length, tip_length=0.1,
                          tip_radius=0.03, shaft_radius=0.008)
-        self._axis_actor = self.plotter.add_mesh(arrow, color="black", pickable=False)
+        self._axis_actor = self.plotter.add_mesh(arrow, color="black", pickable=False,
+                                                 reset_camera=False)
 
     def _update_axis(self) -> None:
-        """Redraw only the grasp-axis arrow (another pair was selected)."""
+        """Redraw only the grasp-axis arrow (another pair was selected): one render."""
         if self.mesh is None:
             return
-        if self._axis_actor is not None:
-            self.plotter.remove_actor(self._axis_actor)
-            self._axis_actor = None
-        self._draw_axis()
-        self.plotter.render()
+        with one_render(self.plotter):
+            if self._axis_actor is not None:
+                self.plotter.remove_actor(self._axis_actor, render=False)
+                self._axis_actor = None
+            self._draw_axis()
 
     def _draw_cci(self, plug: Plug | None) -> None:
         """The CCI frame as a small x/y/z triad (red/green/blue) in the EC frame."""
@@ -431,7 +681,7 @@ class PlugView(QWidget):
         for k, color in enumerate(TRIAD_RGB):
             arrow = pv.Arrow(start=origin, direction=pose.rotation[:, k], scale=size,
                              tip_length=0.25, tip_radius=0.06, shaft_radius=0.02)
-            self.plotter.add_mesh(arrow, color=color, pickable=False)
+            self.plotter.add_mesh(arrow, color=color, pickable=False, reset_camera=False)
 
     # ------------------------------------------------------------------ CCI and axis edits
     def set_cci(self, cci: PoseSpec) -> None:
@@ -477,7 +727,7 @@ class PlugView(QWidget):
         for k, e in enumerate(self.axis_edits):
             e.setEnabled(sp is not None and sp.grasp_axis is not None)
             if axis is not None:
-                e.set_value(float(axis[k]))
+                e.set_value(_clean(float(axis[k])))
             else:
                 e.clear()
                 e.setStyleSheet("")
@@ -487,7 +737,6 @@ class PlugView(QWidget):
         if checked:
             self.set_grasp_axis(None)
             return
-        # given from now on: start from the axis shown (the one from the normals)
         vals = [e.value() for e in self.axis_edits]
         if any(v is None for v in vals) or not self.set_grasp_axis(vals):
             for e in self.axis_edits:
@@ -503,21 +752,24 @@ class PlugView(QWidget):
                 e.setToolTip(ZERO_AXIS)
 
     # ------------------------------------------------------------------ picking
-    def _on_press(self, obj, _event) -> None:
-        self._press = tuple(obj.GetEventPosition())
-
-    def _on_release(self, obj, _event) -> None:
-        pos = tuple(obj.GetEventPosition())
-        if self._press is None or max(abs(pos[0] - self._press[0]),
-                                      abs(pos[1] - self._press[1])) > 3:
+    def clicked(self, pos: QPoint, modifiers) -> None:
+        """A left click (not a drag) at widget position ``pos``."""
+        x, y = qt_to_display(self.plotter.interactor, pos)
+        if self.measure_button.isChecked():
+            self.measure_at(x, y)
             return
-        mode = "add" if obj.GetShiftKey() else "remove" if obj.GetControlKey() else "replace"
-        face = self.pick_at(*pos)
-        if face is not None:
-            self.select_face(face, mode)
+        face = self.pick_at(x, y)
+        if face is None:
+            return
+        if modifiers & Qt.KeyboardModifier.ShiftModifier:
+            mode = "add"
+        elif modifiers & Qt.KeyboardModifier.ControlModifier:
+            mode = "remove"
+        else:
+            mode = "replace"
+        self.select_face(face, mode)
 
-    def pick_at(self, x: float, y: float) -> int | None:
-        """Face index of the plug mesh under display point (x, y), or None."""
+    def _pick(self, x: float, y: float) -> tuple[int, np.ndarray] | None:
         if self.actor is None:
             return None
         self.picker.InitializePickList()
@@ -527,41 +779,119 @@ class PlugView(QWidget):
         cell = self.picker.GetCellId()
         if not ok or cell < 0 or self.picker.GetActor() is not self.actor:
             return None
-        return int(cell)
+        return int(cell), np.array(self.picker.GetPickPosition(), float)
+
+    def pick_at(self, x: float, y: float) -> int | None:
+        """Face index of the plug mesh under display point (x, y), or None."""
+        hit = self._pick(x, y)
+        return None if hit is None else hit[0]
 
     def display_point(self, face: int) -> tuple[float, float]:
-        """Display coordinates of a face centre (for scripted picks)."""
-        c = np.asarray(self.mesh.triangles_center[face], float)
-        ren = self.plotter.renderer
-        ren.SetWorldPoint(*c, 1.0)
-        ren.WorldToDisplay()
-        x, y, _ = ren.GetDisplayPoint()
-        return x, y
+        """Display coordinates (VTK pixels) of a face centre."""
+        return _world_to_display(self.plotter.renderer, self.mesh.triangles_center[face])
+
+    def widget_point(self, face: int) -> QPoint:
+        """Position in the VTK widget (Qt coordinates) of a face centre: where a user
+        would click to pick it."""
+        return display_to_qt(self.plotter.interactor, *self.display_point(face))
 
     def select_face(self, face: int, mode: str = "replace") -> None:
         """Select the smooth region around ``face``: mode replace | add | remove."""
-        region = grow_selection(self.mesh, face, float(self.angle.value()))
+        self.select_faces(self.graph.region(face, self.grow_rule()), mode)
+
+    def select_faces(self, faces: set[int], mode: str = "replace") -> None:
+        """Change the selection by ``faces``: mode replace | add | remove (one render)."""
         if mode == "replace":
-            self.selection = region
+            self.selection = set(faces)
         elif mode == "add":
-            self.selection |= region
+            self.selection |= set(faces)
         else:
-            self.selection -= region
+            self.selection -= set(faces)
         self._selection_updated()
+
+    def select_dialog(self) -> None:
+        """The keyboard alternative: faces by index or by normal direction."""
+        if self.graph is None:
+            return
+        dlg = FaceSelectDialog(self.graph, self._selection_normal(), self)
+        self.face_dialog = dlg  # reachable for tests while it is open
+        if dlg.exec() == QDialog.DialogCode.Accepted:
+            self.select_faces(dlg.faces, dlg.mode())
+        self.face_dialog = None
+
+    def _selection_normal(self) -> np.ndarray:
+        if not self.selection:
+            return np.array([0.0, 0.0, 1.0])
+        idx = np.array(sorted(self.selection))
+        n = self.graph.areas[idx] @ self.graph.normals[idx]
+        norm = np.linalg.norm(n)
+        return n / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0])
 
     def clear_selection(self) -> None:
-        self.selection = set()
-        self._selection_updated()
+        self.select_faces(set())
+
+    def _selection_label(self) -> None:
+        n = len(self.selection)
+        text = "no faces selected"
+        if n:
+            text = f"{n} face{'s' if n != 1 else ''} selected: {compact_ranges(self.selection)}"
+            if len(text) > 90:
+                text = text[:87] + "…"
+        self.sel_label.setText(text)
 
     def _selection_updated(self) -> None:
-        n = len(self.selection)
-        self.sel_label.setText(f"{n} face{'s' if n != 1 else ''} selected" if n
-                               else "no faces selected")
-        self.redraw()
-        self.selection_changed.emit(n)
+        self._selection_label()
+        self._recolor()
+        self.selection_changed.emit(len(self.selection))
 
-    def _angle_changed(self, v: int) -> None:
-        self.angle_label.setText(f"{v}° between neighbouring faces")
+    # ------------------------------------------------------------------ measuring
+    def _measure_toggled(self, on: bool) -> None:
+        self._clear_measure()
+        self.measure_label.setText("click two points on the plug" if on else "")
+        if not on:
+            self._rebuild()
+
+    def _clear_measure(self) -> None:
+        self.measure_points = []
+        self.measured_mm = None
+
+    def measure_at(self, x: float, y: float) -> None:
+        """Measure mode: pick a surface point; the second one gives the distance."""
+        hit = self._pick(x, y)
+        if hit is None:
+            return
+        if len(self.measure_points) >= 2:
+            self.measure_points = []
+        self.measure_points.append(hit[1])
+        if len(self.measure_points) == 2:
+            self.measured_mm = 1000.0 * float(np.linalg.norm(
+                self.measure_points[1] - self.measure_points[0]))
+            self.measure_label.setText(f"distance {self.measured_mm:.2f} mm")
+        else:
+            self.measured_mm = None
+            self.measure_label.setText("click the second point")
+        with one_render(self.plotter):
+            for a in self._measure_actors:
+                self.plotter.remove_actor(a, render=False)
+            self._measure_actors = []
+            self._draw_measure()
+
+    def _draw_measure(self) -> None:
+        if not self.measure_points or self.mesh is None:
+            return
+        size = float(np.ptp(self.mesh.vertices, axis=0).max())
+        pts = np.array(self.measure_points)
+        self._measure_actors.append(self.plotter.add_mesh(
+            pv.PolyData(pts), color="#000000", point_size=10,
+            render_points_as_spheres=True, pickable=False, reset_camera=False))
+        if len(pts) == 2:
+            self._measure_actors.append(self.plotter.add_mesh(
+                pv.Line(pts[0], pts[1]), color="#000000", line_width=3, pickable=False,
+                reset_camera=False))
+            self._measure_actors.append(self.plotter.add_point_labels(
+                [pts.mean(axis=0) + 0.02 * size], [f"{self.measured_mm:.2f} mm"],
+                font_size=12, point_size=1, shape_opacity=0.7, render=False,
+                reset_camera=False))
 
     # ------------------------------------------------------------------ pair edits
     def start_pair(self) -> None:
@@ -569,11 +899,7 @@ class PlugView(QWidget):
         plug = self.plug()
         if plug is None:
             return
-        names = {sp.name for sp in plug.surface_pairs}
-        k = len(plug.surface_pairs) + 1
-        while f"SP{k}" in names:
-            k += 1
-        self.draft = {"name": f"SP{k}", "a": None, "b": None}
+        self.draft = {"name": self._free_name(plug), "a": None, "b": None}
         self.refresh()
         self.pair_list.setCurrentRow(self.pair_list.count() - 1)
 
@@ -583,30 +909,41 @@ class PlugView(QWidget):
         if plug is None or not self.selection:
             return
         faces = tuple(sorted(int(f) for f in self.selection))
+        self.selection = set()
+        self._selection_label()
         sp = self.current_pair()
         if sp is None:
             if self.draft is None:
-                self.start_pair()
+                self.draft = {"name": self._free_name(plug), "a": None, "b": None}
             self.draft[jaw] = faces
-            self.selection = set()
             if self.draft["a"] and self.draft["b"]:
                 new = SurfacePair(self.draft["name"], jaw_a_faces=self.draft["a"],
                                   jaw_b_faces=self.draft["b"])
                 self.draft = None
+                self.pair_list.blockSignals(True)
                 self._replace_plug(dataclasses.replace(
                     plug, surface_pairs=plug.surface_pairs + (new,)),
                     f"add surface pair {new.name}")
+                self.pair_list.blockSignals(False)
                 self.pair_list.setCurrentRow(len(plug.surface_pairs))
             else:
                 self.refresh()
-            self._selection_updated()
+                self.pair_list.setCurrentRow(self.pair_list.count() - 1)
+            self.selection_changed.emit(0)
             return
         new = dataclasses.replace(sp, **{f"jaw_{jaw}": None, f"jaw_{jaw}_faces": faces})
         pairs = tuple(new if p is sp else p for p in plug.surface_pairs)
-        self.selection = set()
         self._replace_plug(dataclasses.replace(plug, surface_pairs=pairs),
                            f"{sp.name}: jaw {jaw.upper()} ← {len(faces)} faces")
-        self._selection_updated()
+        self.selection_changed.emit(0)
+
+    @staticmethod
+    def _free_name(plug: Plug) -> str:
+        names = {sp.name for sp in plug.surface_pairs}
+        k = len(plug.surface_pairs) + 1
+        while f"SP{k}" in names:
+            k += 1
+        return f"SP{k}"
 
     def remove_pair(self) -> None:
         plug = self.plug()
@@ -620,22 +957,37 @@ class PlugView(QWidget):
         self._replace_plug(dataclasses.replace(plug, surface_pairs=pairs),
                            f"delete surface pair {sp.name}")
 
-    def _rename_dialog(self) -> None:
-        sp = self.current_pair()
-        if sp is None:
-            return
-        name, ok = QInputDialog.getText(self, "Rename surface pair", "Name:", text=sp.name)
-        if ok and name.strip():
-            self.rename(sp, name.strip())
+    def _rename_current(self) -> None:
+        item = self.pair_list.currentItem()
+        if item is not None and self.current_pair() is not None:
+            self.pair_list.editItem(item)
 
-    def rename(self, sp: SurfacePair, name: str) -> None:
+    def _item_renamed(self, item: QListWidgetItem) -> None:
+        old = item.data(Qt.ItemDataRole.UserRole)
+        plug = self.plug()
+        sp = next((p for p in plug.surface_pairs if p.name == old), None) if plug else None
+        name = item.text().strip()
+        if sp is None or name == old:
+            return
+        if not name or not self.rename(sp, name):
+            self.pair_list.blockSignals(True)
+            item.setText(old)
+            self.pair_list.blockSignals(False)
+            self.error.emit(f"surface pair name {name!r} is empty or already used")
+
+    def rename(self, sp: SurfacePair, name: str) -> bool:
+        """Rename a pair of the current plug (one undoable edit); False if taken."""
         plug = self.plug()
         if name in {p.name for p in plug.surface_pairs if p is not sp}:
-            return
+            return False
+        slot = self._colour_slots.pop((plug.name, sp.name), None)
+        if slot is not None:
+            self._colour_slots[(plug.name, name)] = slot
         pairs = tuple(dataclasses.replace(p, name=name) if p is sp else p
                       for p in plug.surface_pairs)
         self._replace_plug(dataclasses.replace(plug, surface_pairs=pairs),
                            f"rename {sp.name} → {name}")
+        return True
 
     # ------------------------------------------------------------------ meshes
     def _unit_changed(self, _i: int) -> None:
@@ -651,35 +1003,81 @@ class PlugView(QWidget):
         if path:
             self.set_plug_mesh(Path(path))
 
-    def set_plug_mesh(self, path: Path) -> None:
+    def set_plug_mesh(self, path: Path) -> bool:
         """Use ``path`` as the current plug's mesh (or add a plug when there is none).
 
-        Face-index pairs refer to the old mesh, so they are dropped with the change."""
+        Pairs that select faces of the old mesh by index, the plug's name and its CCI
+        pose are settled in a question (:class:`MeshChangeDialog`). False: not changed."""
         sc = self.doc.scenario
         unit = self.unit_combo.currentText()
+        scale = dataclasses.replace(Plug("x", path), mesh_unit=unit).mesh_scale
         try:
-            load_metric_mesh(path, 1.0)
+            mesh = load_metric_mesh(path, scale)
         except InputError as exc:
-            self.pair_info.setText(f"<span style='color:#b00'>{exc.one_line()}</span>")
-            return
+            self.error.emit(exc.one_line())
+            return False
+        default_cci = PoseSpec((0.0, 0.0, float(mesh.bounds[0][2])), (np.pi, 0.0, 0.0))
         plug = self.plug()
         if plug is None:
-            new = Plug(name=path.stem, mesh=path.resolve(), mesh_unit=unit,
-                       cci=PoseSpec((0.0, 0.0, 0.0), (np.pi, 0.0, 0.0)))
+            new = Plug(name=path.stem, mesh=path.resolve(), mesh_unit=unit, cci=default_cci)
             self.doc.apply(dataclasses.replace(sc, plugs=sc.plugs + (new,)),
                            f"add plug {new.name}")
-            return
-        pairs = tuple(sp for sp in plug.surface_pairs if sp.jaw_a_faces is None
-                      and sp.jaw_b_faces is None)
-        self._replace_plug(dataclasses.replace(plug, mesh=path.resolve(), mesh_unit=unit,
-                                               surface_pairs=pairs),
-                           f"{plug.name}: mesh {path.name}")
+            return True
+        index_pairs = [sp for sp in plug.surface_pairs
+                       if sp.jaw_a_faces is not None or sp.jaw_b_faces is not None]
+        dlg = MeshChangeDialog(plug.name, path.stem, [sp.name for sp in index_pairs], self)
+        self.mesh_dialog = dlg  # reachable for tests while it is open
+        accepted = dlg.exec() == QDialog.DialogCode.Accepted
+        self.mesh_dialog = None
+        if not accepted:
+            return False
+        keep = [sp for sp in plug.surface_pairs if sp not in index_pairs]
+        dropped = [sp.name for sp in index_pairs]
+        if dlg.keep_valid.isChecked():
+            ok = [sp for sp in index_pairs if _faces_fit(sp, mesh)]
+            keep = [sp for sp in plug.surface_pairs if sp in keep or sp in ok]
+            dropped = [sp.name for sp in index_pairs if sp not in ok]
+        new = dataclasses.replace(
+            plug, mesh=path.resolve(), mesh_unit=unit, surface_pairs=tuple(keep),
+            name=path.stem if dlg.rename.isChecked() else plug.name,
+            cci=default_cci if dlg.reset_cci.isChecked() else plug.cci)
+        self._replace_plug(new, f"{plug.name}: mesh {path.name}")
+        if dropped:
+            self.error.emit(f"removed surface pairs {', '.join(dropped)}: their faces are not "
+                            f"on the new mesh {path.name}")
+        return True
 
     def close_view(self) -> None:
         self.plotter.close()
 
 
-def _icon(color: str) -> QIcon:
-    pm = QPixmap(14, 14)
-    pm.fill(QColor(color))
+def _faces_fit(sp: SurfacePair, mesh: trimesh.Trimesh) -> bool:
+    """True when every face index of the pair exists on ``mesh`` and makes a patch."""
+    from solver.contact import Patch
+
+    for jaw in ("a", "b"):
+        faces = getattr(sp, f"jaw_{jaw}_faces")
+        if faces is None:
+            continue
+        if max(faces) >= len(mesh.faces):
+            return False
+        try:
+            Patch.from_faces(mesh, np.array(faces), field=f"jaw_{jaw}_faces")
+        except InputError:
+            return False
+    return True
+
+
+def _clean(v: float) -> float:
+    """Round-off noise (|v| < 1e-12 of a unit vector) shown as 0."""
+    return 0.0 if abs(v) < 1e-12 else v
+
+
+def _icon(color_a: str, color_b: str) -> QIcon:
+    """A two-coloured square: jaw A left, jaw B right."""
+    pm = QPixmap(16, 16)
+    pm.fill(QColor(color_a))
+    painter = QPainter(pm)
+    painter.fillRect(8, 0, 8, 16, QColor(color_b))
+    painter.end()
     return QIcon(pm)

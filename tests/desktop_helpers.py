@@ -76,3 +76,35 @@ def has_display() -> bool:
 
 needs_display = pytest.mark.skipif(not has_display(), reason="needs an X server (Xvfb) and "
                                    "the xcb platform for the OpenGL view")
+
+
+def filleted_prism(half_x: float = 12.0, half_y: float = 7.0, height: float = 50.0,
+                   radius: float = 3.0, segments: int = 8, max_edge: float | None = None):
+    """A plug-like body (mm): a rounded rectangle (fillets of ``segments`` facets per 90°)
+    extruded from z = -height to 0, optionally subdivided to ``max_edge``. Flat walls,
+    flat caps, finely faceted fillets — what a CAD export of a connector looks like."""
+    import numpy as np
+    import trimesh
+
+    ring = []
+    for cx, cy, a0 in ((half_x - radius, half_y - radius, 0.0),
+                       (-half_x + radius, half_y - radius, 90.0),
+                       (-half_x + radius, -half_y + radius, 180.0),
+                       (half_x - radius, -half_y + radius, 270.0)):
+        for k in range(segments + 1):
+            a = np.radians(a0 + 90.0 * k / segments)
+            ring.append((cx + radius * np.cos(a), cy + radius * np.sin(a)))
+    ring = np.array(ring)
+    m = len(ring)
+    verts = np.vstack([np.c_[ring, np.full(m, -height)], np.c_[ring, np.zeros(m)],
+                       [[0.0, 0.0, -height], [0.0, 0.0, 0.0]]])
+    faces = []
+    for i in range(m):
+        j = (i + 1) % m
+        faces += [[i, j, m + j], [i, m + j, m + i]]  # wall (outward: ring is CCW)
+        faces += [[2 * m, j, i], [2 * m + 1, m + i, m + j]]  # bottom (-z), top (+z)
+    body = trimesh.Trimesh(verts, np.array(faces), process=True)
+    if max_edge is not None:
+        v, f = trimesh.remesh.subdivide_to_size(body.vertices, body.faces, max_edge=max_edge)
+        body = trimesh.Trimesh(v, f, process=True)
+    return body
