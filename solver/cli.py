@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("scenario", type=Path, help="scenario TOML file")
     r = sub.add_parser("run", help="solve a scenario and write results into a folder")
     r.add_argument("scenario", type=Path, help="scenario TOML file")
-    r.add_argument("--out", type=Path, required=True, help="output folder")
+    r.add_argument("--out", required=True,
+                   help="output folder (written atomically; DIR.previous during the swap)")
     r.add_argument("--method", choices=CONTACT_METHODS,
                    help="contact method (overrides settings.contact_method)")
     r.add_argument("--force", action="store_true",
@@ -50,6 +51,9 @@ def _parser() -> argparse.ArgumentParser:
     o.add_argument("--force", action="store_true",
                    help="overwrite results in --out even if a report there looks open")
     o.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    from solver.sweep.command import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub)
     b = sub.add_parser("bench", help="run benchmarks and print medians and ratios")
     b.add_argument("which", nargs="?", default="all", choices=("all", "rod", "contact", "study"))
     b.add_argument("--json", type=Path, help="also write the figures to this JSON file")
@@ -72,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
             from solver.optimize.command import optimize_command
 
             return optimize_command(args)
+        if args.command == "sweep":
+            from solver.sweep.command import sweep_command
+
+            return sweep_command(args)
         if args.command == "bench":
             from solver.bench import run_benchmarks
 
@@ -94,6 +102,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def _check(args) -> int:
     from solver.scenario import load_scenario
+    from solver.sweep.command import check_sweep, is_sweep_file
+
+    if is_sweep_file(args.scenario):
+        return check_sweep(args.scenario)
     from solver.summary import scenario_summary
     from solver.validation import resolve_mesh_defaults, validate_geometry
 

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import os
-import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 from solver.errors import InputError
 from solver.governing import pair_summaries, recommended
+from solver.outputs.folder import FolderLock, check_out_path, fault_point, write_folder
 from solver.scenario import load_scenario
 from solver.study import StudyResult, run_study
 
@@ -32,45 +31,55 @@ def check_not_open(out: Path) -> None:
                          field="--out")
 
 
-def check_output_folder(out: Path) -> None:
-    """Refuse an output path that cannot be a writable folder, before any solving."""
+def check_output_folder(out: Path | str) -> Path:
+    """Refuse an output path that cannot be a writable folder, before any solving.
+
+    Returns it as an absolute path. The folder itself appears only when the results are
+    written (`solver.outputs.folder`); its parent is created here.
+    """
+    out = check_out_path(out)
     if out.exists() and not out.is_dir():
         raise InputError("exists and is not a folder", file=out, field="--out")
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"cannot create the folder: {exc.strerror}", file=out,
+        raise InputError(f"cannot create the folder: {exc.strerror}", file=out.parent,
                          field="--out") from None
-    if not os.access(out, os.W_OK):
+    if not os.access(out.parent, os.W_OK):
+        raise InputError("the folder it goes in is not writable", file=out.parent,
+                         field="--out")
+    if out.is_dir() and not os.access(out, os.W_OK):
         raise InputError("the folder is not writable", file=out, field="--out")
+    return out
 
 
-def write_outputs(res: StudyResult, out: Path, *, plots: bool = True) -> list[Path]:
-    """Write every result file into ``out``: first into a temporary folder beside it, then
-    moved in file by file, so an error never leaves half-written files behind."""
-    from solver.report import write_report
-    from solver.results_io import csv_text, results_json
+def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=None
+                  ) -> list[Path]:
+    """Write every result file of ``res`` into ``out`` atomically: the folder holds the
+    complete old or the complete new result at every instant (`solver.outputs.folder`).
+    A second writer of the same folder gets an InputError naming this process."""
 
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".cablegrasp-", dir=out))
-    try:
+    def fill(tmp: Path) -> None:
+        from solver.report import write_report
+        from solver.results_io import csv_text, results_json
+
         (tmp / "grasp_forces.csv").write_text(csv_text(res), encoding="utf-8")
+        fault_point("csv")
         (tmp / "results.json").write_text(results_json(res), encoding="utf-8")
-        write_report(res, tmp / "report.xlsx")
+        fault_point("json")
+        if selection is not None:  # SPEC 7.5 (solver.selection)
+            from solver.selection import selection_csv_text
+
+            (tmp / "selection.csv").write_text(selection_csv_text(selection), encoding="utf-8")
+        write_report(res, tmp / "report.xlsx", selection=selection)
+        fault_point("report")
         if plots:
             from solver.plots import write_plots
 
             write_plots(res, tmp / "plots")
-        written = []
-        for f in sorted(tmp.rglob("*")):
-            if f.is_file():
-                dest = out / f.relative_to(tmp)
-                dest.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(f, dest)
-                written.append(dest)
-        return written
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+            fault_point("plots")
+
+    return write_folder(out, fill)
 
 
 def summary_table(res: StudyResult) -> str:
@@ -105,11 +114,11 @@ def summary_table(res: StudyResult) -> str:
 def run_command(args) -> int:
     from solver.validation import resolve_mesh_defaults, validate_geometry
 
+    check_out_path(args.out)  # a bad --out is refused before anything is read
     sc = resolve_mesh_defaults(load_scenario(args.scenario))
     # bad geometry fails here, before any progress output
     warnings = [*sc.warnings, *validate_geometry(sc)]
-    out: Path = args.out
-    check_output_folder(out)
+    out = check_output_folder(args.out)
     if not args.force:
         check_not_open(out)
     quiet = args.quiet
@@ -123,11 +132,18 @@ def run_command(args) -> int:
         last[0] = now
         print(f"[{100 * frac:5.1f} %] {msg}", file=sys.stderr, flush=True)
 
-    res = run_study(sc, progress=progress, method=args.method)
-    written = write_outputs(res, out)
+    from solver.selection.select import prepare_selection, select
+
+    chosen = prepare_selection(sc)  # a bad catalogue fails before solving
+    with FolderLock(out):  # held while solving too: a second run exits 2 at once
+        res = run_study(sc, progress=progress, method=args.method)
+        selection = None if chosen is None else select(res, *chosen)
+        written = write_outputs(res, out, selection=selection)
     print(f"{sc.name}: {len(sc.cables)} cable(s), method {res.method}, "
           f"{time.perf_counter() - t0:.2f} s")
     print(summary_table(res))
+    for line in [] if selection is None else selection.lines():
+        print(line)
     warn = [(c.name, k + 1, s.reason) for c in res.cables for k, s in enumerate(c.rod or [])
             if not s.converged]
     for name, wp, why in warn:

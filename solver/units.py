@@ -8,6 +8,7 @@ which must carry a unit. Everything returned is a plain SI float.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -74,32 +75,77 @@ def parse_quantity(value: object, dim: Dimension, *, field: str | None = None,
         text = value.strip()
         if not text:
             raise InputError(f"empty value, expected {_a(dim.name)}", file=file, field=field)
+        why = _unsafe_expression(text)
+        if why:
+            raise InputError(f"cannot read {_clip(value)} as {_a(dim.name)}: {why}", file=file,
+                             field=field)
         try:
             q = Q_(text)
         except Exception as exc:  # pint raises several unrelated error types
-            raise InputError(f"cannot read {value!r} as {_a(dim.name)}: {exc}", file=file,
+            raise InputError(f"cannot read {value!r} as {_a(dim.name)}: {_clip(exc)}",
+                             file=file, field=field) from None
+        try:
+            if not isinstance(q, pint.Quantity):
+                q = Q_(float(q), "")
+            bare = q.dimensionless and dim is not DIMENSIONLESS and q.unitless
+            if bare:
+                result = float(q.magnitude)
+        except (OverflowError, ValueError, TypeError):
+            raise InputError(f"{_clip(value)} is not a finite {dim.name}", file=file,
                              field=field) from None
-        if not isinstance(q, pint.Quantity):
-            q = Q_(float(q), "")
-        if q.dimensionless and dim is not DIMENSIONLESS and q.unitless:
+        if bare:
             if require_unit:
                 raise InputError(f"{value!r} has no unit; {_a(dim.name)} here must carry one",
                                  file=file, field=field)
-            result = float(q.magnitude)
         else:
             if q.dimensionality != dim.dimensionality:
                 got = _describe_dimensionality(q)
                 raise InputError(
                     f"{value!r} is a {got}, expected {_a(dim.name)} (e.g. in {dim.si_unit or '1'})",
                     file=file, field=field)
-            result = float(q.to(dim.si_unit).magnitude) if dim.si_unit else float(
-                q.to("").magnitude)
+            try:
+                result = float(q.to(dim.si_unit or "").magnitude)
+            except (OverflowError, ValueError, TypeError, ZeroDivisionError):
+                raise InputError(f"{_clip(value)} is not a finite {dim.name}", file=file,
+                                 field=field) from None
     else:
         raise InputError(f"expected {_a(dim.name)} as a number or a string with a unit, got "
                          f"{type(value).__name__} {value!r}", file=file, field=field)
     if not math.isfinite(result):
         raise InputError(f"{value!r} is not a finite {dim.name}", file=file, field=field)
     return result
+
+
+MAX_TEXT = 200  # characters of one quantity: "0.35 m", "1.2 N*m^2", never a program
+MAX_EXPONENT = 12  # |n| in "m^n" / "10**n": larger powers only build huge numbers
+_POWER = re.compile(r"\*\*|\^")
+_EXPONENT = re.compile(r"\s*[-+]?\s*(\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)")
+
+
+def _unsafe_expression(text: str) -> str | None:
+    """Why pint should not evaluate ``text``, or None.
+
+    pint evaluates arithmetic, so ``"9**9**9 m"`` would compute an integer with ~370
+    million digits (minutes, gigabytes) and ``"10**400 m"`` one no float can hold. Only
+    plain number exponents of at most MAX_EXPONENT, not chained, are let through.
+    """
+    if len(text) > MAX_TEXT:
+        return f"{len(text)} characters; a quantity is at most {MAX_TEXT}"
+    for m in _POWER.finditer(text):
+        e = _EXPONENT.match(text, m.end())
+        if e is None:
+            return "an exponent must be a plain number (e.g. m^2)"
+        if abs(float(e.group(1))) > MAX_EXPONENT:
+            return (f"exponent {e.group(1)} is larger than {MAX_EXPONENT} (write a large "
+                    "number as 1e15)")
+        if _POWER.match(text[e.end():].lstrip()):
+            return "chained exponents (a**b**c) are not allowed"
+    return None
+
+
+def _clip(value: object, n: int = 60) -> str:
+    text = repr(value) if not isinstance(value, Exception) else str(value)
+    return text if len(text) <= n else text[: n - 1] + "…"
 
 
 def _a(noun: str) -> str:

@@ -62,3 +62,30 @@ def test_format_round_trips_exactly(x):
     for unit, dim in (("deg", ANGLE), ("mm", LENGTH), ("MN", FORCE), ("N*m^2",
                                                                        BENDING_STIFFNESS)):
         assert parse_quantity(format_quantity(x, unit), dim) == x
+
+
+@pytest.mark.parametrize("text,reason", [
+    ("10**400 m", "exponent 400"),
+    ("9**9**9 m", "chained exponents"),
+    ("(9)**9**9 m", "chained exponents"),
+    ("m^(9**9)", "plain number"),
+    ("1e400 m", "not a finite"),
+    ("1e308*1e308 m", "not a finite"),
+    ("m/0", "division by zero"),
+    ("1" * 5000 + " m", "at most 200"),
+])
+def test_expressions_that_would_overflow_or_hang_are_refused_quickly(text, reason):
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(InputError) as e:
+        parse_quantity(text, LENGTH, field="cables[0].length", file="s.toml")
+    assert time.perf_counter() - t0 < 1.0
+    msg = e.value.one_line()
+    assert reason in msg and "cables[0].length" in msg and "\n" not in msg and len(msg) < 300
+
+
+def test_small_exponents_still_work():
+    assert parse_quantity("50 mm^2", AREA) == pytest.approx(50e-6)
+    assert parse_quantity("2**3 m", LENGTH) == pytest.approx(8.0)
+    assert parse_quantity("1.2 N*m**2", BENDING_STIFFNESS) == pytest.approx(1.2)

@@ -1,0 +1,1 @@
+"""Writing results: the atomic result folder (`folder`)."""
