@@ -66,6 +66,7 @@ class StaticResult:
     negative_curvature_steps: int = 0
     section_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     hessian_band: np.ndarray | None = None
+    symmetric_escapes: int = 0   # escape steps whose branch the symmetry rule chose
 
 
 def element_hessians(disc: Discretization, r: np.ndarray, x: np.ndarray, et: en.ElementTerms,
@@ -106,6 +107,7 @@ class _Newton:
         self.prob = Problem(disc, clamps, loads)
         self.iterations = 0
         self.negative_steps = 0
+        self.symmetric_escapes = 0
         self.shift = 0.0
         self.full_band: np.ndarray | None = None
         self.pd_here: bool | None = None   # Hessian positive definite at the iterate?
@@ -120,7 +122,7 @@ class _Newton:
             state=RodState(r, x), energy=energy, wrench_a=nan6,
             wrench_b=None if self.clamps.free_b else nan6.copy(), stable=False,
             negative_curvature_steps=self.negative_steps, section_forces=forces,
-            hessian_band=self.full_band)
+            hessian_band=self.full_band, symmetric_escapes=self.symmetric_escapes)
 
     def _success(self, r: np.ndarray, residual: float, energy: float, ev: Evaluation
                  ) -> StaticResult:
@@ -131,7 +133,7 @@ class _Newton:
             converged=True, reason="", residual=residual, iterations=self.iterations,
             state=state, energy=energy, wrench_a=w_a, wrench_b=w_b, stable=True,
             negative_curvature_steps=self.negative_steps, section_forces=ev.t,
-            hessian_band=self.full_band)
+            hessian_band=self.full_band, symmetric_escapes=self.symmetric_escapes)
 
     def run(self, frames0: np.ndarray, force0: np.ndarray | None) -> StaticResult:
         opt, prob = self.opt, self.prob
@@ -193,6 +195,7 @@ class _Newton:
                 self.negative_steps += 1
                 out = escape_step(prob, lin, r, g_full, g_red, energy, self.shift,
                                   opt.max_rotation_step)
+                self.symmetric_escapes += int(out.symmetric)
             if not out.accepted:
                 if res <= 10.0 * tol and pd:
                     return self._success(r, res, energy, ev)

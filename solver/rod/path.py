@@ -44,7 +44,8 @@ class PathOptions:
     shape_guess: bool = True                 # try the strain-free guess when Newton struggles
     predictor_iterations: int = 12           # Newton budget from the predictor before that
     predictor_negative_steps: int = 2        # ... and its budget of negative-curvature steps
-    connect_tol: float = 1e-6                # reverse-step test: position match, of L
+    connect_tol: float = 1e-6                # confirmation: position match, of L
+    confirm_fraction: float = 1.0 / 256  # confirmation: first part of the step, forward
 
 
 @dataclass
@@ -56,7 +57,9 @@ class WaypointSolution:
     end B). ``centerline`` (N+1,3) m; ``curvature`` (N+1,) bending curvature magnitude
     1/m; ``frames`` (N,3,3) element mid-frames (columns d1, d2, d3); ``node_frames``
     (N+1,3,3); ``section_forces`` (N,3) internal force per element (world, N, exerted by
-    the part s+ on the part s-); ``energy`` elastic + gravity potential, J.
+    the part s+ on the part s-); ``energy`` elastic + gravity potential, J. ``flags``:
+    human-readable reasons beyond non-convergence and snap-through why the waypoint's
+    answer may not be the one the motion reaches (:attr:`status` joins them).
     """
 
     converged: bool
@@ -76,6 +79,18 @@ class WaypointSolution:
     stable: bool = False
     node_frames: np.ndarray | None = None
     section_forces: np.ndarray | None = None
+    flags: list[str] = field(default_factory=list)
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, or why the numbers of this waypoint need the user's attention: not
+        converged, snap-through, and the :attr:`flags` (bifurcation on the way to it, a
+        restart not confirmed by continuation, ...), joined by ``"; "``. See docs/rod.md,
+        "Flags"."""
+        if not self.converged:
+            return f"not converged: {self.reason}"
+        out = [w for w in self.warnings if w.startswith("snap-through")] + list(self.flags)
+        return "; ".join(out) if out else "ok"
 
 
 Pose = tuple[np.ndarray, np.ndarray]
@@ -133,6 +148,25 @@ def mid_frames(frames: np.ndarray) -> np.ndarray:
     return frames[:-1] @ expm(0.5 * phi)
 
 
+@dataclass
+class _Leg:
+    """Outcome of following the clamps over one interpolation interval."""
+
+    last: StaticResult | None
+    iterations: int = 0
+    substeps: int = 0
+    snap: bool = False
+    warnings: list[str] = field(default_factory=list)
+    bifurcation: str = ""        # branch rule used where stability was lost, "" if none
+    unconfirmed: bool = False    # a shape-guess restart was kept without confirmation
+    reason: str = ""             # why no equilibrium was found ("" on success)
+
+
+#: branch rules reported in the bifurcation flag (docs/rod.md, "Bifurcations")
+RULE_MOTION = "the motion (energy descent along the lowest mode)"
+RULE_SYMMETRY = "the symmetry rule (mid-span towards +d1, else +d2, of clamp A)"
+
+
 class _Tracker:
     """Continuation between two clamp configurations with adaptive sub-steps."""
 
@@ -148,15 +182,43 @@ class _Tracker:
             return Clamps(a[0], a[1], None, None)
         return Clamps(a[0], a[1], b[0], b[1])
 
+    def _predict(self, cur: RodState, band: np.ndarray | None, cur_a: Pose, cur_b: Pose | None,
+                 na: Pose, nb: Pose | None) -> tuple[np.ndarray, np.ndarray | None]:
+        try:
+            return tangent_predictor(self.disc, self.loads, cur, band,
+                                     self._clamps(cur_a, cur_b), self._clamps(na, nb),
+                                     self.opts.newton)
+        except GeometryError:
+            return predict_frames(cur.frames, cur_a[1], na[1],
+                                  None if cur_b is None else cur_b[1],
+                                  None if nb is None else nb[1]), None
+
+    def initial_equilibrium(self, state: RodState, a: Pose, b: Pose | None
+                            ) -> tuple[StaticResult, int]:
+        """Equilibrium of ``state`` (the stress-free start) at fixed clamps under the loads;
+        if Newton does not converge at once, the loads are ramped up (factor doubling
+        from 1/64). Returns (result, Newton iterations)."""
+        clamps = self._clamps(a, b)
+        res = newton(self.disc, clamps, self.loads, state.frames, self.opts.newton)
+        its = res.iterations
+        if res.converged:
+            return res, its
+        cur = state
+        for fac in 2.0 ** np.arange(-6, 1):
+            res = newton(self.disc, clamps, fac * self.loads, cur.frames, self.opts.newton)
+            its += res.iterations
+            if not res.converged:
+                return res, its
+            cur = res.state
+        return res, its
+
     def run(self, state: RodState, a0: Pose, b0: Pose | None, a1: Pose, b1: Pose | None,
             along: Callable[[float], tuple[Pose, Pose | None]] | None = None,
-            band: np.ndarray | None = None
-            ) -> tuple[StaticResult | None, int, int, bool, list[str], str]:
+            band: np.ndarray | None = None) -> _Leg:
         """Follow the clamps from (a0, b0) to (a1, b1), by default interpolated linearly /
         by slerp, else along ``along(t)``.
 
         ``band``: Hessian band at ``state`` (from its solve) if known, for the predictor.
-        Returns (last result, Newton iterations, sub-steps, snap flag, warnings, reason).
         """
         o = self.opts
         ang = max(rotation_angle(a0[1].T @ a1[1]),
@@ -170,13 +232,26 @@ class _Tracker:
         t = 0.0
         cur = state
         cur_a, cur_b = a0, b0
-        iters = 0
-        steps = 0
-        snap = False
-        warnings: list[str] = []
-        last: StaticResult | None = None
+        leg = _Leg(None)
         prev_energy: float | None = None
         try_shape = o.shape_guess and b0 is not None and b1 is not None
+
+        def accept(res: StaticResult, tn: float, na: Pose, nb: Pose | None) -> None:
+            nonlocal t, cur, cur_a, cur_b, band, prev_energy
+            t = tn
+            cur = res.state
+            cur_a, cur_b = na, nb
+            leg.last = res
+            band = res.hessian_band
+            prev_energy = res.energy
+            leg.substeps += 1
+
+        def snap(tn: float, res: StaticResult, what: str) -> None:
+            drop = (prev_energy - res.energy) if prev_energy is not None else 0.0
+            leg.snap = True
+            leg.warnings.append(f"snap-through near interpolation t={tn:.4f}: {what} "
+                                f"(energy change {-drop:.4g} J)")
+
         while t < 1.0 - 1e-12:
             if self.cancel is not None and self.cancel():
                 raise Cancelled("rod path solve cancelled")
@@ -189,15 +264,7 @@ class _Tracker:
                 nb = None if b0 is None or b1 is None else _interp(b0[0], b0[1], b1[0], b1[1],
                                                                    tn)
             new_clamps = self._clamps(na, nb)
-            try:
-                guess, force = tangent_predictor(self.disc, self.loads, cur, band,
-                                                 self._clamps(cur_a, cur_b), new_clamps,
-                                                 o.newton)
-            except GeometryError:
-                guess = predict_frames(cur.frames, cur_a[1], na[1],
-                                       None if cur_b is None else cur_b[1],
-                                       None if nb is None else nb[1])
-                force = None
+            guess, force = self._predict(cur, band, cur_a, cur_b, na, nb)
             # Newton from the tangent predictor; where the strain-free guess is available
             # (clamped end B closer than L) first with a small budget, see _shape_step
             alt = try_shape and nb is not None and float(
@@ -207,39 +274,37 @@ class _Tracker:
                 first = replace(o.newton, max_iterations=o.predictor_iterations,
                                 max_negative_steps=o.predictor_negative_steps)
             res = newton(self.disc, new_clamps, self.loads, guess, first, force)
-            iters += res.iterations
+            leg.iterations += res.iterations
+            continued = True            # res comes from the continuation (not the guess)
+            fallback: StaticResult | None = None
             if not res.converged and alt:
-                shaped, it2 = self._shape_step(cur, cur_a, cur_b, na, nb)
-                iters += it2
+                shaped, it2, fallback = self._shape_step(cur, band, cur_a, cur_b, na, nb)
+                leg.iterations += it2
                 if shaped is not None:
                     res = shaped
+                    continued = False
                 else:
-                    # rejected: not again in this interval (bounded extra cost), and the
+                    # not confirmed: not again in this interval (bounded extra cost), and the
                     # continuation with the full budget, exactly as without the guess
                     try_shape = False
                     budget_hit = (res.iterations >= first.max_iterations
                                   or res.negative_curvature_steps >= o.predictor_negative_steps)
                     if first is not o.newton and budget_hit:
                         res = newton(self.disc, new_clamps, self.loads, guess, o.newton, force)
-                        iters += res.iterations
+                        leg.iterations += res.iterations
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
-                if jump and dt > o.min_step * 4:
+                # stability lost along the followed branch: Newton from the predictor had to
+                # leave an indefinite Hessian (bisected like a jump, to locate it)
+                lost = continued and res.negative_curvature_steps > 0
+                if (jump or lost) and dt > o.min_step * 4:
                     dt *= 0.5
                     continue
                 if jump:
-                    drop = (prev_energy - res.energy) if prev_energy is not None else 0.0
-                    snap = True
-                    warnings.append(
-                        f"snap-through near interpolation t={tn:.4f}: shape jumps for a "
-                        f"small end motion (energy change {-drop:.4g} J)")
-                t = tn
-                cur = res.state
-                cur_a, cur_b = na, nb
-                last = res
-                band = res.hessian_band
-                prev_energy = res.energy
-                steps += 1
+                    snap(tn, res, "shape jumps for a small end motion")
+                elif lost and not leg.bifurcation:
+                    leg.bifurcation = RULE_SYMMETRY if res.symmetric_escapes else RULE_MOTION
+                accept(res, tn, na, nb)
                 if res.iterations <= o.easy_iterations:
                     dt = min(dt * 2.0, dt_max)
                 continue
@@ -248,65 +313,75 @@ class _Tracker:
                 # unstable straight state can need many negative-curvature steps)
                 patient = replace(o.newton, max_iterations=4 * o.newton.max_iterations)
                 res = newton(self.disc, new_clamps, self.loads, guess, patient, force)
-                iters += res.iterations
+                leg.iterations += res.iterations
+                if not res.converged and fallback is not None:
+                    res = fallback          # the guess's equilibrium, flagged
+                    leg.unconfirmed = True
                 if not res.converged:
-                    reason = (f"no equilibrium found at interpolation t={tn:.4f} with the "
-                              f"smallest sub-step ({res.reason})")
-                    return res, iters, steps, snap, warnings, reason
+                    leg.last = res
+                    leg.reason = (f"no equilibrium found at interpolation t={tn:.4f} with the "
+                                  f"smallest sub-step ({res.reason})")
+                    return leg
                 if self._jump(cur, res.state, cur_a, cur_b, na, nb):
                     # no nearby equilibrium at the smallest sub-step: the jump persists
-                    drop = (prev_energy - res.energy) if prev_energy is not None else 0.0
-                    snap = True
-                    warnings.append(
-                        f"snap-through near interpolation t={tn:.4f}: no nearby equilibrium "
-                        f"at the smallest sub-step (energy change {-drop:.4g} J)")
-                t = tn
-                cur = res.state
-                cur_a, cur_b = na, nb
-                last = res
-                band = res.hessian_band
-                prev_energy = res.energy
-                steps += 1
+                    snap(tn, res, "no nearby equilibrium at the smallest sub-step")
+                elif res.negative_curvature_steps > 0 and not leg.bifurcation:
+                    leg.bifurcation = RULE_SYMMETRY if res.symmetric_escapes else RULE_MOTION
+                accept(res, tn, na, nb)
                 continue
             dt *= 0.5
-        return last, iters, steps, snap, warnings, ""
+        return leg
 
-    def _shape_step(self, cur: RodState, a_old: Pose, b_old: Pose, a_new: Pose, b_new: Pose
-                    ) -> tuple[StaticResult | None, int]:
+    def _shape_step(self, cur: RodState, band: np.ndarray | None, a_old: Pose, b_old: Pose,
+                    a_new: Pose, b_new: Pose
+                    ) -> tuple[StaticResult | None, int, StaticResult | None]:
         """Newton from the strain-free guess fitting the new clamps (:mod:`shape`), used when
         Newton from the tangent predictor does not converge quickly (typically: leaving a
-        straight rod while the ends approach). Accepted only if stable and connected to the
-        previous state ``cur``: Newton from the new equilibrium with the tangent predictor
-        back to the old clamps must return to ``cur``. Returns (result or None, iterations).
-        """
+        straight rod while the ends approach).
+
+        Accepted only if stable and confirmed by continuation: the continuation from the
+        previous state ``cur`` over a short first part of the step (``confirm_fraction``,
+        halved up to three times until it converges) and the continuation back from the
+        guess's equilibrium to the same intermediate clamps must reach the same state.
+        (Going back to the previous clamps is not enough: all branches leaving a straight
+        rod return to it.) Returns (accepted result or None, iterations, the stable but
+        unconfirmed result or None)."""
         o = self.opts
         disc = self.disc
         soft = 0 if disc.props.EI1 <= disc.props.EI2 else 1
         frames = hermite_frames(disc.n, disc.props.length, a_new[0], a_new[1], b_new[0],
                                 b_new[1], total_twist(cur.frames), soft)
         if frames is None:
-            return None, 0
+            return None, 0, None
         new_clamps = self._clamps(a_new, b_new)
         res = newton(disc, new_clamps, self.loads, frames, o.newton, None)
         its = res.iterations
         if not res.converged or not res.stable:
-            return None, its
-        old_clamps = self._clamps(a_old, b_old)
-        try:
-            back, force = tangent_predictor(disc, self.loads, res.state, res.hessian_band,
-                                            new_clamps, old_clamps, o.newton)
-        except GeometryError:
-            return None, its
+            return None, its, None
+        frac = o.confirm_fraction
+        fwd = None
+        for _ in range(4):
+            ma, mb = (_interp(a_old[0], a_old[1], a_new[0], a_new[1], frac),
+                      _interp(b_old[0], b_old[1], b_new[0], b_new[1], frac))
+            guess, force = self._predict(cur, band, a_old, b_old, ma, mb)
+            fwd = newton(disc, self._clamps(ma, mb), self.loads, guess, o.newton, force)
+            its += fwd.iterations
+            if fwd.converged:
+                break
+            frac *= 0.5
+        if fwd is None or not fwd.converged:
+            return None, its, res
+        back, force = self._predict(res.state, res.hessian_band, a_new, b_new, ma, mb)
         budget = replace(o.newton, max_iterations=max(o.newton.max_iterations // 2,
                                                       o.predictor_iterations))
-        ret = newton(disc, old_clamps, self.loads, back, budget, force)
+        ret = newton(disc, self._clamps(ma, mb), self.loads, back, budget, force)
         its += ret.iterations
         if not ret.converged:
-            return None, its
-        dev = float(np.abs(ret.state.positions - cur.positions).max())
+            return None, its, res
+        dev = float(np.abs(ret.state.positions - fwd.state.positions).max())
         if dev > o.connect_tol * disc.props.length:
-            return None, its
-        return res, its
+            return None, its, res
+        return res, its, None
 
     def _jump(self, old: RodState, new: RodState, a_old: Pose, b_old: Pose | None,
               a_new: Pose, b_new: Pose | None) -> bool:
@@ -405,23 +480,42 @@ def solve_path(props: RodProperties, n_elements: int,
         iters = steps = 0
         snap = False
         reason = ""
+        flags: list[str] = []
         res = None
         st = state
         st_band = band
-        for la0, lb0, la1, lb1, along in legs:
-            res, it, ns, sn, w2, reason = tracker.run(st, la0, lb0, la1, lb1, along, st_band)
+        if k == 0:
+            # the straight start is stress-free but not loaded: its equilibrium under the
+            # loads first (no clamp motion, so no jump test)
+            res, it = tracker.initial_equilibrium(st, cur_a, cur_b)
             iters += it
-            steps += ns
-            snap = snap or sn
-            warnings += w2
+            if res.converged:
+                st, st_band = res.state, res.hessian_band
+            else:
+                reason = f"no equilibrium of the start state under the loads ({res.reason})"
+                legs = []
+        for la0, lb0, la1, lb1, along in legs:
+            leg = tracker.run(st, la0, lb0, la1, lb1, along, st_band)
+            res = leg.last
+            iters += leg.iterations
+            steps += leg.substeps
+            snap = snap or leg.snap
+            warnings += leg.warnings
+            if leg.bifurcation:
+                flags.append(f"bifurcation at WP {k + 1}: branch chosen by {leg.bifurcation}")
+            if leg.unconfirmed:
+                flags.append("restart not confirmed by continuation")
+            reason = leg.reason
             if reason or res is None:
                 break
             st = res.state
             st_band = res.hessian_band
         if reason or res is None or not res.converged:
-            out.append(_nan_solution(disc.n, poses_b is None, reason or "not converged",
-                                     np.inf if res is None else res.residual, iters, steps,
-                                     snap, over, warnings))
+            sol = _nan_solution(disc.n, poses_b is None, reason or "not converged",
+                                np.inf if res is None else res.residual, iters, steps,
+                                snap, over, warnings)
+            sol.flags = flags
+            out.append(sol)
         else:
             state = res.state
             band = res.hessian_band
@@ -437,7 +531,7 @@ def solve_path(props: RodProperties, n_elements: int,
                 curvature=curvature_at_nodes(disc, res.state.frames),
                 frames=mid_frames(res.state.frames), energy=res.energy, warnings=warnings,
                 stable=res.stable, node_frames=res.state.frames.copy(),
-                section_forces=res.section_forces.copy()))
+                section_forces=res.section_forces.copy(), flags=flags))
         if progress is not None:
             progress(k + 1, total)
     return out

@@ -79,6 +79,7 @@ def hermite_frames(n: int, length: float, p_a: np.ndarray, r_a: np.ndarray,
     least ``length`` apart (nothing to absorb by bending) or no such curve of that length
     is found.
 
+    Also None when the clamp points coincide (no chord).
     ``twist_hint``: total twist angle (rad) of the previous state; the guess takes the
     twist angle matching clamp B's frame that is closest to it. ``soft_axis``: 0 if the
     rod bends most easily about d1 (EI1 <= EI2), else 1; for parallel clamp tangents the
@@ -90,8 +91,8 @@ def hermite_frames(n: int, length: float, p_a: np.ndarray, r_a: np.ndarray,
     t_b = r_b[:, 2]
     chord = p_b - p_a
     dist = float(np.linalg.norm(chord))
-    if dist >= length * (1.0 - 1e-9):
-        return None
+    if dist >= length * (1.0 - 1e-9) or dist <= 1e-9 * length:
+        return None   # nothing to absorb by bending, or no chord to build the curve on
     u = np.linspace(0.0, 1.0, _SAMPLES_PER_ELEMENT * n + 1)
     zero = np.zeros(3)
 

@@ -69,3 +69,30 @@ def rotation_mode(band: np.ndarray) -> np.ndarray:
         v = np.where(rot, cho_solve(cb, v), 0.0)
         v /= np.linalg.norm(v)
     return v.reshape(-1, 6)[:, 3:]
+
+
+def reduced_lowest_eigenpair(band: np.ndarray, iterations: int = 12
+                             ) -> tuple[float, np.ndarray] | None:
+    """Smallest eigenvalue (N*m/rad) and unit eigenvector (k, 3) of the reduced Hessian
+    (rotation Schur complement, positions eliminated, Euclidean metric of the body
+    rotation increments) of a stable state, by inverse iteration: solving ``H z = [0, v]``
+    gives ``z_w = S^-1 v``. ``band``: free-dof band. None if ``band`` is not positive
+    definite (the state is not stable)."""
+    lin = ScaledHessian(band)
+    if lin.factor(0.0) is None:
+        return None
+    m = band.shape[1]
+    rot = (np.arange(m) % 6) >= 3
+    v = np.where(rot, np.cos(np.arange(m) * _ROT_START_FREQ) + 0.2, 0.0)
+    v /= np.linalg.norm(v)
+    lam = np.inf
+    for _ in range(iterations):
+        z = np.where(rot, lin.solve(v, 0.0), 0.0)
+        vz = float(v @ z)
+        lam_new = 1.0 / vz if vz > 0.0 else np.inf
+        v = z / np.linalg.norm(z)
+        if abs(lam_new - lam) <= 1e-6 * abs(lam_new):
+            lam = lam_new
+            break
+        lam = lam_new
+    return lam, v.reshape(-1, 6)[:, 3:]

@@ -22,6 +22,11 @@ class StepOutcome:
     energy: float
     shift: float
     accepted: bool
+    symmetric: bool = False   # escape: the branch was chosen by the symmetry rule
+
+
+#: relative slope |g.v| / (|g| |v|) below which a state counts as symmetric w.r.t. mode v
+SYMMETRY_TOL = 1e-8
 
 
 def capped(dw: np.ndarray, cap: float) -> np.ndarray:
@@ -50,12 +55,34 @@ def damped_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
     return StepOutcome(r, energy, shift, False)
 
 
-def _oriented(mode: np.ndarray, g_red: np.ndarray) -> np.ndarray:
-    """``mode`` normalised to max 1, signed to descend; at a symmetric point (zero slope)
-    the sign of the start vector of the inverse iteration is kept (the documented,
-    deterministic imperfection rule of docs/rod.md)."""
+def midpoint_shift(prob: Problem, r: np.ndarray, mode: np.ndarray) -> np.ndarray:
+    """First-order displacement (world, m per unit amplitude) of the middle node of the
+    centre line for the body rotation increments ``mode`` (free nodes, (k, 3)): each
+    element chord ``h R_e e3`` turns by ``R_e (w_e x e3)``."""
+    n = prob.disc.n
+    w = np.zeros((n + 1, 3))
+    w[prob.free] = mode
+    half = n // 2
+    turned = np.cross(w[:half], np.array([0.0, 0.0, 1.0]))
+    return prob.disc.h * np.einsum("eij,ej->i", r[:half], turned)
+
+
+def _oriented(prob: Problem, r: np.ndarray, mode: np.ndarray, g_red: np.ndarray
+              ) -> tuple[np.ndarray, bool]:
+    """``mode`` normalised to max 1 and signed to descend. At a symmetric state (slope
+    below :data:`SYMMETRY_TOL`, both signs equivalent) the deterministic imperfection rule
+    of docs/rod.md picks the sign: the middle of the centre line moves towards +d1 of
+    clamp A (if that component vanishes, +d2). Returns (mode, symmetric?)."""
     mode = mode / max(float(np.abs(mode).max()), 1e-300)
-    return -mode if float(np.sum(g_red * mode)) > 0.0 else mode
+    slope = float(np.sum(g_red * mode))
+    if abs(slope) > SYMMETRY_TOL * float(np.linalg.norm(g_red)) * float(np.linalg.norm(mode)):
+        return (-mode if slope > 0.0 else mode), False
+    shift = midpoint_shift(prob, r, mode)
+    ref = prob.clamps.r_a
+    c1, c2 = float(shift @ ref[:, 0]), float(shift @ ref[:, 1])
+    size = max(float(np.linalg.norm(shift)), 1e-300)
+    key = c1 if abs(c1) > 1e-6 * size else c2
+    return (-mode if key < 0.0 else mode), True
 
 
 def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.ndarray,
@@ -74,17 +101,22 @@ def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
     best_e, best_r = energy, r
     best_alpha = 0.0
     v_rot = vec.reshape(-1, 6)[:, 3:]
+    tie = 1e-12 * (abs(energy) + prob.scale * prob.disc.props.length)
+    symmetric = False
     for mode in (rotation_mode(lin.band), v_rot):
-        mode = _oriented(mode, g_red)
+        mode, sym = _oriented(prob, r, mode, g_red)
         alpha = max_rotation
         for _ in range(11):
-            for sgn in (1.0, -1.0):
-                r_try = prob.update(r, mode, sgn * alpha)
-                e_try = prob.energy(r_try)
-                if e_try < best_e:
-                    best_e, best_r = e_try, r_try
-                    best_alpha = sgn * alpha
-                    v_rot = mode
+            r_p = prob.update(r, mode, alpha)
+            r_m = prob.update(r, mode, -alpha)
+            e_p, e_m = prob.energy(r_p), prob.energy(r_m)
+            # +mode wins ties (round-off between mirror images): the symmetry rule
+            e_try, r_try, sgn = (e_m, r_m, -1.0) if e_m < e_p - tie else (e_p, r_p, 1.0)
+            if e_try < best_e:
+                best_e, best_r = e_try, r_try
+                best_alpha = sgn * alpha
+                v_rot = mode
+                symmetric = sym
             alpha *= 0.5
     for _ in range(12):
         d = lin.solve(-g_full, shift)
@@ -100,5 +132,5 @@ def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
                 best_e, best_r = e_try, r_try
         break
     if best_e < energy:
-        return StepOutcome(best_r, best_e, shift, True)
+        return StepOutcome(best_r, best_e, shift, True, symmetric)
     return StepOutcome(r, energy, shift, False)
