@@ -48,6 +48,11 @@ def run_benchmarks(which: str = "all", json_path: Path | None = None, report=pri
     if which in ("all", "study"):
         report("== reference study ==")
         out["study"] = bench_study(report)
+    if which == "sweep":  # minutes: not part of "all"
+        from solver.sweep import bench as sweep_bench
+
+        report("== sweep ==")
+        out["sweep"] = sweep_bench.run(report)
     if json_path is not None:
         json_path.write_text(json.dumps(out, indent=1, default=float))
     return 0

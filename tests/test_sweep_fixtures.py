@@ -1,0 +1,84 @@
+"""A tiny scenario for the sweep tests (no tests here): one cable, 4 waypoints, 24 rod
+elements, a box plug with one planar surface pair — about a second per variant."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+from conftest import write_box_stl
+
+TINY_SCENARIO = """\
+    schema = "cablegrasp.scenario/1"
+    name = "tiny"
+
+    [settings]
+    waypoints = 4
+    elements = 24
+    gravity = ["0 m/s^2", "0 m/s^2", "0 m/s^2"]
+    friction = 0.5
+
+    [[plugs]]
+    name = "box plug"
+    mesh = "plug.stl"
+    mesh_unit = "mm"
+    cci = { position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", "0 deg"] }
+
+    [[plugs.surface_pairs]]
+    name = "SP1"
+    jaw_a = "sp1_a.stl"
+    jaw_b = "sp1_b.stl"
+
+    [[cables]]
+    name = "cable 1"
+    type = "HV-50-Cu"
+    length = "0.30 m"
+    plug_a = "box plug"
+    plug_b = "box plug"
+
+    [cables.end_a]
+    supply = { position = ["0.10 m", "0 m", "0.02 m"], rpy = ["0 deg", "90 deg", "0 deg"] }
+    mating = { position = ["0.15 m", "0.1 m", "0.15 m"], rpy = ["180 deg", "0 deg", "0 deg"] }
+
+    [cables.end_b]
+    supply = { position = ["0.35 m", "0 m", "0.02 m"], rpy = ["0 deg", "90 deg", "0 deg"] }
+    mating = { position = ["0.30 m", "0.1 m", "0.15 m"], rpy = ["180 deg", "0 deg", "180 deg"] }
+
+    [[cables.delays]]
+    gripper = "a"
+    from_waypoint = 2
+    to_waypoint = 3
+    delay = "0.1 s"
+"""
+
+TINY_SWEEP = """\
+    schema = "cablegrasp.sweep/1"
+    name = "tiny sweep"
+    scenario = "study.toml"
+
+    [[vary]]
+    key = "settings.friction"
+    values = [0.3, 0.6]
+
+    [[vary]]
+    key = "cables.EI1"
+    range = ["0.15 N*m^2", "0.5 N*m^2"]
+    count = 2
+    with = ["cables.EI2"]
+"""
+
+
+def write_tiny(folder: Path, sweep: str = TINY_SWEEP) -> Path:
+    """The tiny scenario (study.toml + meshes) and a sweep file; returns the sweep path."""
+    import trimesh
+
+    folder.mkdir(parents=True, exist_ok=True)
+    write_box_stl(folder / "plug.stl")
+    box = trimesh.load(folder / "plug.stl")
+    normals = box.face_normals
+    box.submesh([normals[:, 0] > 0.99], append=True).export(folder / "sp1_a.stl")
+    box.submesh([normals[:, 0] < -0.99], append=True).export(folder / "sp1_b.stl")
+    (folder / "study.toml").write_text(textwrap.dedent(TINY_SCENARIO))
+    path = folder / "sweep.toml"
+    path.write_text(textwrap.dedent(sweep))
+    return path
