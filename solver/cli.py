@@ -39,10 +39,11 @@ def _parser() -> argparse.ArgumentParser:
                        "(docs/trajectories.md) and write the optimised scenario and its results")
     o.add_argument("scenario", type=Path, help="scenario TOML file")
     o.add_argument("--out", type=Path, required=True, help="output folder")
-    o.add_argument("--objective", default="peak", choices=("peak", "best-pair", "ratio"))
+    o.add_argument("--objective", default="every-pair",
+                   choices=("every-pair", "peak", "best-pair"))
     o.add_argument("--max-duration", type=float, default=1.3,
                    help="duration limit as a multiple of the original (default 1.3)")
-    o.add_argument("--evaluations", type=int, default=60, help="candidates per cable")
+    o.add_argument("--evaluations", type=int, default=40, help="candidates per cable")
     o.add_argument("--samples", type=int, default=16, help="Sobol points per cable")
     o.add_argument("--seed", type=int, default=1)
     par = o.add_mutually_exclusive_group()
@@ -108,12 +109,16 @@ def _check(args) -> int:
     if is_sweep_file(args.scenario):
         return check_sweep(args.scenario)
     from solver.summary import scenario_summary
-    from solver.validation import resolve_mesh_defaults, validate_geometry
+    from solver.validation import check_geometry, resolve_mesh_defaults
 
     sc = resolve_mesh_defaults(load_scenario(args.scenario))
-    warnings = [*sc.warnings, *validate_geometry(sc)]
+    report = check_geometry(sc)
     print(scenario_summary(sc))
-    for w in warnings:
+    print("\nGeometry:")
+    for fact in report.facts:
+        print(f"  {fact}")
+    print(f"  {report.estimate.describe()}")
+    for w in [*sc.warnings, *report.warnings]:
         print(f"warning: {w}")
     print("\nOK: scenario is valid.")
     return 0

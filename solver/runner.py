@@ -5,10 +5,11 @@ from __future__ import annotations
 import os
 import sys
 import time
+import warnings as warnings_module
 from pathlib import Path
 
 from solver.errors import InputError
-from solver.governing import pair_summaries, recommended
+from solver.governing import pair_summaries, recommendation_status, recommended
 from solver.outputs.folder import FolderLock, check_out_path, fault_point, write_folder
 from solver.scenario import load_scenario
 from solver.study import StudyResult, run_study
@@ -83,7 +84,11 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
 
 
 def summary_table(res: StudyResult) -> str:
-    """Per cable and gripper: max force per surface pair, its waypoint, mating-only force."""
+    """Per cable and gripper: max force per surface pair, its waypoint, mating-only force.
+
+    A maximum or a recommendation that rests on a waypoint outside the model's validity
+    (overstretched, not converged, ...) says so on its line, with the reason.
+    """
     sums = pair_summaries(res)
     head = f"{'cable':<14} {'gripper':<7} {'pair':<6} {'max [N]':>10} {'at WP':>6} " \
            f"{'mating-only [N]':>16}"
@@ -92,15 +97,13 @@ def summary_table(res: StudyResult) -> str:
     for s in sums:
         key = (s.cable, s.gripper)
         if last is not None and key != last:
-            lines.append(f"{'':<14} {'':<7} recommended: "
-                         f"{recommended(sums, *last)}")
+            lines.append(_recommendation_line(sums, *last))
         last = key
         mark = " *" if s.recommended else ""
-        note = f"  ({s.unavailable} WP not available)" if s.unavailable else ""
-        lines.append(f"{s.cable:<14} {s.gripper:<7} {s.surface_pair:<6} {s.max_force:>10.2f} "
-                     f"{s.at:>6} {s.mating_only:>16.2f}{mark}{note}")
+        lines.append(f"{s.cable:<14} {s.gripper:<7} {s.surface_pair:<6} {_force(s.max_force)} "
+                     f"{s.at:>6} {_force(s.mating_only, 16)}{mark}{_note(s)}")
     if last is not None:
-        lines.append(f"{'':<14} {'':<7} recommended: {recommended(sums, *last)}")
+        lines.append(_recommendation_line(sums, *last))
     for cab in res.cables:
         for g, gr in cab.grippers.items():
             if gr.plug is None:
@@ -109,6 +112,71 @@ def summary_table(res: StudyResult) -> str:
                 lines.append(f"{cab.name:<14} {g:<7} (plug without surface pairs: cable "
                              "wrenches only)")
     return "\n".join(lines)
+
+
+def _force(v: float, width: int = 10) -> str:
+    if v != v:  # nan: no number to show; the note says why
+        return f"{'-':>{width}}"
+    if v == float("inf"):
+        return f"{'cannot hold':>{width}}"
+    return f"{v:>{width}.2f}"
+
+
+def _note(s) -> str:
+    note = ""
+    if s.unavailable:
+        note += f"  ({s.unavailable} WP without a value)"
+    if not s.valid:
+        note += f"  [INVALID: {s.status}]"
+    others = [w for w in s.invalid if w != s.at]
+    if others:
+        note += f"  [{len(others)} other WP outside validity]"
+    return note
+
+
+def _recommendation_line(sums, cable: str, gripper: str) -> str:
+    rec = recommended(sums, cable, gripper)
+    why = recommendation_status(sums, cable, gripper)
+    rests = "" if why == "ok" or rec == "-" else f"  (rests on {why}: outside the model's " \
+        "validity, do not use without review)"
+    return f"{'':<14} {'':<7} recommended: {rec}{rests}"
+
+
+def _numeric_warnings(caught) -> list[str]:
+    """Python warnings of a solve (numpy's RuntimeWarnings, ...), one line per distinct
+    message instead of raw multi-line warnings."""
+    counts: dict[tuple[str, str], int] = {}
+    for w in caught:
+        kind = "numerical" if issubclass(w.category, RuntimeWarning) else w.category.__name__
+        key = (kind, " ".join(str(w.message).split()))
+        counts[key] = counts.get(key, 0) + 1
+    return [f"{kind}: {msg} ({n}×) during the solve" for (kind, msg), n in counts.items()]
+
+
+def invalid_waypoint_warnings(res: StudyResult) -> list[str]:
+    """One line per cable and reason: the waypoints whose cable solution is outside the
+    model's validity (the CSV's ``status`` column has them row by row)."""
+    out = []
+    for cab in res.cables:
+        by_reason: dict[str, list[str]] = {}
+        for k, st in enumerate(cab.status):
+            if st != "ok":
+                by_reason.setdefault(st, []).append(str(k + 1))
+        for why, wps in by_reason.items():
+            out.append(f"cable {cab.name!r}: WP {_ranges(wps)}: {why} — the forces there "
+                       "are outside the model's validity")
+    return out
+
+
+def _ranges(labels: list[str]) -> str:
+    """"1, 3–5" from ["1", "3", "4", "5"]."""
+    nums = [int(x) for x in labels]
+    parts, start = [], nums[0]
+    for a, b in zip(nums, [*nums[1:], None], strict=True):
+        if b != a + 1:
+            parts.append(f"{start}" if start == a else f"{start}–{a}")
+            start = b
+    return ", ".join(parts)
 
 
 def run_command(args) -> int:
@@ -136,7 +204,9 @@ def run_command(args) -> int:
 
     chosen = prepare_selection(sc)  # a bad catalogue fails before solving
     with FolderLock(out):  # held while solving too: a second run exits 2 at once
-        res = run_study(sc, progress=progress, method=args.method)
+        with warnings_module.catch_warnings(record=True) as numeric:
+            warnings_module.simplefilter("always", RuntimeWarning)
+            res = run_study(sc, progress=progress, method=args.method)
         selection = None if chosen is None else select(res, *chosen)
         written = write_outputs(res, out, selection=selection)
     print(f"{sc.name}: {len(sc.cables)} cable(s), method {res.method}, "
@@ -144,11 +214,13 @@ def run_command(args) -> int:
     print(summary_table(res))
     for line in [] if selection is None else selection.lines():
         print(line)
+    for line in invalid_waypoint_warnings(res):
+        print(f"warning: {line}")
     warn = [(c.name, k + 1, s.reason) for c in res.cables for k, s in enumerate(c.rod or [])
             if not s.converged]
     for name, wp, why in warn:
         print(f"warning: {name} WP {wp}: rod solution did not converge: {why}")
-    for w in warnings:
+    for w in [*warnings, *_numeric_warnings(numeric)]:
         print(f"warning: {w}")
     print(f"wrote {len(written)} files into {out}")
     return 0

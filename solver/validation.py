@@ -1,12 +1,82 @@
-"""Geometry checks for ``python -m solver check``: meshes load, patches lie on the plug,
-face indices exist, the jaws of each pair face each other."""
+"""Checks of a scenario against its files, before any solving (``python -m solver check``
+and the start of ``run``): meshes load, patches lie on the plug, face indices exist, the
+jaws of each pair face each other, plug sizes fit their unit, the poses do not ask for a
+chord longer than the cable, and the run's work and memory fit the machine.
+
+Large plug meshes (more than `LARGE_MESH_TRIANGLES`) are not loaded by ``check`` when
+nothing needs them: a binary STL's triangle count and bounds are read directly.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
 
 from solver.errors import InputError
 from solver.scenario import Scenario, default_cci
+
+LARGE_MESH_TRIANGLES = 250_000
+#: A connector plug is larger than this and smaller than PLUG_SIZE_MAX (m, largest extent).
+PLUG_SIZE_MIN, PLUG_SIZE_MAX = 1e-3, 1.0
+CHORD_TOLERANCE = 1e-6  # relative: a taut straight cable is fine, rounding aside
+MEMORY_SHARE = 0.5  # of the machine's physical memory a run may plan to use
+MAX_RUN_SECONDS = 12 * 3600.0
+
+
+@dataclass(frozen=True)
+class MeshInfo:
+    """Triangle count and bounding box (EC frame, m) of a mesh file."""
+
+    triangles: int
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @property
+    def size(self) -> np.ndarray:
+        return self.hi - self.lo
+
+
+def stl_info(path: Path, scale: float) -> MeshInfo | None:
+    """Count and bounds of a binary STL read straight from the file (fast for millions of
+    triangles); None for any other file (ASCII STL, other formats)."""
+    if path.suffix.lower() != ".stl":
+        return None
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as fh:
+            fh.seek(80)
+            n = int(np.frombuffer(fh.read(4), "<u4")[0]) if size >= 84 else -1
+    except OSError:
+        return None
+    if n <= 0 or size != 84 + 50 * n:
+        return None
+    rec = np.dtype([("normal", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
+    tri = np.memmap(path, dtype=rec, mode="r", offset=84, shape=(n,))["v"].reshape(-1, 3)
+    if not np.all(np.isfinite(tri)):
+        return None  # let the full loader name the problem
+    return MeshInfo(n, tri.min(axis=0).astype(float) * scale,
+                    tri.max(axis=0).astype(float) * scale)
+
+
+def _plug_info(plug, field_: str, file) -> tuple[MeshInfo, object | None]:
+    """The plug's mesh facts, and the loaded mesh unless it is large and not needed."""
+    from solver.contact import load_mesh
+
+    info = stl_info(plug.mesh, plug.mesh_scale)
+    needs_mesh = plug.cci is None or any(sp.jaw_a_faces or sp.jaw_b_faces
+                                         for sp in plug.surface_pairs)
+    if info is not None and info.triangles > LARGE_MESH_TRIANGLES and not needs_mesh:
+        return info, None
+    try:
+        mesh = load_mesh(plug.mesh, plug.mesh_scale, field=field_)
+    except InputError as exc:
+        raise exc.with_context(file=file, field=field_) from None
+    lo, hi = (np.asarray(b, float) for b in mesh.bounds)
+    return MeshInfo(len(mesh.faces), lo, hi), mesh
 
 
 def resolve_mesh_defaults(sc: Scenario) -> Scenario:
@@ -18,11 +88,11 @@ def resolve_mesh_defaults(sc: Scenario) -> Scenario:
     plugs = []
     for i, plug in enumerate(sc.plugs):
         if plug.cci is None:
-            field = f"plugs[{i}].mesh"
+            field_ = f"plugs[{i}].mesh"
             try:
-                zmin = float(load_mesh(plug.mesh, plug.mesh_scale, field=field).bounds[0][2])
+                zmin = float(load_mesh(plug.mesh, plug.mesh_scale, field=field_).bounds[0][2])
             except InputError as exc:
-                raise exc.with_context(file=sc.path, field=field) from None
+                raise exc.with_context(file=sc.path, field=field_) from None
             plug = dataclasses.replace(plug, cci=default_cci(zmin))
         plugs.append(plug)
     if all(a is b for a, b in zip(plugs, sc.plugs, strict=True)):
@@ -30,43 +100,220 @@ def resolve_mesh_defaults(sc: Scenario) -> Scenario:
     return dataclasses.replace(sc, plugs=tuple(plugs))
 
 
+@dataclass
+class GeometryReport:
+    """What ``check`` found: warnings, facts worth printing, and the run's estimate."""
+
+    warnings: list[str] = field(default_factory=list)
+    facts: list[str] = field(default_factory=list)
+    estimate: WorkEstimate | None = None
+
+
 def validate_geometry(sc: Scenario) -> list[str]:
     """Load every plug mesh and jaw patch; raise InputError (naming file and key path) on
-    bad geometry. Returns warnings: things that are allowed but worth a look."""
-    import numpy as np
+    bad geometry or on a run that would exceed the machine. Returns warnings: things
+    that are allowed but worth a look."""
+    return check_geometry(sc).warnings
 
-    from solver.contact import load_mesh
+
+def check_geometry(sc: Scenario) -> GeometryReport:
+    """`validate_geometry` with the facts (plug sizes, triangle counts) and the estimate."""
     from solver.contact.pair import build_jaws
     from solver.study import load_pair_patches
 
-    warnings: list[str] = []
+    rep = GeometryReport()
     used = {n for c in sc.cables for n in (c.plug_a, c.plug_b) if n is not None}
+    patches: dict[tuple[str, str], tuple] = {}
     for i, plug in enumerate(sc.plugs):
-        try:
-            mesh = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
-        except InputError as exc:
-            raise exc.with_context(file=plug.mesh) from None
-        dropped = mesh.metadata.get("dropped_degenerate_faces", 0)
-        if dropped and any(sp.jaw_a_faces or sp.jaw_b_faces for sp in plug.surface_pairs):
-            warnings.append(f"plugs[{i}].mesh has {dropped} zero-area triangles, which are "
-                            "dropped: face indices count the remaining triangles (as the "
-                            "desktop app shows them), not the file's order")
-        if not mesh.is_watertight:
-            warnings.append(f"plugs[{i}].mesh ({plug.mesh.name}) is not watertight")
+        info, mesh = _plug_info(plug, f"plugs[{i}].mesh", sc.path)
+        _plug_facts(rep, i, plug, info, mesh)
         if plug.name not in used:
-            warnings.append(f"plug {plug.name!r} is not used by any cable")
+            rep.warnings.append(f"plug {plug.name!r} is not used by any cable")
         if not plug.surface_pairs:
-            warnings.append(f"plug {plug.name!r} has no surface pairs: no grasp forces")
+            rep.warnings.append(f"plug {plug.name!r} has no surface pairs: no grasp forces")
         for j, sp in enumerate(plug.surface_pairs):
             where = f"plugs[{i}].surface_pairs[{j}]"
             try:
-                pa, pb = load_pair_patches(sc, plug, sp, mesh)
+                pa, pb = load_pair_patches(sc, plug, sp, mesh) if mesh is not None else (
+                    _free_patches(plug, sp, where))
                 axis = None if sp.grasp_axis is None else np.array(sp.grasp_axis)
                 build_jaws(pa, pb, sc.settings.friction, sc.settings.pressure, axis)
             except InputError as exc:
                 raise exc.with_context(file=sc.path, field=where) from None
+            patches[(plug.name, sp.name)] = (pa, pb)
             for tag, p in (("jaw_a", pa), ("jaw_b", pb)):
                 if p.n_elements < 50:
-                    warnings.append(f"{where}.{tag} has only {p.n_elements} triangles; the "
-                                    "contact model refines it, curvature stays as meshed")
-    return warnings
+                    rep.warnings.append(f"{where}.{tag} has only {p.n_elements} triangles; "
+                                        "the contact model refines it, curvature stays as "
+                                        "meshed")
+    rep.warnings += chord_warnings(sc)
+    rep.estimate = estimate_work(sc, patches)
+    rep.estimate.refuse_if_too_big(sc)
+    return rep
+
+
+def _free_patches(plug, sp, where: str):
+    """Patch files of a pair, not checked against a plug mesh too large to load here."""
+    from solver.contact import Patch
+
+    return tuple(Patch.from_file(getattr(sp, jaw), plug.mesh_scale, field=f"{where}.{jaw}")
+                 for jaw in ("jaw_a", "jaw_b"))
+
+
+def _plug_facts(rep: GeometryReport, i: int, plug, info: MeshInfo, mesh) -> None:
+    dims = " × ".join(f"{v * 1e3:.4g}" for v in info.size)
+    rep.facts.append(f"plug {plug.name!r}: {info.triangles} triangles, {dims} mm "
+                     f"(mesh_unit {plug.mesh_unit!r})")
+    extent = float(info.size.max())
+    if not PLUG_SIZE_MIN <= extent <= PLUG_SIZE_MAX:
+        rep.warnings.append(
+            f"plugs[{i}].mesh_unit: the plug is {dims} mm with mesh_unit "
+            f"{plug.mesh_unit!r} — implausible for a connector plug (expected "
+            f"{PLUG_SIZE_MIN * 1e3:g} mm … {PLUG_SIZE_MAX * 1e3:g} mm); is the unit right?")
+    if mesh is None:
+        rep.warnings.append(f"plugs[{i}].mesh has {info.triangles} triangles: check reads "
+                            "only its size; run checks that the patches lie on it")
+    else:
+        dropped = mesh.metadata.get("dropped_degenerate_faces", 0)
+        if dropped and any(sp.jaw_a_faces or sp.jaw_b_faces for sp in plug.surface_pairs):
+            rep.warnings.append(
+                f"plugs[{i}].mesh has {dropped} zero-area triangles, which are dropped: face "
+                "indices count the remaining triangles (as the desktop app shows them), not "
+                "the file's order")
+        if not mesh.is_watertight:
+            rep.warnings.append(f"plugs[{i}].mesh ({plug.mesh.name}) is not watertight")
+
+
+def chord_warnings(sc: Scenario) -> list[str]:
+    """Waypoints whose poses put the two CCIs of a cable farther apart than its length:
+    the rod would be stretched far outside its validity (SPEC: status "overstretched")."""
+    from solver.study import cci_in_ec, plan_cable
+
+    out = []
+    for i, cable in enumerate(sc.cables):
+        if cable.trajectory_kind == "wrench table":
+            continue
+        try:
+            plan = plan_cable(sc, cable)
+        except InputError as exc:
+            raise exc.with_context(file=sc.path, prefix=f"cables[{i}]") from None
+        if plan.poses_ec is None:
+            continue
+        ca, cb = cci_in_ec(sc.plug(cable.plug_a)), cci_in_ec(sc.plug(cable.plug_b))
+        far = []
+        for k, (pa, pb) in enumerate(zip(plan.poses_ec["a"], plan.poses_ec["b"], strict=True)):
+            chord = float(np.linalg.norm((pa @ ca).position - (pb @ cb).position))
+            if chord > cable.length * (1.0 + CHORD_TOLERANCE):
+                far.append((k + 1, chord))
+        if far:
+            k, chord = max(far, key=lambda x: x[1])
+            out.append(f"cables[{i}] {cable.name!r}: at {len(far)} waypoint(s) the poses put "
+                       f"the plugs' CCIs up to {chord:.4g} m apart (WP {k}), more than the "
+                       f"cable length {cable.length:.4g} m: those waypoints are overstretched "
+                       "(outside the model's validity)")
+    return out
+
+
+@dataclass(frozen=True)
+class WorkEstimate:
+    """A run's expected duration (s) and peak memory (bytes), with the dominant setting.
+
+    Rough on purpose (factors of 2–3): rates measured on the reference study.
+    """
+
+    seconds: float
+    memory: float
+    output: float  # bytes of results.json
+    drivers: dict[str, float]  # setting → seconds it contributes
+
+    def describe(self) -> str:
+        return (f"estimated run: ~{_duration(self.seconds)}, ~{_bytes(self.memory)} memory, "
+                f"~{_bytes(self.output)} of results")
+
+    def refuse_if_too_big(self, sc: Scenario) -> None:
+        ram = physical_memory()
+        main = max(self.drivers, key=self.drivers.get) if self.drivers else "settings"
+        if ram and self.memory + self.output > MEMORY_SHARE * ram:
+            raise InputError(f"{self.describe()}: more than {MEMORY_SHARE:.0%} of this "
+                             f"machine's {_bytes(ram)}; reduce {main}", file=sc.path,
+                             field=main)
+        if self.seconds > MAX_RUN_SECONDS:
+            raise InputError(f"{self.describe()}: more than {_duration(MAX_RUN_SECONDS)}; "
+                             f"reduce {main}", file=sc.path, field=main)
+
+
+# Rates of the reference study (2 cores): rod s per (waypoint × element), 6DLS fit s per
+# (element × twist), grasp-force s per (evaluation × element); bytes per stored value.
+_ROD_RATE, _FIT_RATE, _FORCE_RATE = 3e-4, 8e-7, 6e-6
+_JSON_BYTES_PER_VALUE = 25
+
+
+def estimate_work(sc: Scenario, patches: dict) -> WorkEstimate:
+    """The work of ``run`` from the settings and the loaded patches (see WorkEstimate)."""
+    s = sc.settings
+    elems = {key: [_elements(p, s.element_size) for p in pair] for key, pair in patches.items()}
+    drivers = {"settings.waypoints": 0.0, "settings.elements": 0.0, "settings.twists": 0.0,
+               "settings.element_size": 0.0, "settings.ls_vertices": 0.0}
+    memory = output = 0.0
+    for n_a, n_b in elems.values():
+        n = n_a + n_b
+        fit = n * s.twists * _FIT_RATE
+        drivers["settings.twists" if s.element_size is None else "settings.element_size"] += fit
+        memory = max(memory, n * s.twists * 6 * 8.0 + n * 2000.0)
+    if s.contact_method == "hull":
+        memory = max(memory, (2.0 * s.ls_vertices) ** 3 * 56.0)
+        drivers["settings.ls_vertices"] += (2.0 * s.ls_vertices) ** 3 * 1e-7
+    for cable in sc.cables:
+        n_wp = _waypoints(sc, cable)
+        if cable.trajectory_kind != "wrench table":
+            drivers["settings.waypoints"] += n_wp * s.elements * _ROD_RATE / 2
+            drivers["settings.elements"] += n_wp * s.elements * _ROD_RATE / 2
+            output += n_wp * (s.elements + 1) * 6 * _JSON_BYTES_PER_VALUE
+        for plug_name in (cable.plug_a, cable.plug_b):
+            for key, (n_a, n_b) in elems.items():
+                if key[0] == plug_name:
+                    drivers["settings.waypoints"] += (n_wp + 2) * (n_a + n_b) * _FORCE_RATE
+    return WorkEstimate(sum(drivers.values()), memory, output, drivers)
+
+
+def _elements(patch, element_size: float | None) -> int:
+    from solver.contact.pair import DEFAULT_TARGET_ELEMENTS
+
+    if element_size is None:
+        return max(patch.n_elements, 2 * DEFAULT_TARGET_ELEMENTS)
+    return max(patch.n_elements, int(2.0 * patch.area / element_size**2))
+
+
+def _waypoints(sc: Scenario, cable) -> int:
+    if cable.trajectory_kind == "explicit waypoints":
+        return len(cable.waypoints)
+    if cable.trajectory_kind == "wrench table":
+        return sc.settings.waypoints  # the table's own count is bounded by the reader
+    return sc.settings.waypoints
+
+
+def physical_memory() -> float | None:
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if n < 1000 or unit == "TB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return f"{n:.3g} TB"
+
+
+def _duration(s: float) -> str:
+    if s < 120:
+        return f"{s:.2g} s"
+    if s < 7200:
+        return f"{s / 60:.3g} min"
+    return f"{s / 3600:.3g} h"
+
+
+__all__ = ["GeometryReport", "MeshInfo", "WorkEstimate", "check_geometry", "chord_warnings",
+           "estimate_work", "resolve_mesh_defaults", "stl_info", "validate_geometry"]
