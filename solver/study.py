@@ -23,7 +23,9 @@ evaluation. ``cancel()`` returning True stops at the next unit with
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
+import pickle
 import time
 from collections import OrderedDict
 from collections.abc import Callable
@@ -35,7 +37,7 @@ import numpy as np
 from solver.errors import CableGraspError, Cancelled, InputError, SolveError
 from solver.frames import Pose, transport_wrench
 from solver.scenario import Cable, Plug, Scenario, SurfacePair, read_wrench_table
-from solver.trajectory import Trajectory, automatic_trajectory
+from solver.trajectory import CableGeometry, Trajectory, automatic_trajectory
 
 __all__ = ["GRIPPERS", "OK", "Cancelled", "CablePlan", "CableResult", "GripperResult",
            "PairForces", "Prepared", "StudyResult", "cable_trajectory", "cci_in_ec",
@@ -52,6 +54,31 @@ MODEL_CACHE_SIZE = 32
 
 ProgressFn = Callable[[float, str], None]  # (fraction 0..1, message)
 CancelFn = Callable[[], bool]
+
+
+# ------------------------------------------------------------------------------ pickling
+def canonical_bytes(obj) -> bytes:
+    """``obj`` pickled without the memo: equal values give equal bytes, whichever objects
+    happen to be shared (an interned string, a pose referenced twice), so a round trip
+    through pickle reproduces the bytes. Plain data only (no reference cycles)."""
+    buf = io.BytesIO()
+    pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler.fast = True
+    pickler.dump(obj)
+    return buf.getvalue()
+
+
+def _restore(cls: type, blob: bytes):
+    obj = object.__new__(cls)
+    obj.__dict__.update(pickle.loads(blob))
+    return obj
+
+
+class PlainPickle:
+    """Pickles its fields canonically (:func:`canonical_bytes`)."""
+
+    def __reduce__(self):
+        return _restore, (type(self), canonical_bytes(self.__dict__))
 
 
 # ------------------------------------------------------------------------------ results
@@ -95,7 +122,7 @@ class GripperResult:
 
 
 @dataclass
-class CableResult:
+class CableResult(PlainPickle):
     """One cable's results. ``status[k]``: waypoint k+1 ``"ok"`` or why not (rod)."""
 
     name: str
@@ -121,7 +148,7 @@ class CableResult:
 
 
 @dataclass
-class StudyResult:
+class StudyResult(PlainPickle):
     scenario: Scenario
     method: str
     cables: list[CableResult]
@@ -152,7 +179,7 @@ class CablePlan:
 
 
 @dataclass
-class Prepared:
+class Prepared(PlainPickle):
     """A scenario ready to solve: cable plans and contact models (picklable)."""
 
     scenario: Scenario
@@ -179,7 +206,8 @@ class Prepared:
 
 
 def _same_path(a: Cable, b: Cable) -> bool:
-    keys = ("plug_a", "plug_b", "end_a", "end_b", "delays", "waypoints", "wrench_table")
+    keys = ("plug_a", "plug_b", "end_a", "end_b", "delays", "trajectory", "waypoints",
+            "wrench_table")
     return all(getattr(a, k) == getattr(b, k) for k in keys)
 
 
@@ -188,9 +216,11 @@ def cable_trajectory(sc: Scenario, cable: Cable) -> tuple[Trajectory | None,
                                                          dict[str, list[Pose]] | None]:
     """World EC poses of both ends per waypoint (None for a wrench table)."""
     if cable.trajectory_kind == "automatic":
+        geometry = CableGeometry(cable.length, cci_in_ec(sc.plug(cable.plug_a)),
+                                 cci_in_ec(sc.plug(cable.plug_b)))
         traj = automatic_trajectory(cable.end_a.motion(), cable.end_b.motion(),
                                     sc.settings.waypoints, sc.settings.motion.settings(),
-                                    cable.delays)
+                                    cable.delays, plan=cable.trajectory, geometry=geometry)
         return traj, {"a": list(traj.poses_a), "b": list(traj.poses_b)}
     if cable.trajectory_kind == "explicit waypoints":
         return None, {"a": [w.end_a.pose() for w in cable.waypoints],
@@ -271,10 +301,12 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
     from solver.contact import SurfacePairModel, load_mesh
 
     todo = _used_pairs(sc)
+    n_build = sum(not cache or model_key(sc, p, sp) not in _MODELS for p, sp in todo)
+    built = 0
     meshes = {}
     models: dict[tuple[str, str], object] = {}
     s = sc.settings
-    for k, (plug, sp) in enumerate(todo):
+    for plug, sp in todo:
         _check(cancel)
         key = model_key(sc, plug, sp)
         if cache and key in _MODELS:
@@ -300,8 +332,9 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
             _MODELS[key] = model
             while len(_MODELS) > MODEL_CACHE_SIZE:
                 _MODELS.popitem(last=False)
+        built += 1
         if progress:
-            progress(k + 1, len(todo))
+            progress(built, n_build)
     return models
 
 
@@ -442,7 +475,7 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
             ext = np.vstack([gr.wrench_ec, gr.wrench_ec[-1] + mating, mating])
             for sp in pairs_of[g]:
                 _check(cancel)
-                model = prepared.pair_models[(plug.name, sp.name)]
+                model = _fresh(prepared.pair_models[(plug.name, sp.name)])
                 pf = _pair_forces(model, sp.name, ext, method, status)
                 gr.pairs.append(pf)
                 step(2 * len(ext), f"grasp forces {g} / {sp.name}")
@@ -451,6 +484,19 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
     return CableResult(cab.name, n, None if plan.trajectory is None else
                        np.asarray(plan.trajectory.times, float), cab.trajectory_kind,
                        grippers, plan.poses_ec, rod, plan.trajectory, status, timings)
+
+
+def _fresh(model):
+    """The model with its solver objects not yet built (they are rebuilt in a few ms).
+
+    The solvers keep state from earlier solves that moves the last digits; a fresh set per
+    cable makes a cable's numbers independent of what was solved before (a re-run, a
+    cached model, another process all give the same bytes).
+    """
+    clone = object.__new__(type(model))
+    clone.__dict__.update(model.__getstate__())
+    clone.build_times = dict(model.build_times)
+    return clone
 
 
 def _pairs(sc: Scenario, cab: Cable, g: str) -> tuple[SurfacePair, ...]:
@@ -485,24 +531,22 @@ def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel) -> list:
 def waypoint_status(sol, EA: float) -> str:
     """``"ok"`` or why a rod solution is outside the model's validity (SPEC 5).
 
-    Not converged; overstretched (end distance above the cable length, or axial strain
-    N/EA above :data:`MAX_AXIAL_STRAIN`); the rod solver's flags (snap-through, and any
-    further ``flags`` it reports, e.g. a branch switch).
+    ``"overstretched"`` (end distance above the cable length, or axial strain N/EA above
+    :data:`MAX_AXIAL_STRAIN`) followed by the rod solver's own status (not converged,
+    snap-through, bifurcation, ...: :attr:`solver.rod.WaypointSolution.status`).
     """
-    if not sol.converged:
-        return "not converged"
     out = []
-    strain = 0.0
-    if sol.section_forces is not None and sol.frames is not None:
-        axial = np.einsum("ei,ei->e", sol.section_forces, sol.frames[:, :, 2])
-        strain = float(np.abs(axial).max(initial=0.0)) / EA
-    if sol.overstretch or strain > MAX_AXIAL_STRAIN:
+    if sol.converged:
+        strain = 0.0
+        if sol.section_forces is not None and sol.frames is not None:
+            axial = np.einsum("ei,ei->e", sol.section_forces, sol.frames[:, :, 2])
+            strain = float(np.abs(axial).max(initial=0.0)) / EA
+        if sol.overstretch or strain > MAX_AXIAL_STRAIN:
+            out.append("overstretched")
+    elif sol.overstretch:
         out.append("overstretched")
-    if sol.snap_through:
-        out.append("snap-through")
-    for f in getattr(sol, "flags", ()) or ():
-        if f not in out:
-            out.append(str(f))
+    if sol.status != OK:
+        out.append(sol.status)
     return "; ".join(out) if out else OK
 
 
@@ -518,7 +562,8 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     t0 = time.perf_counter()
     plans = _plans(sc, cancel)
     t_plans = time.perf_counter() - t0
-    units = [len(_used_pairs(sc))] + [_plan_units(sc, plans[c.name]) for c in sc.cables]
+    to_build = sum(model_key(sc, p, sp) not in _MODELS for p, sp in _used_pairs(sc))
+    units = [to_build] + [_plan_units(sc, plans[c.name]) for c in sc.cables]
     total = max(sum(units), 1)
     offsets = np.concatenate([[0], np.cumsum(units)])
 

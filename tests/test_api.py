@@ -1,0 +1,228 @@
+"""The study API: stages, plain picklable data, progress from work done, one Cancelled."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import multiprocessing
+import pickle
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import solver
+from solver import study
+from solver.errors import Cancelled
+from solver.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+REFERENCE = ROOT / "samples" / "battery_modules" / "battery_modules_cu.toml"
+
+
+@pytest.fixture(scope="module")
+def reference():
+    sc = load_scenario(REFERENCE)
+    return sc, study.run_study(sc)
+
+
+def numbers(cab: study.CableResult) -> dict:
+    """Every number of a cable result, keyed for comparison."""
+    out = {}
+    for g, gr in cab.grippers.items():
+        out[g, "wrench"] = gr.wrench_cci
+        for pf in gr.pairs:
+            out[g, pf.surface_pair] = np.concatenate([pf.forces, [pf.mating_only],
+                                                      pf.forces_6dls, [pf.mating_only_6dls]])
+    return out
+
+
+def assert_same_numbers(a: study.CableResult, b: study.CableResult) -> None:
+    na, nb = numbers(a), numbers(b)
+    assert na.keys() == nb.keys()
+    for k in na:
+        np.testing.assert_array_equal(na[k], nb[k], err_msg=str(k))
+    assert a.status == b.status
+
+
+def test_public_entry_points():
+    from solver import load_scenario as ls
+    from solver import run_study as rs
+
+    assert rs is study.run_study and ls is load_scenario
+    assert {"load_scenario", "run_study", "prepare", "solve_cable", "Prepared",
+            "StudyResult", "Cancelled", "InputError", "SolveError"} <= set(solver.__all__)
+    with pytest.raises(AttributeError):
+        _ = solver.no_such_thing
+
+
+def test_result_pickles_to_the_same_bytes(reference):
+    _, res = reference
+    blob = pickle.dumps(res)
+    back = pickle.loads(blob)
+    assert pickle.dumps(back) == blob
+    for a, b in zip(res.cables, back.cables, strict=True):
+        assert_same_numbers(a, b)
+
+
+def test_prepared_pickles_to_the_same_bytes(reference):
+    sc, _ = reference
+    prep = study.prepare(sc)
+    blob = pickle.dumps(prep)
+    assert pickle.dumps(pickle.loads(blob)) == blob
+
+
+def test_stages_compose_to_run_study(reference):
+    sc, res = reference
+    prep = study.prepare(sc)
+    for cab in res.cables:
+        assert_same_numbers(study.solve_cable(prep, cab.name), cab)
+
+
+def test_prepare_reuses_contact_models_for_a_cable_variant(reference):
+    """Changing a cable parameter rebuilds no contact model; only that cable changes."""
+    sc, res = reference
+    prep = study.prepare(sc)
+    cable = sc.cables[0]
+    stiffer = dataclasses.replace(cable, parameters={**cable.parameters,
+                                                     "EI1": 2 * cable.parameters["EI1"]})
+    variant = dataclasses.replace(sc, cables=(stiffer, *sc.cables[1:]))
+    prep2 = study.prepare(variant)
+    assert all(prep2.pair_models[k] is prep.pair_models[k] for k in prep.pair_models)
+    changed = study.solve_cable(prep, stiffer)
+    before = res.cable(cable.name).grippers["a"].pairs[0].forces
+    after = changed.grippers["a"].pairs[0].forces
+    assert not np.array_equal(before, after)
+    # a friction change is a different contact model
+    other = dataclasses.replace(sc, settings=dataclasses.replace(sc.settings, friction=0.4))
+    assert study.model_key(other, sc.plugs[0], sc.plugs[0].surface_pairs[0]) != \
+        study.model_key(sc, sc.plugs[0], sc.plugs[0].surface_pairs[0])
+
+
+def _solve_in_worker(blob: bytes, cable: str) -> bytes:
+    prep = pickle.loads(blob)
+    return pickle.dumps(study.solve_cable(prep, cable))
+
+
+def test_worker_process_solves_from_a_pickled_prepared_without_mesh_files(tmp_path):
+    """A fresh process (spawned: no cache, no files) gives bit-identical numbers."""
+    shutil.copytree(ROOT / "resources" / "plugs", tmp_path / "resources" / "plugs")
+    shutil.copytree(REFERENCE.parent, tmp_path / "samples" / "battery_modules")
+    sc = load_scenario(tmp_path / "samples" / "battery_modules" / REFERENCE.name)
+    sc = dataclasses.replace(sc, cables=sc.cables[1:2],
+                             settings=dataclasses.replace(sc.settings, waypoints=5))
+    study.clear_model_cache()  # build the models from the copied files
+    prep = study.prepare(sc)
+    here = study.solve_cable(prep, "cable 2")
+    blob = pickle.dumps(prep)
+    shutil.rmtree(tmp_path / "resources")
+    shutil.rmtree(tmp_path / "samples")
+    assert not Path(sc.plugs[0].mesh).exists()
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=ctx) as pool:
+        out = pickle.loads(pool.submit(_solve_in_worker, blob, "cable 2").result(timeout=300))
+    assert_same_numbers(out, here)
+    assert out.n_waypoints == 5 and out.grippers["a"].pairs
+
+
+def test_progress_counts_work_done(reference):
+    sc, _ = reference
+    small = dataclasses.replace(sc, cables=sc.cables[:1])
+    study.prepare(small)  # contact models in the cache: no model-building units below
+    seen: list[tuple[float, str]] = []
+    study.run_study(small, progress=lambda f, m: seen.append((f, m)))
+    fracs = [f for f, _ in seen]
+    assert fracs == sorted(fracs) and fracs[-1] == 1.0
+    rod = [f for f, m in seen if "cable mechanics" in m]
+    assert len(rod) == sc.settings.waypoints  # one report per waypoint solved
+    # one unit per waypoint solved and per force evaluation: the rod share is
+    # N / (N + pairs * 2 * (N + 2)) of the cable's work (models came from the cache)
+    n, pairs = sc.settings.waypoints, 8
+    assert rod[-1] == pytest.approx(n / (n + pairs * 2 * (n + 2)))
+
+
+@pytest.mark.parametrize("phase", ["contact model", "cable mechanics", "grasp forces"])
+def test_cancel_in_each_phase_raises_the_one_cancelled(reference, phase):
+    sc, _ = reference
+    if phase == "contact model":
+        study.clear_model_cache()
+    state = {"armed": False}
+
+    def progress(frac, msg):
+        if phase in msg:
+            state["armed"] = True
+
+    def cancel():
+        return state["armed"]
+
+    with pytest.raises(Cancelled) as exc:
+        study.run_study(sc, progress=progress, cancel=cancel)
+    assert type(exc.value) is solver.errors.Cancelled
+    assert state["armed"]
+
+
+STRETCH_STUDY = """\
+schema = "cablegrasp.scenario/1"
+name = "stretch"
+
+[settings]
+elements = 20
+gravity = [0, 0, 0]
+
+[[plugs]]
+name = "box plug"
+mesh = "plug.stl"
+mesh_unit = "mm"
+cci = { position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", "0 deg"] }
+
+[[plugs.surface_pairs]]
+name = "SP1"
+jaw_a = "sp1_a.stl"
+jaw_b = "sp1_b.stl"
+
+[[cables]]
+name = "pulled"
+EA = "1 MN"
+EI1 = "0.5 N*m^2"
+EI2 = "0.5 N*m^2"
+GJ = "0.35 N*m^2"
+rho_L = "0.62 kg/m"
+length = "0.3 m"
+plug_a = "box plug"
+"""
+
+
+def test_status_marks_an_overstretched_waypoint(scenario_dir):
+    """End B pulled 1.5 % beyond the cable length at WP 2: the CSV rows, the JSON and the
+    governing summary say so; WP 1 (stress-free) is ok."""
+    import csv
+    import io
+    import json
+
+    from solver.governing import pair_summaries
+    from solver.results_io import csv_text, results_json
+
+    text = STRETCH_STUDY
+    for z in (0.3, 0.3 * 1.015):  # end B's CCI (= EC, no plug) straight below CCI A
+        text += ("\n[[cables.waypoints]]\nend_a = { position = [0, 0, 0], rpy = "
+                 "[\"0 deg\", \"0 deg\", \"0 deg\"] }\n"
+                 f"end_b = {{ position = [0, 0, {-0.05 - z!r}], rpy = "
+                 "[\"0 deg\", \"0 deg\", \"0 deg\"] }\n")
+    path = scenario_dir / "stretch.toml"
+    path.write_text(text)
+    res = study.run_study(load_scenario(path))
+    cab = res.cable("pulled")
+    assert cab.status[0] == "ok" and cab.status[1].startswith("overstretched")
+    rows = list(csv.DictReader(io.StringIO(csv_text(res))))
+    by = {(r["gripper"], r["surface_pair"], r["waypoint"]): r["status"] for r in rows}
+    assert by["a", "SP1", "1"] == "ok"
+    assert by["a", "SP1", "2"].startswith("overstretched")
+    assert by["a", "SP1", "3*"].startswith("overstretched")  # rests on WP 2
+    assert by["a", "SP1", "mating-only"] == "ok"
+    assert by["b", "-", "2"].startswith("overstretched")
+    doc = json.loads(results_json(res))
+    assert doc["cables"][0]["status"] == cab.status
+    s = next(x for x in pair_summaries(res) if x.gripper == "a")
+    assert s.at in ("2", "3*") and not s.valid and "overstretched" in s.status
+    assert s.invalid == ("2", "3*")
