@@ -52,6 +52,7 @@ class MainWindow(QMainWindow):
         self.result: StudyResult | None = None
         self.result_scenario: Scenario | None = None
         self.worker: StudyWorker | None = None
+        self._draining: list[StudyWorker] = []  # cancelled workers still stopping
         self.settings = QSettings("CableGrasp", "CableGrasp")
         self.resize(1500, 950)
 
@@ -272,15 +273,18 @@ class MainWindow(QMainWindow):
 
     # ------------------------------------------------------------------ study
     def run_study(self) -> bool:
-        """Start the study in a worker thread; False when one is already running."""
+        """Start the study in a worker thread; False when one is already running.
+
+        Cables whose inputs did not change since the last result are reused."""
         if self.worker is not None or self.doc.scenario is None:
             return False
-        self.worker = StudyWorker(self.doc.scenario, self)
+        self.worker = StudyWorker(self.doc.scenario, self, previous=self.result,
+                                  after=list(self._draining))
         self.worker.progress.connect(self._progress)
         self.worker.finished_ok.connect(self._finished)
         self.worker.failed.connect(self._failed)
         self.worker.cancelled.connect(self._cancelled)
-        self.worker.finished.connect(self._worker_done)
+        self.worker.finished.connect(lambda w=self.worker: self._worker_done(w))
         self.progress.setValue(0)
         self.progress.setVisible(True)
         self.cancel_button.setVisible(True)
@@ -292,10 +296,17 @@ class MainWindow(QMainWindow):
         return True
 
     def cancel_study(self) -> None:
-        if self.worker is not None:
-            self.worker.cancel()
-            self.cancel_button.setEnabled(False)
-            self.show_message("cancelling…")
+        """Stop the running study. The window is free at once; the worker thread stops
+        at the solver's next cancel check and its outcome is ignored."""
+        w = self.worker
+        if w is None:
+            return
+        w.cancel()
+        for sig in (w.progress, w.finished_ok, w.failed, w.cancelled):
+            sig.disconnect()
+        self._draining.append(w)
+        self._end_run()
+        self._cancelled()
 
     def _progress(self, frac: float, msg: str) -> None:
         self.progress.setValue(int(1000 * frac))
@@ -308,7 +319,10 @@ class MainWindow(QMainWindow):
         self.results.set_result(res)
         self.results.mark_stale(self.doc.scenario != res.scenario)
         self.results.set_waypoint(self.scene.waypoint())
-        self.show_message(f"study solved in {res.timings.get('total_s', 0):.1f} s")
+        reused = self.worker.reused if self.worker is not None else []
+        note = f" ({len(reused)} unchanged cable{'s' if len(reused) != 1 else ''} reused)" \
+            if reused else ""
+        self.show_message(f"study solved in {res.timings.get('total_s', 0):.1f} s{note}")
         self.study_finished.emit(res)
 
     def _failed(self, msg: str) -> None:
@@ -319,14 +333,19 @@ class MainWindow(QMainWindow):
         self.show_message("study cancelled")
         self.study_cancelled.emit()
 
-    def _worker_done(self) -> None:
-        if self.worker is not None:
-            self.worker.deleteLater()
+    def _end_run(self) -> None:
         self.worker = None
         self.progress.setVisible(False)
         self.cancel_button.setVisible(False)
         self.act_run.setEnabled(True)
         self.act_cancel.setEnabled(False)
+
+    def _worker_done(self, w: StudyWorker) -> None:
+        if w is self.worker:
+            self._end_run()
+        if w in self._draining:
+            self._draining.remove(w)
+        w.deleteLater()
 
     # ------------------------------------------------------------------ output
     def grab_with_gl(self) -> QPixmap:
@@ -355,8 +374,9 @@ class MainWindow(QMainWindow):
             event.ignore()
             return
         if self.worker is not None:
-            self.worker.cancel()
-            self.worker.wait(10_000)
+            self.cancel_study()
+        for w in list(self._draining):
+            w.wait(30_000)
         self.doc.discard_autosave()
         self.scene.close_view()
         self.plug_view.close_view()

@@ -39,9 +39,9 @@ def window(qtbot, tmp_path):
     path = write_small_scenario(tmp_path / "study")
     assert w.open_file(path), w.status.text()
     yield w
-    if w.worker is not None:
-        w.worker.cancel()
-        w.worker.wait(10_000)
+    w.cancel_study()
+    for t in list(w._draining):
+        t.wait(60_000)
 
 
 def test_open_sample_scenario(window):
