@@ -143,6 +143,21 @@ def _unsafe_expression(text: str) -> str | None:
     return None
 
 
+def same_quantity(a: str, b: str) -> bool:
+    """Whether two quantity texts mean the very same SI value ("0.30 m", "300 mm")."""
+    if _unsafe_expression(a) or _unsafe_expression(b):
+        return False
+    try:
+        qa, qb = Q_(a), Q_(b)
+        if not (isinstance(qa, pint.Quantity) and isinstance(qb, pint.Quantity)):
+            return False
+        if qa.dimensionality != qb.dimensionality or qa.unitless != qb.unitless:
+            return False
+        return float(qa.to_base_units().magnitude) == float(qb.to_base_units().magnitude)
+    except Exception:  # noqa: BLE001 - pint raises several unrelated error types
+        return False
+
+
 def _clip(value: object, n: int = 60) -> str:
     text = repr(value) if not isinstance(value, Exception) else str(value)
     return text if len(text) <= n else text[: n - 1] + "…"

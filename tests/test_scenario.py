@@ -273,3 +273,30 @@ def test_import_of_scenario_loads_no_contact_module():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_save_keeps_comments_key_order_and_mode_and_cleans_orphans(scenario_dir):
+    import dataclasses
+    import os
+    import time
+
+    target = scenario_dir / "study.toml"
+    text = target.read_text().replace("friction = 0.5", "friction = 0.5  # measured 2026-11")
+    target.write_text("# my study, do not lose this\n" + text)
+    os.chmod(target, 0o664)
+    orphan = scenario_dir / ".study.toml.abc123.tmp"
+    orphan.write_text("left by a killed save")
+    old = time.time() - 3600
+    os.utime(orphan, (old, old))
+    sc = load_scenario(target)
+    changed = dataclasses.replace(sc, settings=dataclasses.replace(sc.settings, friction=0.3))
+    save_scenario(changed, target)
+    saved = target.read_text()
+    assert saved.startswith("# my study, do not lose this\n")
+    assert "# measured 2026-11" in saved and "friction = 0.3" in saved
+    assert saved.index("[settings]") < saved.index("[[plugs]]") < saved.index("[[cables]]")
+    assert 'length = "0.30 m"' in saved  # an unchanged value keeps the user's spelling
+    assert load_scenario(target) == changed
+    assert os.stat(target).st_mode & 0o777 == 0o664
+    assert not orphan.exists()
+    assert not list(scenario_dir.glob(".study.toml.*.tmp"))

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import glob
 import os
+import stat
 import tempfile
+import time
+import tomllib
+from collections.abc import MutableMapping
 from pathlib import Path
 from typing import Any
 
 import tomli_w
+import tomlkit
 
 from solver.library import DISPLAY_UNITS
 from solver.scenario.model import (
@@ -21,7 +27,7 @@ from solver.scenario.model import (
     Settings,
 )
 from solver.trajectory import TrajectoryPlan
-from solver.units import format_quantity
+from solver.units import format_quantity, same_quantity
 
 
 def scenario_to_dict(sc: Scenario, base: Path) -> dict:
@@ -163,38 +169,125 @@ def dumps_scenario(sc: Scenario, base: Path) -> str:
 def save_scenario(sc: Scenario, path: str | Path, *, backup: bool = True) -> Path:
     """Write the scenario atomically; keep the previous file as ``<name>.toml.bak``.
 
-    Returns the path written. The document is built completely before anything on disk
-    is touched, so a failure never leaves a half-written or lost file.
+    Where the file exists, its comments, key order and the spelling of unchanged values
+    are kept (the new values are merged into the user's document). Returns the path
+    written. The document is built completely before anything on disk is touched, so a
+    failure never leaves a half-written or lost file.
     """
     target = Path(path).resolve()
-    text = dumps_scenario(sc, target.parent)
+    text = merged_text(target, scenario_to_dict(sc, target.parent))
     atomic_write(target, text.encode("utf-8"), backup=backup)
     return target
 
 
+def merged_text(target: Path, new: dict) -> str:
+    """``new`` as TOML, merged into the document at ``target`` when there is one.
+
+    Falls back to a fresh document when the old one cannot be read or when the merge
+    would not read back as exactly ``new``.
+    """
+    try:
+        doc = tomlkit.parse(target.read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return tomli_w.dumps(new)  # tomlkit's ParseError is a ValueError
+    _merge(doc, new)
+    text = tomlkit.dumps(doc)
+    try:
+        same = _equal(tomllib.loads(text), new)
+    except (tomllib.TOMLDecodeError, RecursionError):
+        same = False
+    return text if same else tomli_w.dumps(new)
+
+
+def _equal(a: Any, b: Any) -> bool:
+    """TOML values equal, quantities compared by their SI value ("0.30 m" == "0.3 m")."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, str) and isinstance(b, str) and a != b:
+        return same_quantity(a, b)
+    return type(a) is type(b) and a == b
+
+
+def _merge(old: MutableMapping, new: dict) -> None:
+    """Make ``old`` (a tomlkit table) equal ``new``, touching only what differs."""
+    for key in [k for k in old if k not in new]:
+        del old[key]
+    for key, value in new.items():
+        if key in old:
+            cur = old[key]
+            if isinstance(value, dict) and isinstance(cur, MutableMapping):
+                _merge(cur, value)
+                continue
+            if (isinstance(value, list) and isinstance(cur, list) and len(cur) == len(value)
+                    and all(isinstance(v, dict) for v in value)
+                    and all(isinstance(c, MutableMapping) for c in cur) and value):
+                for c, v in zip(cur, value, strict=True):
+                    _merge(c, v)
+                continue
+            plain = cur.unwrap() if hasattr(cur, "unwrap") else cur
+            if _equal(plain, value):
+                continue  # unchanged: keep the user's spelling and comments
+        old[key] = value
+
+
+ORPHAN_AGE_S = 60.0  # temporary files older than this belong to no running save
+
+
 def atomic_write(target: Path, data: bytes, *, backup: bool = False) -> None:
-    """Write ``data`` to ``target`` via a temporary file in the same folder + rename."""
+    """Write ``data`` to ``target`` via a temporary file in the same folder + rename.
+
+    The file keeps its permission bits (a new file gets the umask's); temporary files of
+    earlier saves that were killed are removed.
+    """
     target.parent.mkdir(parents=True, exist_ok=True)
+    _remove_orphans(target)
+    mode = _mode_for(target)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
+            os.fchmod(fh.fileno(), mode)
             os.fsync(fh.fileno())
         if backup and target.exists():
             bak = target.with_name(target.name + ".bak")
-            _copy(target, bak)
+            _copy(target, bak, mode)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
 
 
-def _copy(src: Path, dst: Path) -> None:
+def _mode_for(target: Path) -> int:
+    try:
+        return stat.S_IMODE(target.stat().st_mode)
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+def _remove_orphans(target: Path) -> None:
+    now = time.time()
+    for name in (target.name, target.name + ".bak"):
+        for p in target.parent.glob(f".{glob.escape(name)}.*.tmp"):
+            try:
+                if now - p.stat().st_mtime > ORPHAN_AGE_S:
+                    p.unlink()
+            except OSError:
+                pass
+
+
+def _copy(src: Path, dst: Path, mode: int) -> None:
     data = src.read_bytes()
     fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".tmp", dir=dst.parent)
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(data)
-    os.replace(tmp, dst)
-
-
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            os.fchmod(fh.fileno(), mode)
+        os.replace(tmp, dst)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
