@@ -7,6 +7,6 @@ worker solves), `store` (crash-safe results on disk), `envelope`, `sensitivity`,
 `plots`, `report` (the sweep's Excel report), `run` (the whole sweep), `command` (CLI).
 """
 
-from solver.sweep.spec import SCHEMA, SweepSpec, Variant, load_sweep
+from solver.sweep.spec import SCHEMA, SweepSpec, Variant, load_sweep, sweep_from_dict
 
-__all__ = ["SCHEMA", "SweepSpec", "Variant", "load_sweep"]
+__all__ = ["SCHEMA", "SweepSpec", "Variant", "load_sweep", "sweep_from_dict"]

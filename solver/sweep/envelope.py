@@ -85,3 +85,23 @@ def quantiles(values: list[float]) -> tuple[float, float, float, float, float]:
         else:
             out.append(float(a[lo] + t * (a[hi] - a[lo])))
     return tuple(out)
+
+
+def read_envelope(path) -> list[EnvelopeRow]:
+    """Rows of an ``envelope.csv`` written by a sweep (e.g. for the desktop results view).
+    ``variants`` and ``invalid`` are not in the file: 0 and, where the statistics are
+    empty (nan), ``(0,)`` (= some variant had no valid value there)."""
+    import csv
+
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    if not rows or rows[0] != ENVELOPE_HEADER:
+        from solver.errors import InputError
+
+        raise InputError(f"not a sweep envelope (header must be {','.join(ENVELOPE_HEADER)})",
+                         file=path)
+    out = []
+    for r in rows[1:]:
+        stats = tuple(float(x) for x in r[4:9])
+        out.append(EnvelopeRow(*r[:4], stats, 0, (0,) if any(map(math.isnan, stats)) else ()))
+    return out

@@ -223,7 +223,13 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check the structure of a sweep file and its base scenario's TOML (the
     variants are checked by :meth:`SweepSpec.check`)."""
     file = Path(path).resolve()
-    data = _read_toml(file, "sweep file")
+    return sweep_from_dict(_read_toml(file, "sweep file"), file)
+
+
+def sweep_from_dict(data: dict, file: Path, base: dict | None = None) -> SweepSpec:
+    """A sweep from its TOML document; ``file`` names it in errors and anchors the
+    scenario path. ``base``: the scenario's document if already in memory (the desktop
+    sweeps the open scenario), else it is read from ``scenario``."""
     r = _Errors(file)
     for key in data:
         if key not in TOP_KEYS:
@@ -239,9 +245,11 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if not isinstance(data["scenario"], str) or not data["scenario"].strip():
         raise r("scenario", f"expected the scenario file's path, got {data['scenario']!r}")
     scenario_path = (file.parent / data["scenario"]).resolve()
-    if not scenario_path.is_file():
-        raise r("scenario", f"file not found: {data['scenario']!r} (looked for {scenario_path})")
-    base = _read_toml(scenario_path, "scenario file")
+    if base is None:
+        if not scenario_path.is_file():
+            raise r("scenario", f"file not found: {data['scenario']!r} (looked for "
+                    f"{scenario_path})")
+        base = _read_toml(scenario_path, "scenario file")
     mode, n, seed = _read_sampling(r, data.get("sampling", {}))
     vary = data["vary"]
     if not isinstance(vary, list) or not all(isinstance(v, dict) for v in vary):
