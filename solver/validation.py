@@ -9,8 +9,12 @@ nothing needs them: a binary STL's triangle count and bounds are read directly.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
+import re
+import sys
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,6 +66,44 @@ def stl_info(path: Path, scale: float) -> MeshInfo | None:
                     tri.max(axis=0).astype(float) * scale)
 
 
+@contextlib.contextmanager
+def native_output_captured():
+    """Send what native libraries print (OpenCASCADE writes STEP parse errors to the
+    process's stdout/stderr itself) to a buffer instead of the terminal; an InputError
+    raised inside gets the library's first message line appended to its reason."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with tempfile.TemporaryFile() as buf:
+        os.dup2(buf.fileno(), 1)
+        os.dup2(buf.fileno(), 2)
+        try:
+            yield
+        except InputError as exc:
+            detail = _first_native_line(buf)
+            if detail and detail not in exc.reason:
+                raise InputError(f"{exc.reason} ({detail})", file=exc.file,
+                                 field=exc.field) from None
+            raise
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+
+
+def _first_native_line(buf) -> str:
+    buf.seek(0)
+    text = re.sub(r"\x1b\[[0-9;]*m", "", buf.read(4096).decode("utf-8", "replace"))
+    for line in text.splitlines():
+        line = " ".join(line.replace("*", " ").split())
+        if line:
+            return f"OpenCASCADE: {line}" if "StepFile" in line or "STEP" in line else line
+    return ""
+
+
 def _plug_info(plug, field_: str, file) -> tuple[MeshInfo, object | None]:
     """The plug's mesh facts, and the loaded mesh unless it is large and not needed."""
     from solver.contact import load_mesh
@@ -90,7 +132,9 @@ def resolve_mesh_defaults(sc: Scenario) -> Scenario:
         if plug.cci is None:
             field_ = f"plugs[{i}].mesh"
             try:
-                zmin = float(load_mesh(plug.mesh, plug.mesh_scale, field=field_).bounds[0][2])
+                with native_output_captured():
+                    mesh = load_mesh(plug.mesh, plug.mesh_scale, field=field_)
+                zmin = float(mesh.bounds[0][2])
             except InputError as exc:
                 raise exc.with_context(file=sc.path, field=field_) from None
             plug = dataclasses.replace(plug, cci=default_cci(zmin))
@@ -118,6 +162,12 @@ def validate_geometry(sc: Scenario) -> list[str]:
 
 def check_geometry(sc: Scenario) -> GeometryReport:
     """`validate_geometry` with the facts (plug sizes, triangle counts) and the estimate."""
+
+    with native_output_captured():
+        return _check_geometry(sc)
+
+
+def _check_geometry(sc: Scenario) -> GeometryReport:
     from solver.contact.pair import build_jaws
     from solver.study import load_pair_patches
 
