@@ -162,8 +162,7 @@ class _Leg:
     reason: str = ""             # why no equilibrium was found ("" on success)
 
 
-#: branch rules reported in the bifurcation flag (docs/rod.md, "Bifurcations")
-RULE_MOTION = "the motion (energy descent along the lowest mode)"
+#: branch rule reported in the bifurcation flag (docs/rod.md, "Bifurcations")
 RULE_SYMMETRY = "the symmetry rule (mid-span towards +d1, else +d2, of clamp A)"
 
 
@@ -235,6 +234,7 @@ class _Tracker:
         leg = _Leg(None)
         prev_energy: float | None = None
         try_shape = o.shape_guess and b0 is not None and b1 is not None
+        shape_retry_dt = 0.0      # sub-step at or below which a rejected guess is retried
 
         def accept(res: StaticResult, tn: float, na: Pose, nb: Pose | None) -> None:
             nonlocal t, cur, cur_a, cur_b, band, prev_energy
@@ -256,6 +256,9 @@ class _Tracker:
             if self.cancel is not None and self.cancel():
                 raise Cancelled("rod path solve cancelled")
             dt = min(dt, 1.0 - t)
+            if not try_shape and dt <= shape_retry_dt:
+                try_shape = True
+                shape_retry_dt = 0.0
             tn = t + dt
             if along is not None:
                 na, nb = along(tn)
@@ -277,16 +280,24 @@ class _Tracker:
             leg.iterations += res.iterations
             continued = True            # res comes from the continuation (not the guess)
             fallback: StaticResult | None = None
+            sym_first = res.symmetric_escapes
             if not res.converged and alt:
                 shaped, it2, fallback = self._shape_step(cur, band, cur_a, cur_b, na, nb)
                 leg.iterations += it2
                 if shaped is not None:
                     res = shaped
                     continued = False
+                    # the continuation met a symmetric unstable state in this step (or the
+                    # confirmation did): the branch is the symmetry rule's (the guess lifts
+                    # towards the same side, see shape.py)
+                    if (sym_first or shaped.symmetric_escapes) and not leg.bifurcation:
+                        leg.bifurcation = RULE_SYMMETRY
                 else:
-                    # not confirmed: not again in this interval (bounded extra cost), and the
-                    # continuation with the full budget, exactly as without the guess
+                    # not confirmed: not again until the sub-step is 4x smaller (at most one
+                    # attempt per two halvings: bounded extra cost), and the continuation
+                    # with the full budget, exactly as without the guess
                     try_shape = False
+                    shape_retry_dt = dt / 4.0
                     budget_hit = (res.iterations >= first.max_iterations
                                   or res.negative_curvature_steps >= o.predictor_negative_steps)
                     if first is not o.newton and budget_hit:
@@ -294,16 +305,17 @@ class _Tracker:
                         leg.iterations += res.iterations
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
-                # stability lost along the followed branch: Newton from the predictor had to
-                # leave an indefinite Hessian (bisected like a jump, to locate it)
-                lost = continued and res.negative_curvature_steps > 0
+                # stability lost at a symmetric state: Newton from the predictor had to leave
+                # an indefinite Hessian along a mode the motion does not favour (bisected
+                # like a jump, to locate it; the symmetry rule picks the branch)
+                lost = continued and res.symmetric_escapes > 0
                 if (jump or lost) and dt > o.min_step * 4:
                     dt *= 0.5
                     continue
                 if jump:
                     snap(tn, res, "shape jumps for a small end motion")
                 elif lost and not leg.bifurcation:
-                    leg.bifurcation = RULE_SYMMETRY if res.symmetric_escapes else RULE_MOTION
+                    leg.bifurcation = RULE_SYMMETRY
                 accept(res, tn, na, nb)
                 if res.iterations <= o.easy_iterations:
                     dt = min(dt * 2.0, dt_max)
@@ -325,8 +337,8 @@ class _Tracker:
                 if self._jump(cur, res.state, cur_a, cur_b, na, nb):
                     # no nearby equilibrium at the smallest sub-step: the jump persists
                     snap(tn, res, "no nearby equilibrium at the smallest sub-step")
-                elif res.negative_curvature_steps > 0 and not leg.bifurcation:
-                    leg.bifurcation = RULE_SYMMETRY if res.symmetric_escapes else RULE_MOTION
+                elif res.symmetric_escapes and not leg.bifurcation:
+                    leg.bifurcation = RULE_SYMMETRY
                 accept(res, tn, na, nb)
                 continue
             dt *= 0.5
@@ -381,6 +393,9 @@ class _Tracker:
         dev = float(np.abs(ret.state.positions - fwd.state.positions).max())
         if dev > o.connect_tol * disc.props.length:
             return None, its, res
+        # the forward continuation left a symmetric unstable state: the branch is the one
+        # the symmetry rule picks (reported by the caller)
+        res.symmetric_escapes += fwd.symmetric_escapes
         return res, its, None
 
     def _jump(self, old: RodState, new: RodState, a_old: Pose, b_old: Pose | None,
