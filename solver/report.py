@@ -28,6 +28,11 @@ HEAD = Font(bold=True, color="FFFFFF")
 HEAD_FILL = PatternFill("solid", fgColor="2F5597")
 TITLE = Font(bold=True, size=14)
 BEST_FILL = PatternFill("solid", fgColor="E2EFDA")
+PASS_FILL = PatternFill("solid", fgColor="C6EFCE")
+FAIL_FILL = PatternFill("solid", fgColor="FFC7CE")
+BAD_FILL = PatternFill("solid", fgColor="FF8080")      # outside the model's validity
+LOW_FILL = PatternFill("solid", fgColor="FFD966")      # 6DLS value below the exact one
+BOLD = Font(bold=True)
 CANNOT = "cannot hold"
 NA = "n/a"
 
@@ -86,9 +91,11 @@ def _print_setup(ws) -> None:
     ws.page_setup.fitToHeight = 0
 
 
-def write_report(res: StudyResult, path: Path) -> None:
+def write_report(res: StudyResult, path: Path, selection=None) -> None:
+    """The report; with a ``selection`` (solver.selection.SelectionResult) page 1 opens with
+    the purchasing recommendation per gripper end."""
     wb = Workbook()
-    _summary_sheet(wb.active, res)
+    _summary_sheet(wb.active, res, selection)
     _inputs_sheet(wb.create_sheet("Inputs"), res)
     used = {"summary", "inputs", "assumptions", "provenance"}
     for cab in res.cables:
@@ -100,37 +107,57 @@ def write_report(res: StudyResult, path: Path) -> None:
     wb.save(path)
 
 
-def _summary_sheet(ws, res: StudyResult) -> None:
+def _fill_row(ws, r: int, ncols: int, fill) -> None:
+    for j in range(1, ncols + 1):
+        ws.cell(row=r, column=j).fill = fill
+
+
+def _summary_sheet(ws, res: StudyResult, selection=None) -> None:
     ws.title = "Summary"
     sc = res.scenario
     sf = sc.settings.safety_factor
-    _text(ws, 1, 1, "CableGrasp — required grasp force").font = TITLE
-    _text(ws, 2, 1, "Study")
-    _text(ws, 2, 2, sc.name)
-    _text(ws, 3, 1, "Contact model")
-    _text(ws, 3, 2, f"{res.method} (element-level Coulomb friction)" if res.method == "exact"
-          else f"{res.method} (6-D limit surface)")
-    _text(ws, 4, 1, "Safety factor")
-    _text(ws, 4, 2, sf)
-    _text(ws, 5, 1, "Grasp force = the force EACH jaw of the two-jaw gripper exerts on the plug "
-          "along the grasp axis. 'cannot hold' = no grasp force suffices.")
+    r = 1
+    if selection is not None:
+        r = _purchasing(ws, res, selection)
+        sf_sel = selection.settings.safety_factor
+        _text(ws, r, 1, "Required grasp force per surface pair (study at settings.friction "
+              f"= {sc.settings.friction:g}, without the selection's plug loads)").font = BOLD
+        r += 1
+        if sf_sel != sf:
+            sf = sf_sel
+    _text(ws, r, 1, "CableGrasp — required grasp force").font = TITLE
+    _text(ws, r + 1, 1, "Study")
+    _text(ws, r + 1, 2, sc.name)
+    _text(ws, r + 2, 1, "Contact model")
+    _text(ws, r + 2, 2, f"{res.method} (element-level Coulomb friction)"
+          if res.method == "exact" else f"{res.method} (6-D limit surface)")
+    _text(ws, r + 3, 1, "Safety factor")
+    _text(ws, r + 3, 2, sf)
+    _text(ws, r + 4, 1, "Grasp force = the force EACH jaw of the two-jaw gripper exerts on the "
+          "plug along the grasp axis. 'cannot hold' = no grasp force suffices. Red: the "
+          "value rests on a waypoint outside the model's validity (reason given).")
     head = ["Cable", "Gripper", "Surface pair", "Governing load case (WP)",
             "Required force [N]", f"With safety factor {sf:g} [N]", "Mating only [N]",
-            "Recommended"]
-    _row(ws, 7, head, head=True)
-    r = 8
+            "Recommended", "Validity"]
+    hr = r + 6
+    _row(ws, hr, head, head=True)
+    r = hr + 1
     for s in pair_summaries(res):
+        status = getattr(s, "status", "ok")
         if s.unavailable:
             missing = f"n/a: {s.unavailable} waypoint(s) without a cable wrench"
-            vals = [s.cable, s.gripper, s.surface_pair, missing, NA, NA, s.mating_only, ""]
+            vals = [s.cable, s.gripper, s.surface_pair, missing, NA, NA, s.mating_only, "",
+                    status]
         else:
             vals = [s.cable, s.gripper, s.surface_pair, s.at, s.max_force,
                     s.max_force * sf if np.isfinite(s.max_force) else s.max_force,
-                    s.mating_only, "yes" if s.recommended else ""]
+                    s.mating_only, "yes" if s.recommended else "", status]
         _row(ws, r, vals, fmt="0.0")
         if s.recommended:
-            for j in range(1, len(vals) + 1):
-                ws.cell(row=r, column=j).fill = BEST_FILL
+            _fill_row(ws, r, len(vals), BEST_FILL)
+        if status != "ok":
+            for j in (5, 6, 9):
+                ws.cell(row=r, column=j).fill = BAD_FILL
         r += 1
     for cab in res.cables:
         for g, gr in cab.grippers.items():
@@ -141,9 +168,118 @@ def _summary_sheet(ws, res: StudyResult) -> None:
                 _row(ws, r, [cab.name, g, "-", f"plug {gr.plug} has no surface pairs: cable "
                              "wrench only"])
                 r += 1
-    _widths(ws, {1: 18, 2: 9, 3: 13, 4: 16, 5: 14, 6: 16, 7: 13, 8: 13})
-    ws.row_dimensions[7].height = 45
-    ws.freeze_panes = "A8"
+    _widths(ws, {1: 18, 2: 9, 3: 13, 4: 16, 5: 14, 6: 16, 7: 13, 8: 13, 9: 13, 10: 11,
+                 11: 11, 12: 10, 13: 10, 14: 10, 15: 10, 16: 8, 17: 40, 18: 12})
+    ws.row_dimensions[hr].height = 45
+
+
+# ------------------------------------------------------------------ purchasing (SPEC 7)
+SEL_HEAD = ["Cable", "Gripper", "Surface pair", "Model", "Part number", "Mass [kg]",
+            "F* [N]", "S·F* [N]", "Grip force [N]", "Permissible (pressure) [N]",
+            "Fz [N]", "Mx [N·m]", "My [N·m]", "Mz [N·m]", "Passes", "Limiting check",
+            "Recommended"]
+
+
+def _purchasing(ws, res: StudyResult, sel) -> int:
+    """Recommendation lines, the candidate table and the selection inputs; returns the
+    next free row."""
+    _text(ws, 1, 1, "CableGrasp — gripper to buy").font = TITLE
+    r = 2
+    for rec in sel.recommendations:
+        c = _text(ws, r, 1, rec.line(sel.settings.safety_factor))
+        c.font = BOLD
+        _fill_row(ws, r, len(SEL_HEAD), BEST_FILL if rec.candidate is not None else BAD_FILL)
+        r += 1
+    if sel.illustrative:
+        c = _text(ws, r, 1, "NOTE: the gripper catalogue holds ILLUSTRATIVE values (source = "
+                  "\"illustrative\"), not a vendor's datasheet: check the chosen model's "
+                  "values in its datasheet before ordering.")
+        c.font = Font(bold=True, color="C00000")
+        r += 1
+    invalid = [f"{p.cable} {p.gripper} {p.surface_pair}: {'; '.join(p.invalid)}"
+               for p in sel.pairs if p.invalid]
+    for text in invalid:
+        c = _text(ws, r, 1, f"Not valid (never recommended): {text}")
+        c.fill = BAD_FILL
+        r += 1
+    r += 1
+    _text(ws, r, 1, "Candidates: every catalogue model on every surface pair (SPEC 7.4; "
+          "green = passes every check, red = fails; the limiting check is the first failed "
+          "one, or the smallest margin)").font = BOLD
+    r += 1
+    _row(ws, r, SEL_HEAD, head=True)
+    ws.row_dimensions[r].height = 45
+    r += 1
+    for c in sel.candidates:
+        g = c.guide_max
+        vals = [c.cable, c.gripper, c.surface_pair, f"{c.vendor} {c.model}", c.part_number,
+                c.mass, c.required_force, c.design_force, c.grip_force, c.permissible_force,
+                g["Fz"], g["Mx"], g["My"], g["Mz"], "yes" if c.passes else "no", c.limiting,
+                "yes" if c.recommended else ""]
+        if math.isinf(c.permissible_force):
+            vals[9] = "no limit"
+        _row(ws, r, vals, fmt="0.00")
+        _fill_row(ws, r, len(vals), PASS_FILL if c.passes else FAIL_FILL)
+        if c.recommended:
+            for j in range(1, len(vals) + 1):
+                ws.cell(row=r, column=j).font = BOLD
+        r += 1
+    r += 1
+    _text(ws, r, 1, "Selection inputs").font = BOLD
+    r += 1
+    _row(ws, r, ["Input", "Value", "Unit", "Source"], head=True)
+    r += 1
+    for row in _selection_inputs(res, sel):
+        _row(ws, r, row, fmt="0.######")
+        r += 1
+    return r + 2
+
+
+def _selection_inputs(res: StudyResult, sel) -> list[list]:
+    s = sel.settings
+    sc = res.scenario
+    given = getattr(sc, "selection", None)
+    sf_src = ("scenario [selection].safety_factor" if given is not None
+              and given.safety_factor is not None else "scenario settings.safety_factor")
+    rows: list[list] = [["safety factor S", s.safety_factor, "-", sf_src]]
+    mu = sel.pairs[0].friction if sel.pairs else sc.settings.friction
+    rows.append(["friction used for the selection", mu, "-",
+                 "scenario [selection].friction_min" if s.friction_min is not None
+                 else "scenario settings.friction"])
+    rows.append(["robot acceleration (plug inertia, worst of 126 directions)",
+                 s.robot_acceleration if s.robot_acceleration else "none", "m/s²",
+                 "scenario [selection].robot_acceleration" if s.robot_acceleration
+                 else "not given"])
+    rows.append(["gravity (plug weight)", ", ".join(f"{v:g}" for v in s.gravity), "m/s²",
+                 "scenario settings.gravity"])
+    for f in sel.catalogue_files:
+        rows.append(["gripper catalogue file", Path(f).name, "",
+                     "illustrative values" if sel.illustrative else "vendor datasheets "
+                     "(see the file's source per value)"])
+    for name, pl in s.plugs.items():
+        rows.append([f"plug {name}: mass", pl.mass if pl.mass else "not given", "kg",
+                     "scenario" if pl.mass else "-"])
+        com = ("mesh centroid" if pl.center_of_mass is None
+               else ", ".join(f"{1e3 * v:g}" for v in pl.center_of_mass))
+        rows.append([f"plug {name}: centre of mass (EC)", com, "mm",
+                     "scenario" if pl.center_of_mass is not None else "default"])
+        pp = pl.permissible_pressure
+        rows.append([f"plug {name}: permissible pressure", pp * 1e-6 if pp else "no limit",
+                     "MPa", "scenario" if pp else "not given"])
+    seen = set()
+    for p in sel.pairs:
+        key = (p.plug, p.surface_pair)
+        if key in seen:
+            continue
+        seen.add(key)
+        geom = s.pairs.get(key)
+        rows.append([f"{p.plug} {p.surface_pair}: finger length", p.finger_length * 1e3, "mm",
+                     "scenario"])
+        rows.append([f"{p.plug} {p.surface_pair}: approach (EC)",
+                     ", ".join(f"{v:.3g}" for v in p.approach), "-",
+                     "scenario" if geom is not None and geom.approach is not None
+                     else "default z_EC × x_G"])
+    return rows
 
 
 def _inputs_sheet(ws, res: StudyResult) -> None:
@@ -224,9 +360,12 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
         pairs = [pf.surface_pair for pf in gr.pairs]
         head = ["WP", "time [s]", "Fx [N]", "Fy [N]", "Fz [N]", "Tx [N·m]", "Ty [N·m]",
                 "Tz [N·m]"] + [f"{p} [N]" for p in pairs]
+        if gr.pairs:
+            head += [f"{p} 6DLS [N]" for p in pairs] + ["validity"]
         _row(ws, r, head, head=True)
         first = r + 1
         count = n + 1 if gr.pairs else n
+        npair = len(gr.pairs)
         for k in range(count):
             if k < n:
                 w = gr.wrench_cci[k]
@@ -235,9 +374,25 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
             t = "" if cab.times is None else float(cab.times[min(k, n - 1)])
             vals = [labels[k], t, *[float(x) for x in w]]
             vals += [float(pf.forces[k]) for pf in gr.pairs]
+            vals += [float(pf.forces_6dls[k]) for pf in gr.pairs]
+            reasons = _row_reasons(cab, gr, k)
+            if gr.pairs:
+                vals.append("; ".join(reasons) if reasons else "ok")
             _row(ws, first + k, vals, fmt="0.000")
-            for j in range(len(gr.pairs)):
-                ws.cell(row=first + k, column=9 + j).number_format = "0.0"
+            for j, pf in enumerate(gr.pairs):
+                cell = ws.cell(row=first + k, column=9 + j)
+                cell.number_format = "0.0"
+                low = ws.cell(row=first + k, column=9 + npair + j)
+                low.number_format = "0.0"
+                if _below_exact(pf, k):
+                    low.fill = LOW_FILL
+                    low.value = f"▼ {pf.forces_6dls[k]:.1f}"
+                    low.data_type = "s"
+                st = pf.status[k] if k < len(getattr(pf, "status", []) or []) else "ok"
+                if st != "ok":
+                    cell.fill = BAD_FILL
+            if reasons:
+                ws.cell(row=first + k, column=9 + 2 * npair).fill = BAD_FILL
         last = first + count - 1
         r = last + 1
         if gr.pairs:
@@ -263,10 +418,37 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
                 s.smooth = False
                 s.marker.symbol = "circle"
                 s.marker.size = 5
-            ws.add_chart(ch, f"{get_column_letter(10 + len(pairs))}{chart_row}")
+            ws.add_chart(ch, f"{get_column_letter(11 + 2 * len(pairs))}{chart_row}")
             chart_row += 16
         r += 2
-    _widths(ws, {1: 12, 2: 9, **{c: 10 for c in range(3, 14)}})
+    _text(ws, 2, 1, "Red: outside the model's validity (reason in 'validity'). ▼ on yellow: the "
+          "paper's 6DLS route gives less than the exact model there (it would under-size "
+          "the gripper); the exact value is the one to use.")
+    _widths(ws, {1: 12, 2: 9, **{c: 10 for c in range(3, 22)}})
+
+
+def _row_reasons(cab, gr, k: int) -> list[str]:
+    """Distinct reasons why evaluation k (0-based: WPs, then N+1*) is outside the model's
+    validity, over the surface pairs (or the cable's own status)."""
+    out: list[str] = []
+    for pf in gr.pairs:
+        st = pf.status[k] if k < len(getattr(pf, "status", []) or []) else "ok"
+        if st != "ok" and st not in out:
+            out.append(st)
+    if not gr.pairs and getattr(cab, "status", None):
+        st = cab.status[min(k, cab.n_waypoints - 1)]
+        if st != "ok":
+            out.append(st)
+    return out
+
+
+def _below_exact(pf, k: int) -> bool:
+    """The 6DLS value of evaluation k lies below the exact model's (it would under-size)."""
+    flag = getattr(pf, "below_exact", None)
+    if flag is not None:
+        return bool(flag[k])
+    a, b = float(pf.forces_6dls[k]), float(pf.forces[k])
+    return math.isfinite(b) and not math.isnan(a) and a < b * (1 - 1e-6)
 
 
 def _assumptions_sheet(ws, res: StudyResult) -> None:

@@ -28,7 +28,7 @@ class Equilibrium:
     """Required force f (N per jaw; inf = cannot hold) and jaw wrenches (2, 6) on the plug."""
 
     force: float
-    jaw_wrenches: np.ndarray
+    jaw_wrenches: np.ndarray | None
     dual: np.ndarray | None = None
 
 
@@ -55,13 +55,8 @@ class ExactEquilibrium:
         x = -np.asarray(wrench_ec, float)
         if not np.any(x):
             return Equilibrium(0.0, np.zeros((2, 6)))
-        if self._dual is not None:
-            sol = self._dual.solve(x, start)
-            if sol.certified and math.isfinite(sol.force):
-                jw = self._recover(x, sol.force, sol.dual)
-                if jw is not None:
-                    return Equilibrium(float(sol.force), jw, sol.dual)
-        return self._conic_solve(x)
+        eq = self._dual_solve(x, start)
+        return eq if eq is not None and eq.jaw_wrenches is not None else self._conic_solve(x)
 
     def force(self, wrench_ec: np.ndarray, start: np.ndarray | None = None
               ) -> tuple[float, np.ndarray | None]:
@@ -69,11 +64,27 @@ class ExactEquilibrium:
         x = -np.asarray(wrench_ec, float)
         if not np.any(x):
             return 0.0, None
-        if self._dual is not None:
-            sol = self._dual.solve(x, start)
-            if sol.certified and math.isfinite(sol.force):
-                return float(sol.force), sol.dual
+        eq = self._dual_solve(x, start)
+        if eq is not None:
+            return eq.force, eq.dual
         return self._conic_solve(x).force, None
+
+    def _dual_solve(self, x: np.ndarray, start) -> Equilibrium | None:
+        """The fast dual solver's answer when it is certified: by its own check, or by the
+        jaw wrenches recovered from it (a primal point that balances x at that force, with
+        the dual's exact lower bound within its tolerance). ``jaw_wrenches`` is None when
+        only the dual's own check holds."""
+        if self._dual is None:
+            return None
+        sol = self._dual.solve(x, start)
+        if not math.isfinite(sol.force):
+            return None
+        if not (sol.certified or sol.gap <= self._dual.tol):
+            return None
+        jw = self._recover(x, sol.force, sol.dual)
+        if jw is None and not sol.certified:
+            return None
+        return Equilibrium(float(sol.force), jw, sol.dual)
 
     def _recover(self, x: np.ndarray, f: float, u_scaled: np.ndarray) -> np.ndarray | None:
         u = np.asarray(u_scaled, float).copy()

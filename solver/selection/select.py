@@ -230,10 +230,13 @@ def _evaluate_pair(res, settings: SelectionSettings, cab, g: str, gr, plug, pf):
     status = list(getattr(pf, "status", []) or [])
     invalid = []
     forces, dirs, guide = [], [], []
-    start = None
+    valid_rows = [k for k in range(len(labels)) if np.all(np.isfinite(rows[k]))]
+    case.rows = rows[valid_rows]
+    results = dict(zip(valid_rows, ev.worst(), strict=True)) if valid_rows else {}
+    case.rows = rows
     for k, lab in enumerate(labels):
         st = status[k] if k < len(status) else OK
-        if not np.all(np.isfinite(rows[k])):
+        if k not in results:
             invalid.append(f"WP {lab}: no cable wrench ({st if st != OK else 'not available'})")
             forces.append(math.nan)
             dirs.append(None)
@@ -241,8 +244,7 @@ def _evaluate_pair(res, settings: SelectionSettings, cab, g: str, gr, plug, pf):
             continue
         if st != OK:
             invalid.append(f"WP {lab}: {st}")
-        r = ev.row(k, start)
-        start = r.equilibrium.dual
+        r = results[k]
         forces.append(r.force)
         dirs.append(None if r.direction is None
                     else tuple(float(v) for v in case.directions[r.direction]))
@@ -352,3 +354,14 @@ def friction_threshold(ev: LoadEvaluator, order: list[int], grip_force: float,
         else:
             lo = mid
     return hi, n
+
+
+def prepare_selection(sc) -> tuple[SelectionSettings, Catalogue] | None:
+    """Settings and catalogue of a scenario's ``[selection]`` (None without one), read
+    before any solving so that a bad catalogue fails at once."""
+    from solver.selection.settings import settings_from_scenario
+
+    settings = settings_from_scenario(sc)
+    if settings is None:
+        return None
+    return settings, Catalogue.from_choice(settings.catalogue, file=settings.file)
