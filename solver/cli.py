@@ -106,7 +106,11 @@ def _check(args) -> int:
     from solver.scenario import load_scenario
     from solver.sweep.command import check_sweep, is_sweep_file
 
-    if is_sweep_file(args.scenario):
+    try:
+        sweep = is_sweep_file(args.scenario)
+    except RecursionError:  # too deeply nested for a sweep; the scenario reader says why
+        sweep = False
+    if sweep:
         return check_sweep(args.scenario)
     from solver.summary import scenario_summary
     from solver.validation import check_geometry, resolve_mesh_defaults

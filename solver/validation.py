@@ -29,6 +29,7 @@ PLUG_SIZE_MIN, PLUG_SIZE_MAX = 1e-3, 1.0
 CHORD_TOLERANCE = 1e-6  # relative: a taut straight cable is fine, rounding aside
 MEMORY_SHARE = 0.5  # of the machine's physical memory a run may plan to use
 MAX_RUN_SECONDS = 12 * 3600.0
+MAX_RESULTS_BYTES = 2e9  # results.json a script can still read
 
 
 @dataclass(frozen=True)
@@ -280,6 +281,9 @@ class WorkEstimate:
         return (f"estimated run: ~{_duration(self.seconds)}, ~{_bytes(self.memory)} memory, "
                 f"~{_bytes(self.output)} of results")
 
+    def _output_driver(self) -> str:
+        return max(("settings.waypoints", "settings.elements"), key=self.drivers.get)
+
     def refuse_if_too_big(self, sc: Scenario) -> None:
         ram = physical_memory()
         main = max(self.drivers, key=self.drivers.get) if self.drivers else "settings"
@@ -287,6 +291,10 @@ class WorkEstimate:
             raise InputError(f"{self.describe()}: more than {MEMORY_SHARE:.0%} of this "
                              f"machine's {_bytes(ram)}; reduce {main}", file=sc.path,
                              field=main)
+        if self.output > MAX_RESULTS_BYTES:
+            raise InputError(f"{self.describe()}: results.json beyond "
+                             f"{_bytes(MAX_RESULTS_BYTES)}; reduce {self._output_driver()}",
+                             file=sc.path, field=self._output_driver())
         if self.seconds > MAX_RUN_SECONDS:
             raise InputError(f"{self.describe()}: more than {_duration(MAX_RUN_SECONDS)}; "
                              f"reduce {main}", file=sc.path, field=main)

@@ -341,9 +341,10 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
             hint = difflib.get_close_matches(v, plug_names, n=1)
             raise r.err(f"{p}.{key}", f"no plug named {v!r}"
                         + (f"; did you mean {hint[0]!r}?" if hint else ""))
-    kinds = [k for k in ("end_a", "waypoints", "wrench_table") if k in d]
     if "end_b" in d and "end_a" not in d:
-        kinds.append("end_b (without end_a)")
+        raise r.err(f"{p}.end_b", "end_b needs end_a: an automatic trajectory gives both "
+                    "ends ([cables.end_a] and [cables.end_b])")
+    kinds = [k for k in ("end_a", "waypoints", "wrench_table") if k in d]
     if len(kinds) != 1 or (kinds == ["end_a"] and "end_b" not in d):
         raise r.err(p, "give the trajectory exactly one way: end_a + end_b (automatic), "
                     "[[waypoints]] (explicit) or wrench_table (measured wrenches)"
