@@ -1,12 +1,13 @@
 """Cable library: one TOML file per cable type, each value with unit and source.
 
 Searched in order (a later directory overrides an earlier one of the same type name):
-the shipped ``resources/cables``, ``~/.config/cablegrasp/cables`` and every directory in
-the ``CABLEGRASP_CABLES`` environment variable (``os.pathsep``-separated).
+the shipped ``resources/cables`` (:data:`RESOURCES`), ``~/.config/cablegrasp/cables`` and
+every directory in the ``CABLEGRASP_CABLES`` environment variable (``os.pathsep``-separated).
 """
 
 from __future__ import annotations
 
+import importlib.resources
 import os
 import tomllib
 from dataclasses import dataclass, field
@@ -23,7 +24,19 @@ from solver.units import (
     parse_quantity,
 )
 
-RESOURCES = Path(__file__).resolve().parent.parent / "resources"
+
+def _resources() -> Path:
+    """The shipped data folder: ``solver/resources`` inside an installed package (package
+    data, found through importlib.resources), else ``resources/`` beside the ``solver``
+    package (a source checkout, the frozen desktop bundle). ``SAMPLES`` lies beside it."""
+    installed = importlib.resources.files("solver") / "resources"
+    if isinstance(installed, Path) and installed.is_dir():
+        return installed
+    return Path(__file__).resolve().parent.parent / "resources"
+
+
+RESOURCES = _resources()
+SAMPLES = RESOURCES.parent / "samples"
 CABLE_SCHEMA = "cablegrasp.cable/1"
 VALID_SOURCES = ("measured", "datasheet", "estimate")
 

@@ -1,0 +1,93 @@
+"""The installed product: build the wheel, install it elsewhere, check and run the reference
+study from outside the checkout with only the installed copy importable."""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SKIP = shutil.ignore_patterns(".git", "build", "dist", "*.egg-info", "__pycache__", ".venv",
+                              ".pytest_cache", ".hypothesis", ".ruff_cache", "results",
+                              "tests", "docs", "installer")
+
+
+def run(args: list[str], cwd: Path, env: dict | None = None, timeout: float = 300
+        ) -> subprocess.CompletedProcess:
+    return subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory) -> Path:
+    """site folder holding the installed wheel (dependencies from this environment)."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    src = tmp / "src"
+    shutil.copytree(ROOT, src, ignore=SKIP)  # build from a copy: the checkout stays clean
+    r = run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q",
+             "-w", str(tmp / "dist")], cwd=tmp)
+    assert r.returncode == 0, r.stdout + r.stderr
+    (wheel,) = (tmp / "dist").glob("cablegrasp-*.whl")
+    site = tmp / "site"
+    r = run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
+             str(site), str(wheel)], cwd=tmp)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return site
+
+
+def solver_env(site: Path) -> dict:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("CABLEGRASP")}
+    env["PYTHONPATH"] = str(site)
+    env["HOME"] = str(site.parent / "home")  # no user cable library either
+    return env
+
+
+def test_wheel_ships_the_data(installed):
+    pkg = installed / "solver"
+    assert (pkg / "resources" / "cables" / "HV-50-Cu.toml").is_file()
+    assert (pkg / "resources" / "plugs" / "hv50" / "plug.stl").is_file()
+    assert (pkg / "samples" / "battery_modules" / "battery_modules_cu.toml").is_file()
+    assert not (pkg / "resources" / "__pycache__").exists()
+
+
+def test_check_and_run_the_reference_study_outside_the_checkout(installed, tmp_path):
+    pkg = installed / "solver"
+    sample = pkg / "samples" / "battery_modules"
+    work = tmp_path / "elsewhere"
+    shutil.copytree(sample / "scene", work / "scene")
+    # the sample's plug meshes: those shipped inside the installed package
+    text = (sample / "battery_modules_cu.toml").read_text(encoding="utf-8")
+    assert "../../resources/plugs/hv50" in text
+    text = text.replace("../../resources/plugs/hv50",
+                        (pkg / "resources" / "plugs" / "hv50").as_posix())
+    (work / "study.toml").write_text(text, encoding="utf-8")
+    env = solver_env(installed)
+
+    where = run([sys.executable, "-c", "import solver.library as m; print(m.__file__); "
+                 "print(m.RESOURCES)"], cwd=work, env=env)
+    assert where.returncode == 0, where.stderr
+    module, resources = where.stdout.split()
+    assert Path(module).is_relative_to(installed) and Path(resources) == pkg / "resources"
+
+    r = run([sys.executable, "-m", "solver", "check", "study.toml"], cwd=work, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "HV-50-Cu" in r.stdout
+    # the installed sample itself also resolves its relative paths in place
+    r = run([sys.executable, "-m", "solver", "check", str(sample / "battery_modules_al.toml")],
+            cwd=work, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+    r = run([sys.executable, "-m", "solver", "run", "study.toml", "--out", "out", "--quiet"],
+            cwd=work, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    with open(work / "out" / "grasp_forces.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 3 * 2 * 4 * 17  # cables × grippers × pairs × (15 + 16* + mating-only)
+    assert all(r["status"] for r in rows) and rows[0]["status"] == "ok"
+    assert (work / "out" / "report.xlsx").is_file()
