@@ -25,7 +25,7 @@ Each is multiplied by ``1 + TIE_BREAK · mean(peak / floor)`` so that, where the
 value is stuck at a floor, the other pairs still get lower.
 
 Method: a global stage — the original trajectory, the relaxed generator with a few
-blend exponents and a scrambled Sobol sample (`scipy.stats.qmc`) over the unit box of
+blend exponents (`EXPONENTS`) and a scrambled Halton sample (`scipy.stats.qmc`) over the unit box of
 both kinds — then a local stage, Nelder–Mead (adaptive coefficients) from the best
 feasible point in its kind. Evaluations run through an executor
 (`ex.map(fn, items, progress, cancel)`): the whole global stage at once, then one
@@ -52,14 +52,14 @@ OBJECTIVES: tuple[str, ...] = ("every-pair", "peak", "best-pair")
 SEARCH_METHOD = "lp"
 PENALTY = 1e9
 TIE_BREAK = 0.01
-EXPONENTS = (1.0, 2.0, 3.0, 5.0)  # relaxed-generator blends always tried in the global stage
+EXPONENTS = (1.0, 2.0, 3.0, 5.0, 8.0)  # relaxed-generator blends always tried in the global stage
 
 
 @dataclass(frozen=True)
 class OptimizeOptions:
     """objective: one of OBJECTIVES. max_duration: duration limit as a multiple of the
     original. evaluations: candidate budget per cable (global + local). samples: Sobol
-    points per cable in the global stage. seed: of the Sobol scrambling."""
+    points per cable in the global stage. seed: of the Halton scrambling."""
 
     objective: str = "every-pair"
     max_duration: float = 1.3
@@ -274,7 +274,7 @@ class CableSearch:
 
 
 def global_candidates(ctx: Context, cable: Cable, opts: OptimizeOptions) -> list[Candidate]:
-    """The original trajectory, the relaxed generator at a few blends, a Sobol sample."""
+    """The original trajectory, the relaxed generator at a few blends, a Halton sample."""
     from scipy.stats import qmc
 
     out = [Candidate(ctx, cable.name, cable.trajectory, cable.delays, None, "original")]
@@ -282,7 +282,7 @@ def global_candidates(ctx: Context, cable: Cable, opts: OptimizeOptions) -> list
         plan = TrajectoryPlan("relaxed", relax_exponent=k)
         out.append(Candidate(ctx, cable.name, plan, (), space.point_from_plan(plan)))
     if opts.samples:
-        sob = qmc.Sobol(space.DIM, scramble=True, seed=opts.seed).random(opts.samples)
+        sob = qmc.Halton(space.DIM, scramble=True, seed=opts.seed).random(opts.samples)
         for i, x in enumerate(sob):
             kind = "straight" if i % 4 == 3 else "relaxed"
             out.append(Candidate(ctx, cable.name, space.plan_from_point(x, kind), (), x))

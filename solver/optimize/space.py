@@ -2,9 +2,9 @@
 
 Parameters (one cable; SI; ranges in `PARAMETERS`):
 
-- relax_exponent (0.5 … 8, log scale): relaxed kind, when the pre-pose state is blended in;
-- transfer_time_scale (1 … 1.3): transfer duration over its shortest within nominal speeds;
-- rotation_start_a/b (0 … 0.4), rotation_end_a/b (0.6 … 1): when plug a/b turns, as
+- relax_exponent (0.5 … 12, log scale): relaxed kind, when the pre-pose state is blended in;
+- transfer_time_scale (1 … 1.15): transfer duration over its shortest within nominal speeds;
+- rotation_start_a/b (0 … 0.25), rotation_end_a/b (0.75 … 1): when plug a/b turns, as
   fractions of the transfer (per-gripper timing of the rotation);
 - via_height (0 … 60 mm), via_lateral (−40 … 40 mm): via offset at mid-transfer.
 
@@ -48,12 +48,12 @@ class Parameter:
 
 
 PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("relax_exponent", 0.5, 8.0, log=True),
-    Parameter("transfer_time_scale", 1.0, 1.3),
-    Parameter("rotation_start_a", 0.0, 0.4),
-    Parameter("rotation_end_a", 0.6, 1.0),
-    Parameter("rotation_start_b", 0.0, 0.4),
-    Parameter("rotation_end_b", 0.6, 1.0),
+    Parameter("relax_exponent", 0.5, 12.0, log=True),
+    Parameter("transfer_time_scale", 1.0, 1.15),
+    Parameter("rotation_start_a", 0.0, 0.25),
+    Parameter("rotation_end_a", 0.75, 1.0),
+    Parameter("rotation_start_b", 0.0, 0.25),
+    Parameter("rotation_end_b", 0.75, 1.0),
     Parameter("via_height", 0.0, 0.06, unit="m"),
     Parameter("via_lateral", -0.04, 0.04, unit="m"),
 )
