@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from solver.errors import InputError
+from solver.library import RESOURCES  # the shipped data: checkout, wheel or bundle
 from solver.units import FORCE, LENGTH, Q_, TORQUE, Dimension, parse_quantity
 
-RESOURCES = Path(__file__).resolve().parent.parent / "resources"
 GRIPPER_SCHEMA = "cablegrasp.grippers/1"
 ILLUSTRATIVE = "illustrative"
 MASS = Dimension("mass", "kg")

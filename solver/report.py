@@ -168,8 +168,11 @@ def _summary_sheet(ws, res: StudyResult, selection=None) -> None:
                 _row(ws, r, [cab.name, g, "-", f"plug {gr.plug} has no surface pairs: cable "
                              "wrench only"])
                 r += 1
-    _widths(ws, {1: 18, 2: 9, 3: 13, 4: 16, 5: 14, 6: 16, 7: 13, 8: 13, 9: 13, 10: 11,
-                 11: 11, 12: 10, 13: 10, 14: 10, 15: 10, 16: 8, 17: 40, 18: 12})
+    if selection is None:
+        _widths(ws, {1: 18, 2: 9, 3: 13, 4: 16, 5: 14, 6: 16, 7: 13, 8: 13, 9: 13})
+    else:
+        _widths(ws, {1: 12, 2: 7, 3: 8, 4: 18, 5: 10, 6: 12, 7: 9, 8: 9, 9: 11, 10: 11,
+                     11: 8, 12: 8, 13: 8, 14: 8, 15: 7, 16: 36, 17: 10})
     ws.row_dimensions[hr].height = 45
 
 
@@ -186,21 +189,21 @@ def _purchasing(ws, res: StudyResult, sel) -> int:
     _text(ws, 1, 1, "CableGrasp — gripper to buy").font = TITLE
     r = 2
     for rec in sel.recommendations:
-        c = _text(ws, r, 1, rec.line(sel.settings.safety_factor))
-        c.font = BOLD
-        _fill_row(ws, r, len(SEL_HEAD), BEST_FILL if rec.candidate is not None else BAD_FILL)
+        _line(ws, r, rec.line(sel.settings.safety_factor), BOLD,
+              BEST_FILL if rec.candidate is not None else BAD_FILL)
         r += 1
     if sel.illustrative:
-        c = _text(ws, r, 1, "NOTE: the gripper catalogue holds ILLUSTRATIVE values (source = "
-                  "\"illustrative\"), not a vendor's datasheet: check the chosen model's "
-                  "values in its datasheet before ordering.")
-        c.font = Font(bold=True, color="C00000")
+        _line(ws, r, "NOTE: the gripper catalogue holds ILLUSTRATIVE values (source = "
+              "\"illustrative\"), not a vendor's datasheet: check the chosen model's values "
+              "in its datasheet before ordering.", Font(bold=True, color="C00000"))
         r += 1
-    invalid = [f"{p.cable} {p.gripper} {p.surface_pair}: {'; '.join(p.invalid)}"
-               for p in sel.pairs if p.invalid]
-    for text in invalid:
-        c = _text(ws, r, 1, f"Not valid (never recommended): {text}")
-        c.fill = BAD_FILL
+    groups: dict[tuple[str, str, str], list[str]] = {}
+    for p in sel.pairs:
+        if p.invalid:
+            groups.setdefault((p.cable, p.gripper, p.invalid[0]), []).append(p.surface_pair)
+    for (cable, g, why), names in groups.items():
+        _line(ws, r, f"Not valid, never recommended: cable {cable}, gripper {g}, "
+              f"{', '.join(names)}: {why}", None, BAD_FILL)
         r += 1
     r += 1
     _text(ws, r, 1, "Candidates: every catalogue model on every surface pair (SPEC 7.4; "
@@ -233,6 +236,18 @@ def _purchasing(ws, res: StudyResult, sel) -> int:
         _row(ws, r, row, fmt="0.######")
         r += 1
     return r + 2
+
+
+def _line(ws, r: int, text: str, font=None, fill=None) -> None:
+    """A sentence across the table's width (merged, wrapped)."""
+    c = _text(ws, r, 1, text)
+    ws.merge_cells(start_row=r, start_column=1, end_row=r, end_column=len(SEL_HEAD))
+    c.alignment = Alignment(wrap_text=True, vertical="top")
+    if font is not None:
+        c.font = font
+    if fill is not None:
+        c.fill = fill
+    ws.row_dimensions[r].height = 15 * (1 + len(text) // 170)
 
 
 def _selection_inputs(res: StudyResult, sel) -> list[list]:

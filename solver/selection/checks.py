@@ -126,7 +126,7 @@ def describe(check: str, used: float, allowed: float) -> str:
     unit = UNITS[check]
     scale = {"mm": 1e3, "MPa": 1e-6}.get(unit, 1.0)
     head = {"grip": "grip (S·F*)", "finger": "finger length"}.get(check, check)
-    return f"{head} {used * scale:.3g} {unit} > {allowed * scale:.3g} {unit}"
+    return f"{head} {used * scale:.4g} {unit} > {allowed * scale:.4g} {unit}"
 
 
 def check_model(gm: GripperModel, design_force: float, finger_length: float,

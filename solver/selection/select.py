@@ -96,19 +96,24 @@ class Recommendation:
 
     def line(self, safety_factor: float) -> str:
         """The purchasing line of SPEC 7 / issue 12."""
+        cable = _cable_label(self.cable)
         if self.candidate is None:
-            return (f"No catalogue model for cable {self.cable}, gripper {self.gripper}: "
-                    f"{self.reason}")
+            return f"No catalogue model for {cable}, gripper {self.gripper}: {self.reason}"
         c = self.candidate
         part = f" ({c.part_number})" if c.part_number else ""
-        m = min((k for k in CHECKS), key=lambda k: c.margins[k])
-        text = (f"Buy {c.vendor} {c.model}{part} for cable {c.cable}, gripper {c.gripper}, "
+        m = min(CHECKS, key=lambda k: c.margins[k])
+        text = (f"Buy {c.vendor} {c.model}{part} for {cable}, gripper {c.gripper}, "
                 f"surface pair {c.surface_pair}: needs {c.required_force:.1f} N per jaw "
                 f"(×{safety_factor:g} = {c.design_force:.1f} N), has {c.grip_force:.1f} N; "
                 f"limiting margin: {m} {c.margins[m]:.0f} %")
         if self.friction_threshold is not None:
             text += f"; holds down to μ = {self.friction_threshold:.3f}"
         return text
+
+
+def _cable_label(name: str) -> str:
+    """``cable X`` (a name that already reads "cable …" is kept as it is)."""
+    return name if name.lower().startswith("cable") else f"cable {name}"
 
 
 @dataclass
