@@ -48,6 +48,11 @@ def run_benchmarks(which: str = "all", json_path: Path | None = None, report=pri
     if which in ("all", "study"):
         report("== reference study ==")
         out["study"] = bench_study(report)
+    if which in ("all", "rerun"):
+        from solver import bench_rerun
+
+        report("== GUI re-run of one cable ==")
+        out["rerun"] = bench_rerun.run(report)
     if which == "sweep":  # minutes: not part of "all"
         from solver.sweep import bench as sweep_bench
 

@@ -57,7 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     add_sweep_parser(sub)
     b = sub.add_parser("bench", help="run benchmarks and print medians and ratios")
     b.add_argument("which", nargs="?", default="all", choices=("all", "rod", "contact", "study",
-                                                                "sweep"))
+                                                                "rerun", "sweep"))
     b.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     return p
 
