@@ -44,7 +44,7 @@ def _parser() -> argparse.ArgumentParser:
     o.add_argument("--max-duration", type=float, default=1.3,
                    help="duration limit as a multiple of the original (default 1.3)")
     o.add_argument("--evaluations", type=int, default=40, help="candidates per cable")
-    o.add_argument("--samples", type=int, default=16, help="Sobol points per cable")
+    o.add_argument("--samples", type=int, default=16, help="quasi-random points per cable")
     o.add_argument("--seed", type=int, default=1)
     par = o.add_mutually_exclusive_group()
     par.add_argument("--workers", type=int, help="worker processes (1: in this process)")
@@ -55,6 +55,12 @@ def _parser() -> argparse.ArgumentParser:
     from solver.sweep.command import add_parser as add_sweep_parser
 
     add_sweep_parser(sub)
+    f = sub.add_parser("fuzz", help="fuzz `check` with mutated scenarios (solver/fuzz.py)")
+    f.add_argument("--n", type=int, default=2000, help="number of inputs (default 2000)")
+    f.add_argument("--seed", type=int, default=0)
+    f.add_argument("--seconds", type=float, help="stop after this time budget")
+    f.add_argument("--save", type=Path, help="keep failing inputs in this folder")
+    f.add_argument("--quiet", action="store_true", help="no progress every 500 inputs")
     b = sub.add_parser("bench", help="run benchmarks and print medians and ratios")
     b.add_argument("which", nargs="?", default="all", choices=("all", "rod", "contact", "study",
                                                                 "rerun", "sweep"))
@@ -70,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "check":
             return _check(args)
+        if args.command == "fuzz":
+            from solver.fuzz import fuzz_command
+
+            return fuzz_command(args)
         if args.command == "run":
             from solver.runner import run_command
 

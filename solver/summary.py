@@ -32,7 +32,8 @@ def scenario_summary(sc: Scenario) -> str:
              f"  safety factor {s.safety_factor:g}", ""]
     lines.append(f"Plugs ({len(sc.plugs)}):")
     for p in sc.plugs:
-        lines.append(f"  {p.name}: mesh {p.mesh.name} ({p.mesh_unit}), CCI {_pose(p.cci)}")
+        cci = _pose(p.cci) if p.cci is not None else "default (on the axis at the back face)"
+        lines.append(f"  {p.name}: mesh {p.mesh.name} ({p.mesh_unit}), CCI {cci}")
         for sp in p.surface_pairs:
             ja = sp.jaw_a.name if sp.jaw_a else f"{len(sp.jaw_a_faces)} faces"
             jb = sp.jaw_b.name if sp.jaw_b else f"{len(sp.jaw_b_faces)} faces"

@@ -11,7 +11,7 @@ import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 
 import pint
 
@@ -72,48 +72,44 @@ def parse_quantity(value: object, dim: Dimension, *, field: str | None = None,
                 file=file, field=field)
         result = float(value)
     elif isinstance(value, str):
-        text = value.strip()
-        if not text:
-            raise InputError(f"empty value, expected {_a(dim.name)}", file=file, field=field)
-        why = _unsafe_expression(text)
+        result, why = _parse_text(value, dim, require_unit)
         if why:
-            raise InputError(f"cannot read {_clip(value)} as {_a(dim.name)}: {why}", file=file,
-                             field=field)
-        try:
-            q = Q_(text)
-        except Exception as exc:  # pint raises several unrelated error types
-            raise InputError(f"cannot read {value!r} as {_a(dim.name)}: {_clip(exc)}",
-                             file=file, field=field) from None
-        try:
-            if not isinstance(q, pint.Quantity):
-                q = Q_(float(q), "")
-            bare = q.dimensionless and dim is not DIMENSIONLESS and q.unitless
-            if bare:
-                result = float(q.magnitude)
-        except (OverflowError, ValueError, TypeError):
-            raise InputError(f"{_clip(value)} is not a finite {dim.name}", file=file,
-                             field=field) from None
-        if bare:
-            if require_unit:
-                raise InputError(f"{value!r} has no unit; {_a(dim.name)} here must carry one",
-                                 file=file, field=field)
-        else:
-            if q.dimensionality != dim.dimensionality:
-                got = _describe_dimensionality(q)
-                raise InputError(
-                    f"{value!r} is a {got}, expected {_a(dim.name)} (e.g. in {dim.si_unit or '1'})",
-                    file=file, field=field)
-            try:
-                result = float(q.to(dim.si_unit or "").magnitude)
-            except (OverflowError, ValueError, TypeError, ZeroDivisionError):
-                raise InputError(f"{_clip(value)} is not a finite {dim.name}", file=file,
-                                 field=field) from None
+            raise InputError(why, file=file, field=field)
     else:
         raise InputError(f"expected {_a(dim.name)} as a number or a string with a unit, got "
                          f"{type(value).__name__} {value!r}", file=file, field=field)
     if not math.isfinite(result):
         raise InputError(f"{value!r} is not a finite {dim.name}", file=file, field=field)
     return result
+
+
+@lru_cache(maxsize=8192)
+def _parse_text(value: str, dim: Dimension, require_unit: bool) -> tuple[float, str]:
+    """(SI value, "") or (nan, the reason it cannot be read) for a quantity text; cached,
+    since a scenario repeats its texts and pint's parser dominates reading a file."""
+    text = value.strip()
+    if not text:
+        return math.nan, f"empty value, expected {_a(dim.name)}"
+    why = _unsafe_expression(text)
+    if why:
+        return math.nan, f"cannot read {_clip(value)} as {_a(dim.name)}: {why}"
+    try:
+        q = Q_(text)
+    except Exception as exc:  # noqa: BLE001 - pint raises several unrelated error types
+        return math.nan, f"cannot read {_clip(value)} as {_a(dim.name)}: {_clip(exc)}"
+    try:
+        if not isinstance(q, pint.Quantity):
+            q = Q_(float(q), "")
+        if q.dimensionless and dim is not DIMENSIONLESS and q.unitless:
+            if require_unit:
+                return math.nan, f"{value!r} has no unit; {_a(dim.name)} here must carry one"
+            return float(q.magnitude), ""
+        if q.dimensionality != dim.dimensionality:
+            return math.nan, (f"{_clip(value)} is a {_describe_dimensionality(q)}, expected "
+                              f"{_a(dim.name)} (e.g. in {dim.si_unit or '1'})")
+        return float(q.to(dim.si_unit or "").magnitude), ""
+    except (OverflowError, ValueError, TypeError, ZeroDivisionError):
+        return math.nan, f"{_clip(value)} is not a finite {dim.name}"
 
 
 MAX_TEXT = 200  # characters of one quantity: "0.35 m", "1.2 N*m^2", never a program
