@@ -144,6 +144,8 @@ def _summary_sheet(ws, res: StudyResult, selection=None) -> None:
     r = hr + 1
     for s in pair_summaries(res):
         status = getattr(s, "status", "ok")
+        if status == "ok" and getattr(s, "invalid", ()):
+            status = f"not valid at WP {', '.join(s.invalid)} (see the cable sheet)"
         if s.unavailable:
             missing = f"n/a: {s.unavailable} waypoint(s) without a cable wrench"
             vals = [s.cable, s.gripper, s.surface_pair, missing, NA, NA, s.mating_only, "",
