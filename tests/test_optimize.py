@@ -14,7 +14,6 @@ from solver.errors import Cancelled
 from solver.optimize import OptimizeOptions, optimize, write_optimize_outputs
 from solver.optimize.search import nelder_mead
 from solver.scenario import dumps_scenario, load_scenario
-from solver.study import run_study
 from tests.conftest import ROOT
 from tests.optimize_scene import write_scene
 
@@ -80,12 +79,25 @@ def test_outputs_and_round_trip(optimised):
     wb = load_workbook(out / "report.xlsx")
     ws = wb["Before - after"]
     assert ws._charts, "native line chart"
-    # a plain run of optimized.toml reproduces the reported numbers
-    rerun = run_study(again)
-    for cb, ca in zip(rerun.cables, res.after.cables, strict=True):
-        for g in ca.grippers:
-            for p, q in zip(cb.grippers[g].pairs, ca.grippers[g].pairs, strict=True):
-                assert np.allclose(p.forces, q.forces, rtol=1e-6, atol=1e-6)
+    # a plain `run` of optimized.toml (the user's path) reproduces the reported numbers
+    rerun = out.parent / "rerun"
+    p = subprocess.run([sys.executable, "-m", "solver", "run", str(out / "optimized.toml"),
+                        "--out", str(rerun), "--quiet"], capture_output=True, text=True,
+                       cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    mine = list(csv.DictReader((out / "grasp_forces.csv").open()))
+    theirs = list(csv.DictReader((rerun / "grasp_forces.csv").open()))
+    assert len(mine) == len(theirs) > 0
+    for x, y in zip(mine, theirs, strict=True):
+        assert x["waypoint"] == y["waypoint"] and x["status"] == y["status"]
+        if x["required_force_N"]:
+            assert float(y["required_force_N"]) == pytest.approx(float(x["required_force_N"]),
+                                                                 rel=1e-9, abs=1e-9)
+    for row in res.pair_rows():  # the reported peaks are those of the file's rows
+        forces = [float(r["required_force_N"]) for r in theirs
+                  if r["gripper"] == row.gripper and r["surface_pair"] == row.surface_pair
+                  and r["waypoint"].isdigit()]
+        assert max(forces) == pytest.approx(row.after, rel=1e-9)
 
 
 def test_cancel(tmp_path):

@@ -2,7 +2,8 @@
 
 `optimize` searches (`solver.optimize.search`), writes the optimised scenario text,
 reads it back and solves both the original and the re-read scenario with the scenario's
-contact method, so every number reported is one a plain ``run`` of ``optimized.toml``
+contact method — the latter with `solver.study.run_study` in this process, the very code
+path of a plain ``run`` of ``optimized.toml``, so every number reported is one that run
 reproduces. `write_optimize_outputs` writes ``optimized.toml``, ``optimization.csv``,
 the usual ``run`` outputs of the optimised scenario and the "Before / after" sheet.
 """
@@ -28,7 +29,7 @@ from solver.optimize import space
 from solver.optimize.executor import make
 from solver.optimize.search import CableSearch, OptimizeOptions, cable_plan, search
 from solver.scenario import Scenario, atomic_write, dumps_scenario, scenario_from_dict
-from solver.study import Prepared, StudyResult, plan_cable, prepare, solve_cable
+from solver.study import Prepared, StudyResult, plan_cable, prepare, run_study, solve_cable
 
 OPTIMIZED = "optimized.toml"
 HISTORY = "optimization.csv"
@@ -143,24 +144,21 @@ def optimize(sc: Scenario, out: Path, opts: OptimizeOptions | None = None,
         target = (out / OPTIMIZED).resolve()
         text = dumps_scenario(dataclasses.replace(sc, cables=tuple(new)), target.parent)
         opt = scenario_from_dict(tomllib.loads(text), target)
-        prep_after = Prepared(opt, prep.method, {c.name: plan_cable(opt, c) for c in opt.cables},
-                              prep.pair_models)
         for c in cables:  # the study must follow the plan read back from the file
             mine = cable_plan(prep, next(x for x in opt.cables if x.name == c.name))
-            theirs = prep_after.plans[c.name]
+            theirs = plan_cable(opt, next(x for x in opt.cables if x.name == c.name))
             if not all(p.is_close(q, 1e-12) for p, q in zip(mine.poses_ec["a"],
                                                             theirs.poses_ec["a"], strict=True)):
                 raise SolveError("the study does not follow [cables.trajectory] of "
                                  f"{OPTIMIZED}", cable=c.name)
         if progress:
             progress(0.9, "solving before and after with the scenario's contact method")
-        items = [(prep, c.name) for c in sc.cables] + [(prep_after, c.name) for c in opt.cables]
-        res = [None] * len(items)
-        for i, r in ex.map(_solve, items, cancel=cancel):
+        res = [None] * len(sc.cables)
+        for i, r in ex.map(_solve, [(prep, c.name) for c in sc.cables], cancel=cancel):
             res[i] = r
-    n = len(sc.cables)
-    before = StudyResult(sc, prep.method, res[:n], prep.pair_models, dict(prep.timings))
-    after = StudyResult(opt, prep.method, res[n:], prep.pair_models, dict(prep.timings))
+    before = StudyResult(sc, prep.method, res, prep.pair_models, dict(prep.timings))
+    # after: exactly what `python -m solver run optimized.toml` computes, in this process
+    after = run_study(opt, cancel=cancel)
     if progress:
         progress(1.0, "done")
     return OptimizeResult(opts, sc, opt, text, searches, before, after,

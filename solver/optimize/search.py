@@ -58,7 +58,7 @@ EXPONENTS = (1.0, 2.0, 3.0, 5.0, 8.0)  # relaxed-generator blends always tried i
 @dataclass(frozen=True)
 class OptimizeOptions:
     """objective: one of OBJECTIVES. max_duration: duration limit as a multiple of the
-    original. evaluations: candidate budget per cable (global + local). samples: Sobol
+    original. evaluations: candidate budget per cable (global + local). samples: quasi-random
     points per cable in the global stage. seed: of the Halton scrambling."""
 
     objective: str = "every-pair"
