@@ -30,6 +30,10 @@ from .problem import Clamps, Evaluation, Problem, RodState, linear_step
 from .steps import damped_step, escape_step
 from .threads import single_blas_thread
 
+#: energy round-off allowance (multiples of 1e-13 (|E| + scale L)) within which a full
+#: Newton step is judged by its residual instead (see _Newton._undamped)
+ROUNDOFF_SLACK = 1e3
+
 
 @dataclass
 class SolverOptions:
@@ -92,7 +96,15 @@ def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.
     the tangent predictor); None starts from the exact position elimination.
     """
     with single_blas_thread():
-        return _Newton(disc, clamps, loads, options or SolverOptions()).run(frames0, force0)
+        return solve(disc, clamps, loads, frames0, options, force0)
+
+
+def solve(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.ndarray,
+          options: SolverOptions | None = None, force0: np.ndarray | None = None
+          ) -> StaticResult:
+    """:func:`newton` for a caller that already limits BLAS threads (path following:
+    entering the limit costs ~40 us, paid once per path)."""
+    return _Newton(disc, clamps, loads, options or SolverOptions()).run(frames0, force0)
 
 
 class _Newton:
@@ -222,7 +234,11 @@ class _Newton:
         scale = min(1.0, opt.max_rotation_step / big) if big > 0.0 else 1.0
         r_try = prob.update(r, dw, scale)
         e_try, ct = prob.energy_chords(r_try)
-        if not e_try <= energy + roundoff:
+        # near convergence the energy decrease (~ residual^2 / stiffness) falls below the
+        # round-off of the energy sum (~ N eps |E|): a full step whose energy is equal to
+        # within ROUNDOFF_SLACK x that round-off is accepted if it halves the residual
+        near = scale == 1.0 and e_try <= energy + ROUNDOFF_SLACK * roundoff
+        if not (e_try <= energy + roundoff or near):
             return None
         t_try = None
         if not self.clamps.free_b and opt.mixed:
@@ -231,5 +247,10 @@ class _Newton:
             ev_new = prob.evaluate(r_try, t_try, ct)
         except en.GeometryError:
             return None
+        if not e_try <= energy + roundoff:
+            res_old = float(np.abs(prob.free_rotation_gradient(ev.g_w)).max())
+            res_new = float(np.abs(prob.free_rotation_gradient(ev_new.g_w)).max())
+            if not res_new <= 0.5 * res_old:
+                return None
         self.pd_here = scale == 1.0
         return r_try, ev_new, e_try

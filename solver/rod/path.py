@@ -24,10 +24,12 @@ from solver.errors import Cancelled, InputError
 from .energy import GeometryError
 from .geometry import expm, jl, logm, project_so3, rotation_angle, slerp
 from .model import Discretization, RodProperties
-from .newton import SolverOptions, StaticResult, newton
-from .predictor import tangent_predictor
+from .newton import SolverOptions, StaticResult
+from .newton import solve as solve_newton
+from .predictor import predict
 from .problem import Clamps, RodState, straight_state
 from .shape import hermite_frames, total_twist
+from .threads import single_blas_thread
 
 
 @dataclass
@@ -184,7 +186,7 @@ class _Tracker:
     def _predict(self, cur: RodState, band: np.ndarray | None, cur_a: Pose, cur_b: Pose | None,
                  na: Pose, nb: Pose | None) -> tuple[np.ndarray, np.ndarray | None]:
         try:
-            return tangent_predictor(self.disc, self.loads, cur, band,
+            return predict(self.disc, self.loads, cur, band,
                                      self._clamps(cur_a, cur_b), self._clamps(na, nb),
                                      self.opts.newton)
         except GeometryError:
@@ -198,13 +200,13 @@ class _Tracker:
         if Newton does not converge at once, the loads are ramped up (factor doubling
         from 1/64). Returns (result, Newton iterations)."""
         clamps = self._clamps(a, b)
-        res = newton(self.disc, clamps, self.loads, state.frames, self.opts.newton)
+        res = solve_newton(self.disc, clamps, self.loads, state.frames, self.opts.newton)
         its = res.iterations
         if res.converged:
             return res, its
         cur = state
         for fac in 2.0 ** np.arange(-6, 1):
-            res = newton(self.disc, clamps, fac * self.loads, cur.frames, self.opts.newton)
+            res = solve_newton(self.disc, clamps, fac * self.loads, cur.frames, self.opts.newton)
             its += res.iterations
             if not res.converged:
                 return res, its
@@ -276,7 +278,7 @@ class _Tracker:
             if alt and o.predictor_iterations < o.newton.max_iterations:
                 first = replace(o.newton, max_iterations=o.predictor_iterations,
                                 max_negative_steps=o.predictor_negative_steps)
-            res = newton(self.disc, new_clamps, self.loads, guess, first, force)
+            res = solve_newton(self.disc, new_clamps, self.loads, guess, first, force)
             leg.iterations += res.iterations
             continued = True            # res comes from the continuation (not the guess)
             fallback: StaticResult | None = None
@@ -301,7 +303,8 @@ class _Tracker:
                     budget_hit = (res.iterations >= first.max_iterations
                                   or res.negative_curvature_steps >= o.predictor_negative_steps)
                     if first is not o.newton and budget_hit:
-                        res = newton(self.disc, new_clamps, self.loads, guess, o.newton, force)
+                        res = solve_newton(self.disc, new_clamps, self.loads, guess, o.newton,
+                                           force)
                         leg.iterations += res.iterations
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
@@ -324,7 +327,7 @@ class _Tracker:
                 # last attempt at the smallest sub-step: a larger Newton budget (leaving an
                 # unstable straight state can need many negative-curvature steps)
                 patient = replace(o.newton, max_iterations=4 * o.newton.max_iterations)
-                res = newton(self.disc, new_clamps, self.loads, guess, patient, force)
+                res = solve_newton(self.disc, new_clamps, self.loads, guess, patient, force)
                 leg.iterations += res.iterations
                 if not res.converged and fallback is not None:
                     res = fallback          # the guess's equilibrium, flagged
@@ -366,7 +369,10 @@ class _Tracker:
         if frames is None:
             return None, 0, None
         new_clamps = self._clamps(a_new, b_new)
-        res = newton(disc, new_clamps, self.loads, frames, o.newton, None)
+        # from a strain-free guess Newton needs more steps on fine meshes (800 elements:
+        # ~50), but the guess is tried at most once per two halvings
+        patient = replace(o.newton, max_iterations=2 * o.newton.max_iterations)
+        res = solve_newton(disc, new_clamps, self.loads, frames, patient, None)
         its = res.iterations
         if not res.converged or not res.stable:
             return None, its, None
@@ -376,7 +382,7 @@ class _Tracker:
             ma, mb = (_interp(a_old[0], a_old[1], a_new[0], a_new[1], frac),
                       _interp(b_old[0], b_old[1], b_new[0], b_new[1], frac))
             guess, force = self._predict(cur, band, a_old, b_old, ma, mb)
-            fwd = newton(disc, self._clamps(ma, mb), self.loads, guess, o.newton, force)
+            fwd = solve_newton(disc, self._clamps(ma, mb), self.loads, guess, o.newton, force)
             its += fwd.iterations
             if fwd.converged:
                 break
@@ -386,7 +392,7 @@ class _Tracker:
         back, force = self._predict(res.state, res.hessian_band, a_new, b_new, ma, mb)
         budget = replace(o.newton, max_iterations=max(o.newton.max_iterations // 2,
                                                       o.predictor_iterations))
-        ret = newton(disc, self._clamps(ma, mb), self.loads, back, budget, force)
+        ret = solve_newton(disc, self._clamps(ma, mb), self.loads, back, budget, force)
         its += ret.iterations
         if not ret.converged:
             return None, its, res
@@ -451,6 +457,17 @@ def solve_path(props: RodProperties, n_elements: int,
     waypoints carry ``converged=False``, a reason and NaN numbers; the next waypoint is
     then approached from the last converged one.
     """
+    with single_blas_thread():
+        return _solve_path(props, n_elements, clamp_a, clamp_b, gravity, progress, cancel,
+                           options)
+
+
+def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
+                clamp_b: Sequence[Pose] | None, gravity: Sequence[float] | np.ndarray,
+                progress: Callable[[int, int], None] | None,
+                cancel: Callable[[], bool] | None, options: PathOptions | None
+                ) -> list[WaypointSolution]:
+    """:func:`solve_path` with BLAS limited to one thread by the caller."""
     disc = Discretization.build(props, n_elements)
     opts = options or PathOptions()
     g = np.asarray(gravity, dtype=float).reshape(3)

@@ -27,13 +27,14 @@ def tangent_predictor(disc: Discretization, loads: np.ndarray, state: RodState,
     ``state`` if known.
     """
     with single_blas_thread():
-        return _predict(disc, loads, state, band, old_clamps, new_clamps,
-                        options or SolverOptions())
+        return predict(disc, loads, state, band, old_clamps, new_clamps, options)
 
 
-def _predict(disc: Discretization, loads: np.ndarray, state: RodState,
-             band: np.ndarray | None, old: Clamps, new: Clamps, opt: SolverOptions
-             ) -> tuple[np.ndarray, np.ndarray | None]:
+def predict(disc: Discretization, loads: np.ndarray, state: RodState,
+            band: np.ndarray | None, old: Clamps, new: Clamps,
+            options: SolverOptions | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`tangent_predictor` for a caller that already limits BLAS threads."""
+    opt = options or SolverOptions()
     r = state.frames
     prob = Problem(disc, old, loads)
     ev = cached_evaluation(state, old, loads)
