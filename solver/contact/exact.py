@@ -51,6 +51,8 @@ class ExactSolution:
     time_s: float
     certificate: np.ndarray | None = None   # direction u (pairs with [F, T/ℓ]) nobody resists
     dual: np.ndarray | None = None          # optimal dual direction u (scaled coordinates)
+    jaw_wrenches: np.ndarray | None = None  # (2, 6) each jaw's contact wrench on the plug at
+    #                                         the optimum (EC frame, N, N·m about the origin)
 
 
 def characteristic_length(jaws: tuple[JawSurface, JawSurface]) -> float:
@@ -65,6 +67,13 @@ def scaled(w: np.ndarray, length: float) -> np.ndarray:
     """Wrench(es) in scaled coordinates [F, T/ℓ]."""
     w = np.array(w, dtype=float)
     w[..., 3:] /= length
+    return w
+
+
+def unscaled(w: np.ndarray, length: float) -> np.ndarray:
+    """Wrench(es) from scaled coordinates [F, T/ℓ] back to [F, T]."""
+    w = np.array(w, dtype=float)
+    w[..., 3:] *= length
     return w
 
 
@@ -92,9 +101,11 @@ class ConicExactSolver:
                  tol: float = 1e-9):
         self.length = characteristic_length(jaws) if length is None else length
         data = [_jaw_data(j, self.length) for j in jaws]
-        self.mu = jaws[0].mu
-        friction = self.mu > 0
+        friction = any(j.mu > 0 for j in jaws)       # per-jaw μ (a jaw may be frictionless)
         m = [len(d.mu_c) for d in data] if friction else [0, 0]
+        self._normals = np.stack([d.normal for d in data])
+        self._bt = [np.transpose(d.B, (2, 0, 1)).reshape(6, -1) for d in data] if friction \
+            else []
         ntau = 2 * sum(m)
         nvar = 3 + ntau
         # zero cone: wrench balance (6 rows)
@@ -103,9 +114,7 @@ class ConicExactSolver:
         eq[:, 2] = data[1].normal
         blocks = [sp.csc_matrix(eq)]
         if friction:
-            bt = np.concatenate([np.transpose(d.B, (2, 0, 1)).reshape(6, -1) for d in data],
-                                axis=1)
-            blocks.append(sp.csc_matrix(bt))
+            blocks.append(sp.csc_matrix(np.concatenate(self._bt, axis=1)))
         a_eq = sp.hstack(blocks, format="csc")
         # nonnegative cone: λ ≥ 0, f − λ ≥ 0
         a_nn = sp.csc_matrix(np.array([[0, -1, 0], [0, 0, -1], [-1, 1, 0], [-1, 0, 1]], float))
@@ -139,7 +148,8 @@ class ConicExactSolver:
             xv = np.asarray(sol.x)
             return ExactSolution(float(xv[0]) * scale, np.asarray(xv[1:3]) * scale, status,
                                  status == "Solved", float(abs(sol.obj_val - sol.obj_val_dual)),
-                                 int(sol.iterations), dt)
+                                 int(sol.iterations), dt,
+                                 jaw_wrenches=self._jaw_wrenches(xv) * scale)
         if "PrimalInfeasible" in status:
             u = -np.asarray(sol.z)[:6]           # scaled pairing with [F, T/ℓ]
             nrm = np.linalg.norm(u)
@@ -147,6 +157,18 @@ class ConicExactSolver:
                                  int(sol.iterations), dt, u / nrm if nrm > 0 else None)
         return ExactSolution(np.nan, np.full(2, np.nan), status, False, np.nan,
                              int(sol.iterations), dt)
+
+
+    def _jaw_wrenches(self, xv: np.ndarray) -> np.ndarray:
+        """Each jaw's wrench (2, 6) λⱼNⱼ + Σᵢ Bᵢᵀτᵢ from the primal x = [f, λ, τ]
+        (physical units, per unit of the scaled wrench norm)."""
+        out = self._normals * xv[1:3, None]
+        off = 3
+        for j, bt in enumerate(self._bt):
+            n = bt.shape[1]
+            out[j] += bt @ xv[off:off + n]
+            off += n
+        return unscaled(out, self.length)
 
 
 class DualExactSolver:
@@ -164,10 +186,12 @@ class DualExactSolver:
                  tol: float = 2e-6, delta0: float = 1e-2, delta_min: float = 1e-6,
                  max_iter: int = 80, delta_factor: float = 0.03,
                  primal_dual: bool = True, resid_tol: float = 1e-3,
-                 radius0: float = 0.3, delta_warm: float = 1e-3, stage_tol: float = 0.1):
+                 radius0: float = 0.3, delta_warm: float = 1e-3, stage_tol: float = 0.1,
+                 delta_polish: float = 1e-7, polish_iter: int = 20,
+                 kernel_resid_tol: float = 1e-9):
         self.length = characteristic_length(jaws) if length is None else length
         data = [_jaw_data(j, self.length) for j in jaws]
-        self.friction = jaws[0].mu > 0
+        self.friction = any(j.mu > 0 for j in jaws)      # per-jaw μ lives in mu_c
         self.normals = np.stack([d.normal for d in data])
         b = np.concatenate([d.B for d in data])
         self.m = len(b)
@@ -196,9 +220,19 @@ class DualExactSolver:
         self.delta_factor = delta_factor
         self.primal_dual = primal_dual
         self.resid_tol = resid_tol
+        # the compiled solver certifies only an equilibrium point at rounding level (its
+        # active-set Newton reaches ~1e-13), so 1/ν is an upper bound to ~1e-9 relative
+        self.kernel_resid_tol = kernel_resid_tol
         self.radius0 = radius0
         self.delta_warm = delta_warm
         self.stage_tol = stage_tol
+        # compiled kernel's layout: rows bᵢ₀ (6) then bᵢ₁ (6) over all elements
+        self._kb = np.ascontiguousarray(np.concatenate([b0.T, b1.T]))           # (12, M)
+        self._params = np.array([tol, delta0, delta_min, max_iter, delta_factor, resid_tol,
+                                 radius0, delta_warm, stage_tol, delta_polish, polish_iter],
+                                float)
+        if not primal_dual:
+            raise ValueError("the compiled solver always uses the primal-dual Hessian")
 
     # smoothed objective -------------------------------------------------------------
     def _eval(self, u: np.ndarray, delta: float, order: int,
@@ -273,7 +307,64 @@ class DualExactSolver:
 
         ``start``: optional dual direction (``ExactSolution.dual`` of a previous, similar
         wrench) to warm-start from; used when it gives a better bound than the default.
+        Compiled kernel; the returned force is the upper end of the certified bracket.
         """
+        return self.solve_batch(np.asarray(x, float)[None], start)[0]
+
+    def solve_batch(self, xs: np.ndarray, start: np.ndarray | None = None,
+                    warm: bool = True) -> list[ExactSolution]:
+        """:meth:`solve` for every row of xs (k, 6) in one compiled call.
+
+        With ``warm`` each row starts from the previous row's optimum (waypoints along a
+        trajectory), the first from ``start`` if given. Rows that are not certified are
+        returned with ``certified=False`` (the caller decides: conic fallback).
+        """
+        from solver.contact import _exact_kernel as kernel
+
+        t0 = time.perf_counter()
+        xs = scaled(np.atleast_2d(np.asarray(xs, float)), self.length)
+        k = len(xs)
+        norms = np.linalg.norm(xs, axis=1)
+        unit = xs / np.where(norms > 0, norms, 1.0)[:, None]
+        out_u = np.zeros((k, 6))
+        out_jw = np.zeros((k, 2, 6))
+        info = np.zeros((k, 8))
+        have = start is not None
+        st = np.zeros(8)
+        if start is not None:          # a dual direction (6,), or with the jaw weights (8,)
+            start = np.asarray(start, float).ravel()
+            st[:len(start)] = start
+            if len(start) == 6:
+                st[6:] = 1.0
+        kernel.solve_batch(unit, warm, st, have, self._params, self.normals, self._kb,
+                           self.muc, self.ma, out_u, out_jw, info)
+        dt = (time.perf_counter() - t0) / max(k, 1)
+        return [self._solution(norms[r], out_u[r], out_jw[r], info[r], dt) for r in range(k)]
+
+    def _solution(self, scale: float, u: np.ndarray, jw: np.ndarray, info: np.ndarray,
+                  dt: float) -> ExactSolution:
+        """ExactSolution from one row of the kernel's output (unit wrench → physical)."""
+        from solver.contact._exact_kernel import STATUS_TEXT
+
+        if info[4] < 0:
+            return ExactSolution(0.0, np.zeros(2), "zero wrench", True, 0.0, 0, dt,
+                                 jaw_wrenches=np.zeros((2, 6)))
+        exact_val, nu, resid_abs, it = float(info[0]), float(info[1]), float(info[2]), \
+            int(info[3])
+        status = STATUS_TEXT[int(info[4])]
+        if exact_val <= 0 or nu <= 0:
+            return ExactSolution(np.inf, np.full(2, np.nan), status, False, np.inf, it, dt)
+        f_low, f_up = scale / exact_val, scale / nu
+        gap = abs(f_up - f_low) / f_up
+        certified = gap <= self.tol and resid_abs / nu <= self.kernel_resid_tol
+        # the smoothed gradient / ν is a contact wrench inside the GWS at the scale f_up;
+        # never return less than the rigorous lower bound
+        wrenches = unscaled(jw * (scale / nu), self.length)
+        return ExactSolution(max(f_up, f_low), f_up * info[6:8], status, certified, gap, it,
+                             dt, dual=u.copy(), jaw_wrenches=wrenches)
+
+    def solve_numpy(self, x: np.ndarray, start: np.ndarray | None = None) -> ExactSolution:
+        """The same solver written with numpy (reference for the benchmark and tests)."""
         with single_threaded_blas():
             return self._solve(x, start)
 
@@ -386,5 +477,5 @@ class DualExactSolver:
         gap = abs(f_up - f_low) / f_up
         resid = float(np.linalg.norm(gy)) / nu
         certified = gap <= self.tol and resid <= self.resid_tol
-        return ExactSolution(0.5 * (f_low + f_up), f_up * sig, status, certified, gap, it, dt,
+        return ExactSolution(max(f_up, f_low), f_up * sig, status, certified, gap, it, dt,
                              dual=u)

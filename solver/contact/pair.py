@@ -54,6 +54,9 @@ class ForceResult:
     force: N per jaw along the grasp axis (``inf``: cannot hold). reason: "" when fine,
     otherwise why (cannot hold, solver trouble). jaw_forces: normal scales λ_A, λ_B (N)
     of the exact model at the optimum (NaN for other methods / when unknown).
+    jaw_wrenches: (2, 6) each jaw's contact wrench ON THE PLUG at that equilibrium (rows
+    jaw A, jaw B; EC frame, [F (N), T (N·m) about the EC origin]); they sum to minus the
+    external wrench. None for the 6DLS methods and when the grasp cannot hold.
     """
 
     force: float
@@ -63,6 +66,7 @@ class ForceResult:
     time_s: float = 0.0
     jaw_forces: tuple[float, float] = (math.nan, math.nan)
     solver: str = ""
+    jaw_wrenches: np.ndarray | None = None
 
     @property
     def can_hold(self) -> bool:
@@ -110,10 +114,11 @@ def _check_facing(patch_a: Patch, patch_b: Patch, g: np.ndarray) -> None:
 
 
 def build_jaws(patch_a: Patch, patch_b: Patch, mu: float, pressure: str,
-               grasp_axis: np.ndarray | None = None
+               grasp_axis: np.ndarray | None = None, mu_b: float | None = None
                ) -> tuple[np.ndarray, JawSurface, JawSurface]:
     """Grasp axis (unit, EC frame, jaw A pushes along +g) and both jaws' element models.
 
+    mu: Coulomb coefficient of jaw A (and of jaw B unless ``mu_b`` is given).
     Raises InputError when the jaws do not face each other along the axis.
     """
     if grasp_axis is None:
@@ -127,7 +132,7 @@ def build_jaws(patch_a: Patch, patch_b: Patch, mu: float, pressure: str,
             g = -g
     _check_facing(patch_a, patch_b, g)
     ja = JawSurface.build(patch_a, g, mu, pressure, "A")
-    jb = JawSurface.build(patch_b, -g, mu, pressure, "B")
+    jb = JawSurface.build(patch_b, -g, mu if mu_b is None else mu_b, pressure, "B")
     return g, ja, jb
 
 
@@ -145,6 +150,8 @@ class SurfacePairModel:
     n_vertices: int
     length: float
     build_times: dict = field(default_factory=dict)
+    mu_b: float | None = None     # jaw B's Coulomb coefficient when it differs from jaw A's
+    fallbacks: int = 0            # exact solves the fast dual left to the conic solver
     _cache: dict = field(default_factory=dict, repr=False)
     _last_dual: np.ndarray | None = field(default=None, repr=False)
 
@@ -153,31 +160,34 @@ class SurfacePairModel:
               grasp_axis: np.ndarray | None = None, n_twists: int = 600,
               n_vertices: int = 40, name: str = "SP1", max_edge: float | str | None = "auto",
               target_elements: int = DEFAULT_TARGET_ELEMENTS,
-              seed: int = 0) -> SurfacePairModel:
+              seed: int = 0, mu_b: float | None = None) -> SurfacePairModel:
         """Build both jaws' exact element models and 6DLS fits.
 
-        mu: Coulomb coefficient (≥ 0). pressure: "uniform" or "hertz". grasp_axis: EC
+        mu: Coulomb coefficient (≥ 0) of both jaws, or of jaw A when ``mu_b`` (jaw B's)
+        is given. pressure: "uniform" or "hertz". grasp_axis: EC
         frame, optional. n_twists: sampled twists per jaw for the 6DLS fit. n_vertices:
         vertices per jaw for the linearised 6DLS (hull/LP). max_edge: element size (m)
         both patches are refined to; ``"auto"`` (default) refines a patch with fewer than
         ``target_elements`` triangles to edges ≤ sqrt(2·area/target_elements) (midpoint
         subdivision, geometry unchanged); ``None`` uses the patches as given.
         """
-        if not (isinstance(mu, int | float) and math.isfinite(mu) and mu >= 0):
-            raise InputError(f"friction coefficient must be a number ≥ 0, got {mu!r}",
-                             field="friction")
+        for value in (mu,) if mu_b is None else (mu, mu_b):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise InputError(f"friction coefficient must be a number ≥ 0, got {value!r}",
+                                 field="friction")
         if max_edge == "auto":
             patch_a, patch_b = (auto_refined(p, target_elements) for p in (patch_a, patch_b))
         elif max_edge is not None:
             patch_a, patch_b = patch_a.refined(float(max_edge)), patch_b.refined(float(max_edge))
         t0 = time.perf_counter()
-        g, ja, jb = build_jaws(patch_a, patch_b, mu, pressure, grasp_axis)
+        g, ja, jb = build_jaws(patch_a, patch_b, mu, pressure, grasp_axis, mu_b)
         t1 = time.perf_counter()
         la = fit_limit_surface(ja, n_twists, seed)[0]
         lb = fit_limit_surface(jb, n_twists, seed + 1)[0]
         t2 = time.perf_counter()
         model = cls(name, (ja, jb), g, float(mu), pressure, (la, lb), n_twists, n_vertices,
-                    characteristic_length((ja, jb)))
+                    characteristic_length((ja, jb)),
+                    mu_b=None if mu_b is None or mu_b == mu else float(mu_b))
         model.build_times = {"elements_s": t1 - t0, "limit_surfaces_s": t2 - t1}
         return model
 
@@ -307,20 +317,32 @@ class SurfacePairModel:
             reason = f"solver failed: {status}"
         return ForceResult(f, method, reason, status, time.perf_counter() - t0, solver=solver)
 
+    @property
+    def friction(self) -> bool:
+        """True when at least one jaw has friction (μ > 0)."""
+        return any(j.mu > 0 for j in self.jaws)
+
     def _exact(self, x: np.ndarray, method: str, t0: float,
                start: np.ndarray | None = None) -> ForceResult:
-        sol: ExactSolution | None = None
-        if method == "exact" and self.mu > 0:
-            if start is None:            # start from the 6DLS ellipsoid model's optimum
-                socp = self._get("socp")
-                socp.solve(x)
-                start = socp.last_dual
+        if method == "exact" and self.friction:
             sol = self._get("dual").solve(x, start)
-            self._last_dual = sol.dual if sol.certified else None
-            if sol.certified:
-                return ForceResult(sol.force, method, "", "optimal (dual, certified)",
-                                   time.perf_counter() - t0,
-                                   tuple(float(v) for v in sol.jaw_forces), "dual")
+            return self._exact_result(x, sol, t0)
+        return self._conic_result(x, method, t0)
+
+    def _exact_result(self, x: np.ndarray, sol: ExactSolution, t0: float) -> ForceResult:
+        """ForceResult of a fast dual solution; the conic solver decides when the dual did
+        not certify its answer (counted in ``fallbacks``)."""
+        self._last_dual = np.concatenate([sol.dual, sol.jaw_forces / sol.force]) \
+            if sol.certified else None
+        if sol.certified:
+            return ForceResult(sol.force, "exact", "", "optimal (dual, certified)",
+                               time.perf_counter() - t0,
+                               tuple(float(v) for v in sol.jaw_forces), "dual",
+                               sol.jaw_wrenches)
+        self.fallbacks += 1
+        return self._conic_result(x, "exact", t0)
+
+    def _conic_result(self, x: np.ndarray, method: str, t0: float) -> ForceResult:
         sol = self._get("conic").solve(x)
         dt = time.perf_counter() - t0
         if math.isinf(sol.force):
@@ -328,11 +350,25 @@ class SurfacePairModel:
                                sol.status, dt, (math.nan, math.nan), "clarabel")
         reason = "" if math.isfinite(sol.force) else f"solver failed: {sol.status}"
         return ForceResult(sol.force, method, reason, sol.status, dt,
-                           tuple(float(v) for v in sol.jaw_forces), "clarabel")
+                           tuple(float(v) for v in sol.jaw_forces), "clarabel",
+                           sol.jaw_wrenches if math.isfinite(sol.force) else None)
+
+    def jaw_wrenches(self, wrench_ec: np.ndarray) -> np.ndarray:
+        """Each jaw's contact wrench (2, 6) on the plug at the required-force equilibrium
+        of the exact model for the EXTERNAL wrench ``wrench_ec`` (EC frame, N and N·m
+        about the EC origin; rows jaw A, jaw B; they sum to −wrench_ec).
+
+        NaN when the grasp cannot hold. Equilibrium to rounding level (dual: its
+        active-set Newton point; conic fallback: clarabel's primal).
+        """
+        res = self.required_force(wrench_ec, "exact")
+        if res.jaw_wrenches is None:
+            return np.full((2, 6), np.nan)
+        return np.array(res.jaw_wrenches, float)
 
     def _cannot_hold_reason(self, direction: np.ndarray | None) -> str:
         head = "cannot hold: no grasp force suffices"
-        if self.mu == 0:
+        if not self.friction:
             head += (" - without friction (μ = 0) the jaws only press along their normals, "
                      "and the load has a component the pressure cannot balance")
         if direction is not None:
@@ -355,13 +391,18 @@ class SurfacePairModel:
                                method: str = "exact") -> list[ForceResult]:
         """:class:`ForceResult` per wrench (k, 6), warm-started like :meth:`required_forces`."""
         w = np.atleast_2d(np.asarray(wrenches, float))
-        out = []
         self._last_dual = None
-        for wi in w:
-            if method == "exact" and np.any(wi) and np.all(np.isfinite(wi)):
-                out.append(self._exact(-wi, method, time.perf_counter(), self._last_dual))
-            else:
-                out.append(self.required_force(wi, method))
+        if method != "exact" or not self.friction:
+            return [self.required_force(wi, method) for wi in w]
+        rows = np.flatnonzero(np.any(w != 0, axis=1) & np.all(np.isfinite(w), axis=1))
+        batch = set(rows.tolist())
+        out = [None if k in batch else self.required_force(wi, method)
+               for k, wi in enumerate(w)]
+        t0 = time.perf_counter()
+        sols = self._get("dual").solve_batch(-w[rows]) if len(rows) else []
+        per_row = (time.perf_counter() - t0) / max(len(rows), 1)
+        for k, sol in zip(rows, sols, strict=True):
+            out[k] = self._exact_result(-w[k], sol, time.perf_counter() - per_row)
         return out
 
     # ------------------------------------------------------------------ report
@@ -376,6 +417,7 @@ class SurfacePairModel:
                          "centroid_m": j.centroid.tolist(),
                          "limit_surface": ls.to_dict()})
         out = {"name": self.name, "mu": self.mu, "pressure": self.pressure,
+               **({} if self.mu_b is None else {"mu_b": self.mu_b}),
                "grasp_axis": self.grasp_axis.tolist(), "n_twists": self.n_twists,
                "n_vertices": self.n_vertices, "characteristic_length_m": self.length,
                "jaws": jaws, "build_times_s": dict(self.build_times),

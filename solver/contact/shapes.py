@@ -144,3 +144,47 @@ def disc_pair(radius: float = 0.005, gap: float = 0.01, n_rings: int = 20, n_sec
     vb, fb = disc(radius, centre=(gap / 2, 0, 0), normal=(1, 0, 0), n_rings=n_rings,
                   n_sectors=n_sectors)
     return Patch.from_arrays(va, fa, "jaw_a"), Patch.from_arrays(vb, fb, "jaw_b")
+
+
+def sphere_cap_pair(radius: float = 0.01, half_angle: float = np.pi / 6, gap: float = 0.0,
+                    n_rings: int = 8, n_sectors: int = 24):
+    """Two spherical caps of a ball of ``radius`` (m) about ∓x (jaw A at −x), each
+    covering polar angles ≤ ``half_angle`` (rad). ``gap`` shifts the caps apart along x.
+    Returns Patches."""
+    from solver.contact.patches import Patch
+
+    out = []
+    for sign, name in ((-1.0, "jaw_a"), (1.0, "jaw_b")):
+        flat, faces = disc(half_angle, normal=(sign, 0, 0), n_rings=n_rings,
+                           n_sectors=n_sectors)
+        theta = np.linalg.norm(flat[:, 1:], axis=1)
+        scale = np.where(theta > 0, np.sin(theta) / np.where(theta > 0, theta, 1.0), 1.0)
+        verts = np.column_stack([sign * radius * np.cos(theta) + sign * gap / 2,
+                                 radius * scale * flat[:, 1], radius * scale * flat[:, 2]])
+        out.append(Patch.from_arrays(verts, faces, name))
+    return tuple(out)
+
+
+def v_groove_pair(flank_angle: float = np.pi / 4, flank: float = 0.006, length: float = 0.02,
+                  gap: float = 0.01, n_flank: int = 6, n_len: int = 20):
+    """Two V-ridges of the plug (ridge along z at x = ∓gap/2) seated in V-groove jaws.
+
+    Each ridge has two flat flanks of width ``flank`` (m) whose outward normals make
+    ``flank_angle`` (rad) with the grasp axis ∓x. Returns Patches.
+    """
+    from solver.contact.patches import Patch
+
+    c, s = np.cos(flank_angle), np.sin(flank_angle)
+    out = []
+    for sx, name in ((-1.0, "jaw_a"), (1.0, "jaw_b")):
+        verts, faces = [], []
+        for sy in (1.0, -1.0):
+            d = np.array([-sx * s, sy * c, 0.0])           # from the ridge along the flank
+            normal = np.array([sx * c, sy * s, 0.0])
+            centre = np.array([sx * gap / 2, 0.0, 0.0]) + d * flank / 2
+            v, f = rectangle(flank, length, centre=centre, normal=normal, na=n_flank,
+                             nb=n_len, u_dir=d)
+            faces.append(f + sum(len(x) for x in verts))
+            verts.append(v)
+        out.append(Patch.from_arrays(np.concatenate(verts), np.concatenate(faces), name))
+    return tuple(out)

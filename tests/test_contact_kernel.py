@@ -1,0 +1,120 @@
+"""Compiled exact solver: against clarabel on the broad case set, bounds, warm batches."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solver.contact import cases, shapes
+from solver.contact.exact import ConicExactSolver, DualExactSolver, characteristic_length
+from solver.contact.pair import SurfacePairModel
+
+PER_CASE = 7          # 10 geometries x 3 friction values x 7 loads = 210 wrenches
+
+
+@pytest.fixture(scope="module")
+def comparisons():
+    """(case name, compiled solution, clarabel force) for every load of every case."""
+    out = []
+    for k, case in enumerate(cases.cases()):
+        length = characteristic_length(case.jaws)
+        dual = DualExactSolver(case.jaws, length)
+        conic = ConicExactSolver(case.jaws, length, tol=1e-12)
+        for w in cases.loads(PER_CASE, seed=k):
+            out.append((case.name, w, dual.solve(-w), conic.solve(-w)))
+    return out
+
+
+def test_compiled_equals_clarabel_and_never_below(comparisons):
+    assert len(comparisons) >= 200
+    checked = 0
+    for name, w, sol, ref in comparisons:
+        if not np.isfinite(ref.force):
+            assert not sol.certified or not np.isfinite(sol.force), (name, w)
+            continue
+        if not sol.certified:            # the pair model hands these to clarabel
+            continue
+        rel = sol.force / ref.force - 1
+        assert abs(rel) <= 1e-6, (name, w, sol.force, ref.force)
+        assert rel >= -1e-9, (name, w, sol.force, ref.force)
+        checked += 1
+    assert checked >= 0.95 * len(comparisons)
+
+
+def test_jaw_wrenches_balance_the_load(comparisons):
+    for name, w, sol, _ref in comparisons:
+        if not sol.certified:
+            continue
+        # the jaws' wrenches are of the order of the grasp force: balance to rounding level
+        resid = sol.jaw_wrenches.sum(axis=0) + w
+        assert np.abs(resid[:3]).max() <= 1e-8 * sol.force, (name, w, resid)
+        assert np.abs(resid[3:]).max() <= 1e-8 * sol.force * 0.05, (name, w, resid)
+        # each jaw's normal scale lies in [0, f]
+        assert np.all(sol.jaw_forces >= -1e-9 * sol.force), (name, sol.jaw_forces)
+        assert np.all(sol.jaw_forces <= sol.force * (1 + 1e-9)), (name, sol.jaw_forces)
+
+
+def test_bracket_is_certified_and_safe():
+    model = SurfacePairModel.build(*shapes.cylinder_pair(), 0.5, n_vertices=16, n_twists=300)
+    dual = model._get("dual")
+    for w in cases.loads(20, seed=3):
+        sol = dual.solve(-w)
+        assert sol.certified
+        f_low = sol.force * (1 - sol.gap)
+        # the returned value is the upper end of the bracket [1/H(u), 1/nu]
+        assert sol.force >= f_low
+        # the lower bound is rigorous: 1/H(u) at the returned dual direction
+        u = sol.dual / (sol.dual @ _unit(-w, model.length))
+        h = sum(max(v, 0.0) for v in (j.support(_phys(u, model.length))[0] for j in model.jaws))
+        assert sol.force >= np.linalg.norm(_scaled(-w, model.length)) / h * (1 - 1e-12)
+
+
+def test_warm_batch_equals_cold_solves_and_numpy_reference():
+    model = SurfacePairModel.build(*shapes.cylinder_pair(), 0.5, n_vertices=16, n_twists=300)
+    dual = model._get("dual")
+    t = np.linspace(0, 1, 12)[:, None]
+    traj = np.hstack([20 * np.sin(3 * t), 10 * np.cos(2 * t), -30 - 40 * t,
+                      0.1 * np.sin(t), 0.05 * t, 0.2 * np.cos(4 * t)])
+    warm = dual.solve_batch(-traj)
+    cold = [dual.solve(-w) for w in traj]
+    ref = [dual.solve_numpy(-w) for w in traj[:4]]
+    assert all(s.certified for s in warm + cold)
+    np.testing.assert_allclose([s.force for s in warm], [s.force for s in cold], rtol=1e-9)
+    np.testing.assert_allclose([s.force for s in warm[:4]], [s.force for s in ref], rtol=3e-6)
+    # warm starts save most of the iterations along a trajectory
+    assert np.mean([s.iterations for s in warm[1:]]) < 0.6 * np.mean(
+        [s.iterations for s in cold[1:]])
+
+
+def test_per_jaw_friction():
+    # torsion about the grasp axis is carried by both jaws' friction: f ∝ 1 / (μ_A + μ_B)
+    pa, pb = shapes.flat_pair()
+    w = [0, 0, 0, 0.5, 0, 0]
+    both = SurfacePairModel.build(pa, pb, 0.5, n_vertices=16, n_twists=300)
+    f_both = both.required_force(w).force
+    for mu_b in (0.0, 0.25):
+        mixed = SurfacePairModel.build(pa, pb, 0.5, mu_b=mu_b, n_vertices=16, n_twists=300)
+        expected = f_both * 1.0 / (0.5 + mu_b)
+        assert mixed.required_force(w).force == pytest.approx(expected, rel=1e-8)
+        assert mixed.required_force(w, "exact-conic").force == pytest.approx(expected,
+                                                                             rel=1e-6)
+        assert mixed.summary()["mu_b"] == mu_b
+        assert mixed.jaws[1].mu == mu_b
+
+
+def _scaled(w, length):
+    w = np.array(w, float)
+    w[3:] /= length
+    return w
+
+
+def _unit(w, length):
+    s = _scaled(w, length)
+    return s / np.linalg.norm(s)
+
+
+def _phys(u, length):
+    """Scaled dual direction → the direction pairing with physical [F, T]."""
+    u = np.array(u, float)
+    u[3:] /= length
+    return u[None]
