@@ -163,7 +163,9 @@ def _cable_json(cab: CableResult, res: StudyResult) -> dict:
     return d
 
 
-def results_json(res: StudyResult) -> str:
+def results_json(res: StudyResult, selection=None) -> str:
+    """The results.json document; ``selection``: a
+    :class:`solver.selection.SelectionResult` to include (SPEC 7.5), or None."""
     sc = res.scenario
     base = Path(sc.path).parent if sc.path else Path.cwd()
     models = {}
@@ -191,4 +193,8 @@ def results_json(res: StudyResult) -> str:
         "cables": [_cable_json(c, res) for c in res.cables],
         "input": scenario_to_dict(sc, base),
     }
+    if selection is not None:
+        from solver.selection.output import selection_dict
+
+        doc["selection"] = selection_dict(selection)
     return json.dumps(doc, indent=1, allow_nan=False)

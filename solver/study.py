@@ -415,12 +415,14 @@ def _prepare(sc: Scenario, plans: dict[str, CablePlan], t_plans: float,
 
 
 def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn | None = None,
-                cancel: CancelFn | None = None, method: str | None = None) -> CableResult:
+                cancel: CancelFn | None = None, method: str | None = None,
+                six_dls: bool = True) -> CableResult:
     """Rod statics along the cable's trajectory and the required grasp forces.
 
     ``cable``: a name of the prepared scenario, or a :class:`Cable` (e.g. with edited
-    parameters). Progress: rod waypoints solved plus grasp-force evaluations made, of
-    their total for this cable.
+    parameters). ``six_dls=False`` skips the paper's 6DLS companion (``forces_6dls`` stay
+    NaN; for searches that only need the selected method). Progress: rod waypoints solved
+    plus grasp-force evaluations made, of their total for this cable.
     """
     progress = _clamped(progress)
     plan = prepared.plan(cable)
@@ -429,7 +431,8 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
     method = method or prepared.method
     pairs_of = {g: _pairs(sc, cab, g) for g in GRIPPERS}
     n = _plan_size(plan)[0]
-    total = max(_plan_units(sc, plan), 1)
+    per_wrench = _evaluations(method, six_dls)
+    total = max(_plan_units(sc, plan, per_wrench), 1)
     done = [0]
 
     def step(units: int, msg: str) -> None:
@@ -476,9 +479,9 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
             for sp in pairs_of[g]:
                 _check(cancel)
                 model = _fresh(prepared.pair_models[(plug.name, sp.name)])
-                pf = _pair_forces(model, sp.name, ext, method, status)
+                pf = _pair_forces(model, sp.name, ext, method, status, six_dls)
                 gr.pairs.append(pf)
-                step(2 * len(ext), f"grasp forces {g} / {sp.name}")
+                step(per_wrench * len(ext), f"grasp forces {g} / {sp.name}")
         grippers[g] = gr
     timings["grasp_force_s"] = time.perf_counter() - t1
     return CableResult(cab.name, n, None if plan.trajectory is None else
@@ -563,7 +566,8 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     plans = _plans(sc, cancel)
     t_plans = time.perf_counter() - t0
     to_build = sum(model_key(sc, p, sp) not in _MODELS for p, sp in _used_pairs(sc))
-    units = [to_build] + [_plan_units(sc, plans[c.name]) for c in sc.cables]
+    per_wrench = _evaluations(method or sc.settings.contact_method, True)
+    units = [to_build] + [_plan_units(sc, plans[c.name], per_wrench) for c in sc.cables]
     total = max(sum(units), 1)
     offsets = np.concatenate([[0], np.cumsum(units)])
 
@@ -586,11 +590,17 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     return StudyResult(sc, prep.method, results, prep.pair_models, timings)
 
 
-def _plan_units(sc: Scenario, plan: CablePlan) -> int:
-    """Work units of a cable: rod waypoints plus grasp-force evaluations."""
+def _evaluations(method: str, six_dls: bool) -> int:
+    """Grasp-force evaluations per external wrench: the method, plus the 6DLS companion."""
+    return 2 if six_dls and method != "lp" else 1
+
+
+def _plan_units(sc: Scenario, plan: CablePlan, per_wrench: int = 2) -> int:
+    """Work units of a cable: rod waypoints plus grasp-force evaluations (N + 2 wrenches
+    per surface pair)."""
     n, rod = _plan_size(plan)
     pairs = sum(len(_pairs(sc, plan.cable, g)) for g in GRIPPERS)
-    return rod + pairs * 2 * (n + 2)
+    return rod + pairs * per_wrench * (n + 2)
 
 
 def _plan_size(plan: CablePlan) -> tuple[int, int]:
@@ -601,12 +611,12 @@ def _plan_size(plan: CablePlan) -> tuple[int, int]:
 
 
 def _pair_forces(model, name: str, ext: np.ndarray, method: str,
-                 status: list[str]) -> PairForces:
+                 status: list[str], six_dls: bool = True) -> PairForces:
     """Forces for rows of external wrenches (EC frame): N waypoints, N+1*, mating-only.
 
     Besides the selected method, the paper's 6DLS route (LP over the ellipsoid vertices,
-    equal to the hull) is always evaluated so that its deviation can be reported.
-    ``status``: the rod's status per waypoint (N).
+    equal to the hull) is evaluated (unless ``six_dls`` is False) so that its deviation
+    can be reported. ``status``: the rod's status per waypoint (N).
     """
     forces = np.full(len(ext), np.nan)
     forces_6dls = np.full(len(ext), np.nan)
@@ -616,7 +626,10 @@ def _pair_forces(model, name: str, ext: np.ndarray, method: str,
     for k, r in zip(ok, model.required_force_results(ext[ok], method), strict=True):
         forces[k] = r.force
         reasons[k] = r.reason
-    forces_6dls[ok] = forces[ok] if method == "lp" else model.required_forces(ext[ok], "lp")
+    if method == "lp":
+        forces_6dls[ok] = forces[ok]
+    elif six_dls:
+        forces_6dls[ok] = model.required_forces(ext[ok], "lp")
     rows = [*status, status[-1], OK]  # N waypoints, N+1* (rests on N), mating-only
     pair_status = []
     for k, st in enumerate(rows):

@@ -226,3 +226,15 @@ def test_status_marks_an_overstretched_waypoint(scenario_dir):
     s = next(x for x in pair_summaries(res) if x.gripper == "a")
     assert s.at in ("2", "3*") and not s.valid and "overstretched" in s.status
     assert s.invalid == ("2", "3*")
+
+
+def test_solve_cable_without_the_6dls_companion(reference):
+    sc, res = reference
+    prep = study.prepare(sc)
+    quick = study.solve_cable(prep, "cable 3", six_dls=False)
+    full = res.cable("cable 3")
+    for g in "ab":
+        for a, b in zip(quick.grippers[g].pairs, full.grippers[g].pairs, strict=True):
+            np.testing.assert_array_equal(a.forces, b.forces)
+            assert np.isnan(a.forces_6dls).all() and np.isnan(a.mating_only_6dls)
+            assert np.isfinite(b.forces_6dls).all()
