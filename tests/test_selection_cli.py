@@ -4,6 +4,7 @@ report page 1; bad selection inputs exit 2 with one line naming file, key and re
 from __future__ import annotations
 
 import csv
+import json
 import subprocess
 import sys
 
@@ -35,6 +36,11 @@ def test_run_writes_selection_and_prints_the_recommendation(tmp_path):
     assert by_model["Test SOFTGUIDE"]["limiting"] == "Mx 0.75 N*m > 0.5 N*m"
     assert by_model["Test GOOD"]["recommended"] == "yes"
     assert [r["recommended"] for r in by_model.values()].count("yes") == 1
+    doc = json.loads((out / "results.json").read_text(encoding="utf-8"))["selection"]
+    (rec,) = doc["recommendations"]
+    assert rec["model"] == "Test GOOD" and rec["surface_pair"] == "SP1"
+    assert rec["line"].startswith("Buy Test GOOD (T-5) for cable X")
+    assert len(doc["candidates"]) == 6 and doc["illustrative_catalogue"] is True
     ws = load_workbook(out / "report.xlsx").worksheets[0]
     assert ws["A2"].value.startswith("Buy Test GOOD (T-5) for cable X, gripper a")
     texts = [c.value for c in ws["A"] if isinstance(c.value, str)]
