@@ -154,3 +154,53 @@ def test_check_subprocess_ok_and_bad(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert "vary[0].key" in r.stderr and "did you mean 'settings'" in r.stderr
+
+
+def _square_but_die_once(item):
+    """Kill this worker process the first time item 2 comes (marker file), else square."""
+    import os
+    import signal
+    from pathlib import Path
+
+    marker, i = item
+    if i == 2 and not Path(marker).exists():
+        Path(marker).write_text("died")
+        os.kill(os.getpid(), signal.SIGKILL)
+    return i * i
+
+
+def test_pool_replaces_a_killed_worker_and_loses_nothing(tmp_path):
+    from solver.sweep.executor import PoolExecutor
+
+    seen = []
+    with PoolExecutor(2) as ex:
+        out = list(ex.map(_square_but_die_once, [(str(tmp_path / "m"), i) for i in range(6)],
+                          progress=lambda d, n: seen.append((d, n))))
+    assert (tmp_path / "m").exists()  # a worker did die
+    assert sorted(out) == [(i, i * i) for i in range(6)]  # every item once
+    assert seen[-1] == (6, 6)
+
+
+def test_cancel_stops_the_map(tmp_path):
+    from solver.errors import Cancelled
+    from solver.sweep.executor import SerialExecutor
+
+    got = []
+    with pytest.raises(Cancelled):
+        for i, r in SerialExecutor().map(abs, range(10), cancel=lambda: len(got) >= 3):
+            got.append((i, r))
+    assert got == [(0, 0), (1, 1), (2, 2)]
+
+
+def test_store_ignores_half_written_variants(tmp_path):
+    from solver.sweep.store import SweepStore
+
+    spec = load_sweep(write_tiny(tmp_path))
+    store = SweepStore(tmp_path / "out", spec, 4)
+    store.open()
+    (store.variants / ".tmp-0003-x").mkdir()  # a write interrupted before its rename
+    (store.variants / ".tmp-0003-x" / "grasp_forces.csv").write_text("cable,")
+    (store.variants / "0002").mkdir()  # not written by the sweep (no outcome.json)
+    store.open()  # resume
+    assert not (store.variants / ".tmp-0003-x").exists()
+    assert store.completed() == {}

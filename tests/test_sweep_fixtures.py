@@ -1,5 +1,7 @@
 """A tiny scenario for the sweep tests (no tests here): one cable, 4 waypoints, 24 rod
-elements, a box plug with one planar surface pair — about a second per variant."""
+elements, a box plug with one planar surface pair — about a second per variant. The
+cable starts straight and stress-free (CCIs 0.30 m apart) and is bent into a U, like
+cable 1 of the battery-modules sample."""
 
 from __future__ import annotations
 
@@ -37,18 +39,13 @@ TINY_SCENARIO = """\
     plug_b = "box plug"
 
     [cables.end_a]
-    supply = { position = ["0.10 m", "0 m", "0.02 m"], rpy = ["0 deg", "90 deg", "0 deg"] }
+    supply = { position = ["0.10 m", "0 m", "0.02 m"], rpy = ["180 deg", "90 deg", "0 deg"] }
     mating = { position = ["0.15 m", "0.1 m", "0.15 m"], rpy = ["180 deg", "0 deg", "0 deg"] }
 
     [cables.end_b]
-    supply = { position = ["0.35 m", "0 m", "0.02 m"], rpy = ["0 deg", "90 deg", "0 deg"] }
+    supply = { position = ["0.50 m", "0 m", "0.02 m"], rpy = ["0 deg", "90 deg", "0 deg"] }
     mating = { position = ["0.30 m", "0.1 m", "0.15 m"], rpy = ["180 deg", "0 deg", "180 deg"] }
 
-    [[cables.delays]]
-    gripper = "a"
-    from_waypoint = 2
-    to_waypoint = 3
-    delay = "0.1 s"
 """
 
 TINY_SWEEP = """\

@@ -165,8 +165,8 @@ def test_lost_dask_worker_is_retried(reference, tmp_path):
     assert (tmp_path / "d" / "sweep.csv").read_text() == (out / "sweep.csv").read_text()
 
 
-def test_failed_variant_is_recorded_and_the_sweep_goes_on(tmp_path):
-    # a cable of 0.1 m cannot reach its mating poses 0.15 m apart: the rod fails there
+def test_invalid_variant_is_marked(tmp_path):
+    # a cable of 0.01 m cannot span its plugs: its numbers are outside the model's validity
     path = write_tiny(tmp_path, TINY_SWEEP.replace(
         'key = "settings.friction"\n    values = [0.3, 0.6]',
         'key = "cables[cable 1].length"\n    values = ["0.01 m", "0.3 m"]'))
@@ -176,4 +176,35 @@ def test_failed_variant_is_recorded_and_the_sweep_goes_on(tmp_path):
     status = {r["variant"]: r["status"] for r in rows}
     assert status["3"] == status["4"] == "ok"
     assert status["1"].startswith("failed: ") and status["2"].startswith("failed: ")
-    assert all(r["governing_force_N"] == "" for r in rows if r["variant"] in "12")
+    env = list(csv.DictReader((tmp_path / "o" / "envelope.csv").open()))
+    assert any(e["max_N"] == "nan" for e in env)  # never an envelope over a subset
+
+
+def test_failed_variant_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    from solver.errors import SolveError
+    from solver.sweep import task
+
+    real = task.solve_cable
+
+    def flaky(prepared, cable, **kw):
+        sc = prepared.scenario
+        if sc.settings.friction == 0.6 and sc.cables[0].parameters["EI1"] == 0.15:
+            raise SolveError("Newton did not converge", cable=cable, waypoint=3)
+        return real(prepared, cable, **kw)
+
+    monkeypatch.setattr(task, "solve_cable", flaky)
+    path = write_tiny(tmp_path)
+    res = run_sweep(load_sweep(path), tmp_path / "o", SerialExecutor(), plots=False)
+    assert [o.number for o in res.failed] == [3]
+    rows = list(csv.DictReader((tmp_path / "o" / "sweep.csv").open()))
+    bad = [r for r in rows if r["variant"] == "3"]
+    assert len(bad) == 2 and all(r["governing_force_N"] == "" for r in bad)
+    assert all(r["status"] == "failed: cable 'cable 1', WP 3: Newton did not converge"
+               for r in bad)
+    assert all(r["status"] == "ok" for r in rows if r["variant"] != "3")
+    # the envelope is over the solved variants; the failure is in the report
+    env = list(csv.DictReader((tmp_path / "o" / "envelope.csv").open()))
+    assert all(e["max_N"] != "nan" for e in env)
+    from openpyxl import load_workbook
+
+    assert "Failed" in load_workbook(tmp_path / "o" / "report.xlsx").sheetnames

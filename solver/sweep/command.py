@@ -152,6 +152,8 @@ def sweep_command(args) -> int:
     print(f"{spec.name}: {len(res.variants)} variants ({res.resumed} resumed, "
           f"{len(res.failed)} failed) in {time.perf_counter() - t0:.1f} s")
     print(worst_table(res))
+    for line in res.selection.lines if res.selection is not None else []:
+        print(line)
     print(f"results in {args.out}")
     return 0
 

@@ -29,33 +29,51 @@ def _groups(rows, *attrs) -> dict:
     return out
 
 
-def draw_envelope(ax, rows: list[EnvelopeRow], title: str) -> None:
-    """One gripper's envelope bands on ``ax`` (all pairs; shared with the desktop view)."""
+def draw_bands(ax, rows: list[EnvelopeRow], *, median: bool = False,
+               colors: dict[str, str] | None = None) -> dict[str, str]:
+    """Envelope bands of one gripper's pairs on ``ax`` at x = 1 … N+1 (the x positions of
+    :func:`solver.plots.plot_gripper`, so the desktop results view can draw them around
+    a study's curves): min–max light, p5–p95 darker, the max dashed, optionally the
+    median. Returns the colour used per pair (``colors`` fixes them, e.g. to match the
+    curves)."""
     labels: list[str] = []
     for r in rows:
         if r.waypoint not in labels:
             labels.append(r.waypoint)
-    x_of = {lab: k + 1 for k, lab in enumerate(labels)}
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    x_of = {lab: k + 1 for k, lab in enumerate(sorted(labels, key=_order))}
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     top = max((s for r in rows for s in r.stats if math.isfinite(s)), default=1.0)
+    used = {}
     for k, (pair, prs) in enumerate(_groups(rows, "surface_pair").items()):
-        c = colors[k % len(colors)]
+        c = (colors or {}).get(pair[0], cycle[k % len(cycle)])
+        used[pair[0]] = c
         x = np.array([x_of[r.waypoint] for r in prs], float)
         st = np.array([[v if math.isfinite(v) else np.nan for v in r.stats] for r in prs])
         ax.fill_between(x, st[:, 0], st[:, 4], color=c, alpha=0.12, lw=0)
         ax.fill_between(x, st[:, 1], st[:, 3], color=c, alpha=0.30, lw=0)
-        ax.plot(x, st[:, 2], color=c, marker="o", ms=3, label=f"{pair} median")
-        ax.plot(x, st[:, 4], color=c, ls="--", lw=0.8, label=f"{pair} max")
+        if median:
+            ax.plot(x, st[:, 2], color=c, marker="o", ms=3, label=f"{pair[0]} median")
+        ax.plot(x, st[:, 4], color=c, ls="--", lw=0.8, label=f"{pair[0]} max")
         bad = [x_of[r.waypoint] for r in prs if not r.complete or any(
             math.isinf(v) for v in r.stats)]
         if bad:
             ax.plot(bad, [top * 1.05] * len(bad), "x", color=c)
+    return used
+
+
+def _order(label: str) -> tuple[int, bool]:
+    return (int(label.rstrip("*")), label.endswith("*"))
+
+
+def draw_envelope(ax, rows: list[EnvelopeRow], title: str) -> None:
+    """One gripper's envelope on its own axes: bands, median, labels, legend."""
+    draw_bands(ax, rows, median=True)
+    labels = sorted({r.waypoint for r in rows}, key=_order)
     ax.set_xticks(range(1, len(labels) + 1))
     ax.set_xticklabels(labels, fontsize=8)
-    ax.set_xlabel(f"waypoint ({labels[-1] if labels else ''} = mounted + mating force; "
-                  "x: no valid value in some variant, or cannot hold)")
+    ax.set_xlabel(f"waypoint ({labels[-1] if labels else ''} = mounted + mating force)")
     ax.set_ylabel("required grasp force per jaw [N]")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.set_ylim(bottom=0)
     ax.legend(fontsize=7, ncol=2)
@@ -71,7 +89,8 @@ def write_plots(res, folder: Path) -> list[Path]:
         fig, axes = plt.subplots(1, len(by_g), figsize=(6.5 * len(by_g), 4.4), squeeze=False)
         for ax, ((g,), grows) in zip(axes[0], by_g.items(), strict=True):
             draw_envelope(ax, grows, f"{cable} — gripper {g}: envelope over {n} variants")
-        fig.suptitle("bands: min–max (light), p5–p95 (dark); line: median", fontsize=9)
+        fig.suptitle("bands: min–max (light), p5–p95 (dark); line: median; dashed: max; "
+                     "x: no valid value in some variant, or cannot hold", fontsize=9)
         fig.tight_layout()
         path = folder / f"envelope_{_safe(cable)}.png"
         fig.savefig(path, dpi=110)

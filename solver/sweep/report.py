@@ -112,6 +112,13 @@ def _summary(ws, res) -> None:
         if lowest.get((w.cable, w.gripper)) == w.surface_pair:
             for j in range(1, 8):
                 ws.cell(row=row, column=j).fill = WORST_FILL
+    if res.selection is not None:
+        row += 2
+        _cell(ws, row, 1, "Gripper selection (SPEC 7) at the worst case over all variants"
+              ).font = Font(bold=True, size=12)
+        for line in res.selection.lines:
+            row += 1
+            _cell(ws, row, 1, line)
     row += 2
     _cell(ws, row, 1, "Highlighted: per cable and gripper the surface pair with the lowest "
                       "worst case (the pair to grip for this uncertainty). A pair with any "

@@ -58,6 +58,7 @@ class SweepResult:
     outcomes: dict[int, VariantOutcome]
     envelope: list[EnvelopeRow] = field(default_factory=list)
     sensitivity: list[SensitivityRow] = field(default_factory=list)
+    selection: object = None  # solver.sweep.selection.SweepSelection with [selection]
     resumed: int = 0  # variants found complete in the folder
     seconds: float = 0.0
     executor: str = ""
@@ -109,9 +110,15 @@ def run_sweep(spec: SweepSpec, out: Path, executor, *, progress: ProgressFn | No
     if progress:
         progress(resumed, len(variants))
 
+    selections: dict[str, tuple | None] = {}
+
     def tasks():
         for v in todo:
-            yield make_task(v, scenarios[v.number - 1])
+            sc = scenarios[v.number - 1]
+            key = repr(getattr(sc, "selection", None))
+            if key not in selections:  # a bad catalogue fails here, before solving
+                selections[key] = _selection_inputs(sc)
+            yield make_task(v, sc, selections[key])
 
     def on_result(k: int, _total: int) -> None:
         if progress:
@@ -138,7 +145,16 @@ def run_sweep(spec: SweepSpec, out: Path, executor, *, progress: ProgressFn | No
     return result
 
 
-def make_task(v: Variant, sc: Scenario) -> VariantTask:
+def _selection_inputs(sc: Scenario) -> tuple | None:
+    """(settings, catalogue) of the scenario's [selection], or None without one."""
+    if getattr(sc, "selection", None) is None:
+        return None
+    from solver.selection.select import prepare_selection
+
+    return prepare_selection(sc)
+
+
+def make_task(v: Variant, sc: Scenario, selection: tuple | None = None) -> VariantTask:
     """The variant's task: its prepared study and the keys of its contact models. A
     variant that cannot be prepared becomes a task without a study (recorded failed)."""
     from solver.study import model_key, prepare
@@ -151,7 +167,7 @@ def make_task(v: Variant, sc: Scenario) -> VariantTask:
         return VariantTask(v.number, None, {}, failure_reason(exc))
     keys = {(plug, pair): model_key(sc, sc.plug(plug), _pair(sc, plug, pair))
             for plug, pair in prepared.pair_models}
-    return VariantTask(v.number, prepared, keys)
+    return VariantTask(v.number, prepared, keys, selection=selection)
 
 
 def _pair(sc: Scenario, plug: str, pair: str):
@@ -176,6 +192,9 @@ def collect(spec: SweepSpec, out: Path, variants: list[Variant],
     if len(outcomes) == len(variants):
         res.envelope = envelope([outcomes[n] for n in sorted(outcomes)])
         res.sensitivity = sensitivity(spec, variants, outcomes)
+        from solver.sweep.selection import combine
+
+        res.selection = combine(outcomes)
     return res
 
 
@@ -209,6 +228,11 @@ def write_outputs(res: SweepResult, *, plots: bool = True) -> list[Path]:
     written = [out / "envelope.csv", out / "sensitivity.csv"]
     atomic_write(written[0], _csv(ENVELOPE_HEADER, envelope_rows(res.envelope)))
     atomic_write(written[1], _csv(SENSITIVITY_HEADER, sensitivity_rows(res.sensitivity)))
+    if res.selection is not None:  # SPEC 7.5 over the variants' worst case
+        from solver.selection import selection_csv_text
+
+        written.append(out / "selection.csv")
+        atomic_write(written[-1], selection_csv_text(res.selection).encode("utf-8"))
     tmp = Path(tempfile.mkdtemp(prefix=".tmp-outputs-", dir=out))
     try:
         from solver.sweep.report import write_report

@@ -200,6 +200,7 @@ def outcome_json(spec: SweepSpec, variant: Variant, outcome: VariantOutcome) -> 
         "curves": [{"cable": c.cable, "gripper": c.gripper, "surface_pair": c.surface_pair,
                     "labels": list(c.labels), "forces": [_jnum(f) for f in c.forces],
                     "valid": list(c.valid)} for c in outcome.curves],
+        "candidates": outcome.candidates,  # inf / nan as JSON's Infinity / NaN
     }
 
 
@@ -209,4 +210,4 @@ def outcome_from_json(data: dict) -> VariantOutcome:
                         tuple(float(f) for f in c["forces"]), tuple(c["valid"]))
               for c in data["curves"]]
     return VariantOutcome(int(data["variant"]), data["error"], rows, curves, "",
-                          float(data.get("seconds", 0.0)))
+                          float(data.get("seconds", 0.0)), list(data.get("candidates", [])))

@@ -33,6 +33,7 @@ class VariantTask:
     prepared: Prepared | None  # None when the variant could not be prepared (``error``)
     model_keys: dict[tuple[str, str], tuple] = field(default_factory=dict)
     error: str | None = None
+    selection: tuple | None = None  # (SelectionSettings, Catalogue) of a [selection] block
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,7 @@ class VariantOutcome:
     curves: list[PairCurve] = field(default_factory=list)
     grasp_forces_csv: str = ""
     seconds: float = 0.0
+    candidates: list[dict] = field(default_factory=list)  # the variant's selection rows
 
     @property
     def ok(self) -> bool:
@@ -87,6 +89,10 @@ def solve_variant(task: VariantTask) -> VariantOutcome:
         res = StudyResult(sc, prepared.method, cables, prepared.pair_models,
                           {"total_s": time.perf_counter() - t0})
         out = outcome_of(task.number, res)
+        if task.selection is not None:
+            from solver.sweep.selection import variant_candidates
+
+            out.candidates = variant_candidates(res, task.selection)
     except Cancelled:
         raise
     except Exception as exc:  # recorded with its reason; the sweep goes on
