@@ -290,6 +290,7 @@ def run_fuzz(n: int, *, seed: int = 0, seconds: float | None = None,
             if save is not None and code not in (0, 2):
                 save.mkdir(parents=True, exist_ok=True)
                 (save / f"input_{seed}_{i}.toml").write_bytes(text)
+            rep.seconds = time.perf_counter() - t0
             if progress is not None and (i + 1) % 500 == 0:
                 progress(rep)
     rep.seconds = time.perf_counter() - t0
