@@ -174,3 +174,18 @@ def test_weight_added_per_waypoint_pose(flat):
                                                                 [math.pi / 2, 0, 0])] * 3})
     ps_up = select(dataclasses.replace(res, cables=[up]), st).pairs[0]
     assert ps_up.required_force == pytest.approx(20.0, rel=REL)
+
+
+def test_waypoint_outside_validity_is_never_recommended(flat):
+    import copy
+
+    sc, res = flat
+    bad = copy.deepcopy(res)
+    bad.cables[0].grippers["a"].pairs[0].status[1] = "overstretched"
+    sel = select(bad, settings_from_scenario(sc))
+    assert not any(c.passes or c.recommended for c in sel.candidates)
+    assert all(c.limiting == "not valid: WP 2: overstretched" for c in sel.candidates)
+    (rec,) = sel.recommendations
+    assert rec.candidate is None
+    assert "WP 2: overstretched" in rec.line(2.0)
+    assert rec.line(2.0).startswith("No catalogue model for cable X, gripper a: ")

@@ -34,6 +34,7 @@ from solver.selection.settings import SelectionSettings
 
 FRICTION_RESOLUTION = 0.005   # bisection on μ: the reported value holds, ≤ this above the limit
 OK = "ok"
+NOT_VALID = "not valid: "
 
 
 @dataclass
@@ -301,7 +302,7 @@ def _candidates(ps: PairSelection, models: list[GripperModel], settings: Selecti
         limiting = chk.limiting()
         if ps.invalid:
             passes = False
-            limiting = f"not valid: {ps.invalid[0]}" + (
+            limiting = f"{NOT_VALID}{ps.invalid[0]}" + (
                 f" (+{len(ps.invalid) - 1} more)" if len(ps.invalid) > 1 else "")
         out.append(Candidate(ps.cable, ps.gripper, ps.surface_pair, gm.vendor, gm.model,
                              gm.part_number, gm.mass, ps.required_force, design,
@@ -331,12 +332,19 @@ def _recommend(res, candidates: list[Candidate]) -> list[Recommendation]:
 
 
 def _why_none(mine: list[Candidate]) -> str:
-    """The reason of the candidate that came closest (best smallest margin)."""
+    """Why no model is recommended: the waypoints outside the model's validity when every
+    pair has some, else the candidate that came closest (best smallest margin)."""
+    valid = [c for c in mine if not c.limiting.startswith(NOT_VALID)]
+    if not valid:
+        return (f"no surface pair has valid results at every waypoint ("
+                f"{mine[0].surface_pair}: {mine[0].limiting}); nothing is recommended on "
+                "numbers outside the model's validity")
+
     def score(c: Candidate) -> float:
         vals = [v for v in c.margins.values() if not math.isnan(v)]
         return min(vals) if vals else -math.inf
 
-    best = max(mine, key=score)
+    best = max(valid, key=score)
     return (f"no model passes every check; closest: {best.vendor} {best.model} on "
             f"{best.surface_pair}, {best.limiting}")
 
