@@ -60,6 +60,9 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("--seed", type=int, default=0)
     f.add_argument("--seconds", type=float, help="stop after this time budget")
     f.add_argument("--save", type=Path, help="keep failing inputs in this folder")
+    f.add_argument("--full-every", type=int, default=1, metavar="K",
+                   help="every K-th input through the whole check, the others through its "
+                        "reading half (default 1: all)")
     f.add_argument("--quiet", action="store_true", help="no progress every 500 inputs")
     b = sub.add_parser("bench", help="run benchmarks and print medians and ratios")
     b.add_argument("which", nargs="?", default="all", choices=("all", "rod", "contact", "study",

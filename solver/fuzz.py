@@ -302,7 +302,7 @@ def fuzz_command(args) -> int:
         print(rep.summary(), flush=True)
 
     rep = run_fuzz(args.n, seed=args.seed, seconds=args.seconds, save=args.save,
-                   progress=None if args.quiet else progress)
+                   progress=None if args.quiet else progress, full_every=args.full_every)
     print(rep.summary())
     for f in (rep.failures + rep.hangs)[:10]:
         print(f"input {f['input']} (seed {f['seed']}): exit {f['exit']}: "
