@@ -66,7 +66,7 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
 
         (tmp / "grasp_forces.csv").write_text(csv_text(res), encoding="utf-8")
         fault_point("csv")
-        (tmp / "results.json").write_text(results_json(res), encoding="utf-8")
+        (tmp / "results.json").write_text(results_json(res, selection), encoding="utf-8")
         fault_point("json")
         if selection is not None:  # SPEC 7.5 (solver.selection)
             from solver.selection import selection_csv_text
