@@ -95,6 +95,19 @@ class Pose:
         return f"Pose(position={self.position.round(9).tolist()}, rpy_deg={deg})"
 
 
+def skew(v) -> np.ndarray:
+    """Cross-product matrices: ``skew(v) @ a == np.cross(v, a)`` for ``v`` of shape (..., 3),
+    giving (..., 3, 3). The one copy every module uses (rod, contact, trajectory)."""
+    v = np.asarray(v, dtype=float)
+    if v.shape[-1:] != (3,):
+        raise ValueError(f"skew needs vectors of length 3, got shape {v.shape}")
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
 def transport_wrench(pose_b_in_a: Pose, wrench_b) -> np.ndarray:
     """Move a wrench given in frame B into frame A (B has rotation R, origin p in A).
 

@@ -77,3 +77,18 @@ def test_slerp_constant_rate():
     np.testing.assert_allclose(Rs[-1], Rb, atol=1e-12)
     steps = [Rotation.from_matrix(Rs[i].T @ Rs[i + 1]).magnitude() for i in range(4)]
     np.testing.assert_allclose(steps, steps[0], rtol=1e-9)
+
+
+def test_skew_is_the_cross_product_for_single_and_batched_vectors():
+    import numpy as np
+
+    from solver.frames import skew
+
+    rng = np.random.default_rng(3)
+    v, a = rng.normal(size=3), rng.normal(size=3)
+    assert np.allclose(skew(v) @ a, np.cross(v, a))
+    V, A = rng.normal(size=(4, 5, 3)), rng.normal(size=(4, 5, 3))
+    S = skew(V)
+    assert S.shape == (4, 5, 3, 3)
+    assert np.allclose(np.einsum("...ij,...j->...i", S, A), np.cross(V, A))
+    assert np.allclose(S, -np.swapaxes(S, -1, -2))
