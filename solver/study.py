@@ -282,7 +282,12 @@ def model_key(sc: Scenario, plug: Plug, sp: SurfacePair) -> tuple:
     s = sc.settings
     return (_file_key(plug.mesh), plug.mesh_scale, sp.name, _file_key(sp.jaw_a),
             _file_key(sp.jaw_b), sp.jaw_a_faces, sp.jaw_b_faces, sp.grasp_axis,
-            s.friction, s.pressure, s.twists, s.ls_vertices, s.element_size)
+            pair_friction(sc, sp), s.pressure, s.twists, s.ls_vertices, s.element_size)
+
+
+def pair_friction(sc: Scenario, sp: SurfacePair) -> tuple[float, float]:
+    """Coulomb coefficients of jaw A and jaw B: the pair's own, else the scenario's."""
+    return sp.friction if sp.friction is not None else (sc.settings.friction,) * 2
 
 
 def _used_pairs(sc: Scenario) -> list[tuple[Plug, SurfacePair]]:
@@ -318,8 +323,9 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
             meshes[plug.name] = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
         try:
             pa, pb = load_pair_patches(sc, plug, sp, meshes[plug.name])
+            mu_a, mu_b = pair_friction(sc, sp)
             model = SurfacePairModel.build(
-                pa, pb, mu=s.friction, pressure=s.pressure,
+                pa, pb, mu=mu_a, mu_b=mu_b, pressure=s.pressure,
                 grasp_axis=None if sp.grasp_axis is None else np.array(sp.grasp_axis),
                 n_twists=s.twists, n_vertices=s.ls_vertices, name=sp.name,
                 max_edge=s.element_size if s.element_size is not None else "auto")

@@ -7,6 +7,7 @@ import dataclasses
 import multiprocessing
 import pickle
 import shutil
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -238,3 +239,57 @@ def test_solve_cable_without_the_6dls_companion(reference):
             np.testing.assert_array_equal(a.forces, b.forces)
             assert np.isnan(a.forces_6dls).all() and np.isnan(a.mating_only_6dls)
             assert np.isfinite(b.forces_6dls).all()
+
+
+def test_each_jaw_gets_its_own_friction(scenario_dir):
+    """Planar box jaws (faces x = ±15 mm), F = 75 N along EC -z. Through the contact centre
+    (WP 2) the moment about y forces equal friction shares, so the jaw with the smaller μ
+    governs: f = F / (2 min μ). Applied at x = -5 mm (WP 1) the shares can be μ_A : μ_B,
+    so f = F / (μ_A + μ_B) when μ = (0.2, 0.4); with equal μ the shares must then be
+    25 N : 50 N, f = 50 N / μ. Hand-derived from the force and moment balance."""
+    (scenario_dir / "table.csv").write_text(  # CCI frame (x_EC, -y_EC, -z_EC; 50 mm back)
+        "waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n"
+        "1,a,0,0,75,0,0.375,0\n2,a,0,0,75,0,0,0\n")
+    text = (scenario_dir / "study.toml").read_text()
+    head, _, _ = text.partition("[[cables]]")
+    head = head.replace('jaw_b = "sp1_b.stl"\n',
+                        'jaw_b = "sp1_b.stl"\nfriction = [0.2, 0.4]\n', 1)
+    head += textwrap.dedent("""\
+        [[plugs.surface_pairs]]
+        name = "SP1 same mu"
+        jaw_a = "sp1_a.stl"
+        jaw_b = "sp1_b.stl"
+        friction = 0.25
+
+        [[plugs.surface_pairs]]
+        name = "SP1 default"
+        jaw_a = "sp1_a.stl"
+        jaw_b = "sp1_b.stl"
+
+        [[cables]]
+        name = "measured"
+        type = "HV-50-Cu"
+        length = "0.3 m"
+        plug_a = "box plug"
+        wrench_table = "table.csv"
+        """)
+    path = scenario_dir / "friction.toml"
+    path.write_text(head)
+    sc = load_scenario(path)
+    assert sc.plugs[0].surface_pairs[0].friction == (0.2, 0.4)
+    expected = {"SP1": (125.0, 187.5), "SP1 same mu": (200.0, 150.0),
+                "SP1 default": (100.0, 75.0)}
+    for method in ("exact", "exact-conic"):
+        gr = study.run_study(sc, method=method).cable("measured").grippers["a"]
+        for name, (wp1, wp2) in expected.items():
+            got = gr.pair(name).forces[:2]
+            assert got == pytest.approx([wp1, wp2], rel=1e-5), (method, name)
+    model = study.prepare(sc).pair_models[("box plug", "SP1")]
+    assert [j.mu for j in model.jaws] == [0.2, 0.4]
+    from solver.scenario import dumps_scenario
+
+    (scenario_dir / "again.toml").write_text(dumps_scenario(sc, scenario_dir))
+    again = load_scenario(scenario_dir / "again.toml")
+    assert [sp.friction for sp in again.plugs[0].surface_pairs] == \
+        [sp.friction for sp in sc.plugs[0].surface_pairs] == [(0.2, 0.4), None, (0.25, 0.25),
+                                                              None]

@@ -79,6 +79,7 @@ class SurfacePair:
     grasp_axis: tuple[float, float, float] | None = None  # EC frame, unit
     approach: tuple[float, float, float] | None = None  # EC frame, unit (SPEC 7.2)
     finger_length: float | None = None  # m, jaw guide to grasp centre along −approach
+    friction: tuple[float, float] | None = None  # μ of jaw A, jaw B; None: settings.friction
 
 
 @dataclass(frozen=True)

@@ -239,7 +239,7 @@ def _mesh_unit(r: TableReader, d: dict, p: str) -> str:
 
 def _read_pair(r: TableReader, data: dict, p: str) -> SurfacePair:
     d = r.table(data, p, {"name", "jaw_a", "jaw_b", "jaw_a_faces", "jaw_b_faces",
-                          "grasp_axis", "approach", "finger_length"}, {"name"})
+                          "grasp_axis", "approach", "finger_length", "friction"}, {"name"})
     jaws = {}
     for jaw in ("jaw_a", "jaw_b"):
         has_file, has_faces = jaw in d, f"{jaw}_faces" in d
@@ -265,7 +265,19 @@ def _read_pair(r: TableReader, data: dict, p: str) -> SurfacePair:
             raise exc.with_context(file=r.file) from None
     return SurfacePair(name=r.string(d, "name", p), grasp_axis=axis, approach=approach,
                        finger_length=r.qty(d, "finger_length", p, LENGTH,
-                                           limit=limits.FINGER_LENGTH), **jaws)
+                                           limit=limits.FINGER_LENGTH),
+                       friction=_pair_friction(r, d, p), **jaws)
+
+
+def _pair_friction(r: TableReader, d: dict, p: str) -> tuple[float, float] | None:
+    """A pair's own Coulomb coefficient: one number for both jaws, or [jaw A, jaw B]."""
+    if "friction" not in d:
+        return None
+    if isinstance(d["friction"], list):
+        mu = r.vec(d, "friction", p, DIMENSIONLESS, 2, limit=limits.FRICTION)
+    else:
+        mu = (r.qty(d, "friction", p, DIMENSIONLESS, limit=limits.FRICTION),) * 2
+    return (float(mu[0]), float(mu[1]))
 
 
 def _unit_vector(r: TableReader, d: dict, key: str, p: str

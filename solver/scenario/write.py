@@ -115,6 +115,9 @@ def _plug_dict(p: Plug, base: Path) -> dict:
             e["approach"] = list(sp.approach)
         if sp.finger_length is not None:
             e["finger_length"] = format_quantity(sp.finger_length, "mm")
+        if sp.friction is not None:
+            e["friction"] = sp.friction[0] if sp.friction[0] == sp.friction[1] \
+                else list(sp.friction)
         pairs.append(e)
     if pairs:
         d["surface_pairs"] = pairs
