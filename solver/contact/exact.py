@@ -233,6 +233,8 @@ class DualExactSolver:
                                 float)
         if not primal_dual:
             raise ValueError("the compiled solver always uses the primal-dual Hessian")
+        self._jaws = jaws
+        self._basis_gauges: tuple[np.ndarray, np.ndarray] | None = None
 
     # smoothed objective -------------------------------------------------------------
     def _eval(self, u: np.ndarray, delta: float, order: int,
@@ -312,7 +314,7 @@ class DualExactSolver:
         return self.solve_batch(np.asarray(x, float)[None], start)[0]
 
     def solve_batch(self, xs: np.ndarray, start: np.ndarray | None = None,
-                    warm: bool = True) -> list[ExactSolution]:
+                    warm: bool = True, bound_residual: bool = True) -> list[ExactSolution]:
         """:meth:`solve` for every row of xs (k, 6) in one compiled call.
 
         With ``warm`` each row starts from the previous row's optimum (waypoints along a
@@ -339,11 +341,20 @@ class DualExactSolver:
         kernel.solve_batch(unit, warm, st, have, self._params, self.normals, self._kb,
                            self.muc, self.ma, out_u, out_jw, info)
         dt = (time.perf_counter() - t0) / max(k, 1)
-        return [self._solution(norms[r], out_u[r], out_jw[r], info[r], dt) for r in range(k)]
+        return [self._solution(norms[r], unit[r], out_u[r], out_jw[r], info[r], dt,
+                               bound_residual) for r in range(k)]
 
-    def _solution(self, scale: float, u: np.ndarray, jw: np.ndarray, info: np.ndarray,
-                  dt: float) -> ExactSolution:
-        """ExactSolution from one row of the kernel's output (unit wrench → physical)."""
+    def _solution(self, scale: float, xh: np.ndarray, u: np.ndarray, jw: np.ndarray,
+                  info: np.ndarray, dt: float, bound_residual: bool) -> ExactSolution:
+        """ExactSolution from one row of the kernel's output (unit wrench → physical).
+
+        The point g = Σⱼ wⱼ∇hⱼ (wⱼ ∈ [0, 1]) lies in the GWS at max wⱼ and equals νx̂ + r.
+        With the residual r at rounding level (the active-set Newton's result) 1/ν is
+        the upper bound; otherwise, by sublinearity of the gauge,
+        f(x̂) ≤ (max wⱼ + Σₖ |qₖ·r| f(∓qₖ)) / ν  for an orthonormal basis qₖ with
+        known gauges (:meth:`basis_gauges`): certified when that bound is within the
+        tolerance of the lower bound 1/H(u).
+        """
         from solver.contact._exact_kernel import STATUS_TEXT
 
         if info[4] < 0:
@@ -355,13 +366,41 @@ class DualExactSolver:
         if exact_val <= 0 or nu <= 0:
             return ExactSolution(np.inf, np.full(2, np.nan), status, False, np.inf, it, dt)
         f_low, f_up = scale / exact_val, scale / nu
-        gap = abs(f_up - f_low) / f_up
-        certified = gap <= self.tol and resid_abs / nu <= self.kernel_resid_tol
-        # the smoothed gradient / ν is a contact wrench inside the GWS at the scale f_up;
-        # never return less than the rigorous lower bound
-        wrenches = unscaled(jw * (scale / nu), self.length)
-        return ExactSolution(max(f_up, f_low), f_up * info[6:8], status, certified, gap, it,
-                             dt, dual=u.copy(), jaw_wrenches=wrenches)
+        certified = resid_abs / nu <= self.kernel_resid_tol
+        resid = jw.sum(axis=0) - nu * xh
+        if not certified and bound_residual and abs(f_up - f_low) <= self.tol * f_up:
+            basis, gauges = self.basis_gauges()
+            rq = basis @ resid
+            f_res = float(np.where(rq < 0, gauges[0], gauges[1]) @ np.abs(rq))
+            f_up = scale * (float(max(info[6:8])) + f_res) / nu
+            certified = bool(np.isfinite(f_up))
+        gap = abs(f_up - f_low) / f_up if np.isfinite(f_up) else np.inf
+        certified = certified and gap <= self.tol
+        # the jaws' wrenches at the scale 1/ν, balanced: the residual (rounding level, or
+        # what the bound above covers) is shared in proportion to the jaws' weights
+        share = info[6:8] / max(float(info[6:8].sum()), 1e-300)
+        wrenches = unscaled((jw - share[:, None] * resid) * (scale / nu), self.length)
+        return ExactSolution(max(f_up, f_low), scale / nu * info[6:8], status, certified, gap,
+                             it, dt, dual=u.copy(), jaw_wrenches=wrenches)
+
+    def basis_gauges(self) -> tuple[np.ndarray, np.ndarray]:
+        """A fixed orthonormal basis Q (6, 6) of the scaled wrench space (rows qₖ, generic:
+        not along the symmetry axes of a jaw pair) and the required forces (2, 6) per unit
+        norm for +qₖ (row 0) and −qₖ (row 1): certified upper bounds (the conic solver's
+        where the fast one does not certify); computed once per solver."""
+        if self._basis_gauges is None:
+            q = np.linalg.qr(np.random.default_rng(12345).standard_normal((6, 6)))[0].T
+            e = np.concatenate([q, -q])
+            sols = self.solve_batch(unscaled(e, self.length), warm=False, bound_residual=False)
+            forces = []
+            for s, w in zip(sols, e, strict=True):
+                if not s.certified:
+                    conic = ConicExactSolver(self._jaws, self.length, tol=1e-12).solve(
+                        unscaled(w, self.length))
+                    s = conic if "Solved" in conic.status else None
+                forces.append(np.inf if s is None else s.force * (1 + 1e-6))
+            self._basis_gauges = (q, np.array(forces).reshape(2, 6))
+        return self._basis_gauges
 
     def solve_numpy(self, x: np.ndarray, start: np.ndarray | None = None) -> ExactSolution:
         """The same solver written with numpy (reference for the benchmark and tests)."""
