@@ -19,6 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import kernels
 from .geometry import EYE3, beta, expm, hat, log_jl_parts, logm, transpose
 from .model import Discretization
 
@@ -301,6 +302,21 @@ def _delta(th: np.ndarray) -> np.ndarray:
 
 def element_hessians_analytic(disc: Discretization, r: np.ndarray, et: ElementTerms
                               ) -> np.ndarray:
+    """Exact element Hessians (N, 9, 9) in the element variables ``(w_a, w_b, dx)``:
+    the compiled kernel (:mod:`kernels`) where numba is installed, else
+    :func:`element_hessians_numpy`."""
+    if not kernels.COMPILED:
+        return element_hessians_numpy(disc, r, et)
+    th2, bt, dbt = et.th2, et.bt, et.dbt
+    if th2 is None:
+        th2 = _dot(et.phi, et.phi)
+        bt, dbt = beta(np.sqrt(th2))
+    return kernels.element_hessians(r[:-1], et.phi, et.u, et.sig, et.dmat, et.jli, th2, bt,
+                                    dbt, et.g_phi, disc.axial, disc.bend, disc.h)
+
+
+def element_hessians_numpy(disc: Discretization, r: np.ndarray, et: ElementTerms
+                           ) -> np.ndarray:
     """Exact element Hessians (N, 9, 9) in the element variables ``(w_a, w_b, dx)``.
 
     The element energy depends on the frames and the chord only through ``phi = log(A^T B)``

@@ -1,0 +1,187 @@
+"""Compiled (numba) element kernels; numpy reference implementations live in
+:mod:`energy`, which falls back to them when numba is not installed.
+
+:func:`element_hessians` is :func:`energy.element_hessians_numpy` element by element
+(same formulas, see there), without the dozens of batched temporaries the numpy version
+allocates: at 100 elements it is ~10x faster, which matters because the path follower
+assembles the Hessian at every Newton iteration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:   # pragma: no cover - numba is optional
+    numba = None
+
+
+def _delta_scalar(th: float) -> float:
+    """``gamma'(th)/th`` with ``gamma = beta'(th)/th`` (as :func:`energy._delta`)."""
+    th2 = th * th
+    if th < 0.5:
+        return 1.0 / 3780.0 + th2 * (1.0 / 50400.0 + th2 * (1.0 / 997920.0
+                                                             + th2 * (691.0 / 16345929600.0)))
+    half = 0.5 * th
+    cot = np.cos(half) / np.sin(half)
+    return (32.0 - 6.0 * th * cot - 6.0 * th2 / (1.0 - np.cos(th))
+            - th2 * th * cot / np.sin(half) ** 2) / (4.0 * th2 ** 3)
+
+
+def _hessians(a, phi, u, sig, d, jli, th2, bt, dbt, g_phi, axial, bend, h, out):
+    """Element Hessians (n, 9, 9) into ``out``; arguments as in
+    :func:`energy.element_hessians_numpy` (``uu`` is rebuilt from ``u``)."""
+    n = phi.shape[0]
+    hy = np.empty((6, 6))
+    jac = np.empty((6, 9))
+    m = np.empty((9, 6))
+    f2 = np.empty((3, 3))
+    sg = np.empty((3, 3))
+    og = np.empty((3, 3))
+    ss = np.empty((3, 3))
+    os_ = np.empty((3, 3))
+    gh = np.empty((3, 3))
+    dj = np.empty((3, 6))
+    full = np.empty((9, 9))
+    for e in range(n):
+        p0, p1, p2 = phi[e, 0], phi[e, 1], phi[e, 2]
+        t2 = th2[e]
+        b = bt[e]
+        db = dbt[e]
+        dl = _delta_scalar(np.sqrt(t2))
+        su = sig[e, 0] * u[e, 0] + sig[e, 1] * u[e, 1] + sig[e, 2] * u[e, 2]
+        sp = sig[e, 0] * p0 + sig[e, 1] * p1 + sig[e, 2] * p2
+        pu = p0 * u[e, 0] + p1 * u[e, 1] + p2 * u[e, 2]
+        q = sp * pu - t2 * su
+        for i in range(3):
+            wv_i = sig[e, i] * pu + u[e, i] * sp - 2.0 * su * phi[e, i]
+            for j in range(3):
+                wv_j = sig[e, j] * pu + u[e, j] * sp - 2.0 * su * phi[e, j]
+                v = (dl * q * phi[e, i] * phi[e, j]
+                     + db * (phi[e, i] * wv_j + wv_i * phi[e, j])
+                     + b * (sig[e, i] * u[e, j] + u[e, i] * sig[e, j]))
+                if i == j:
+                    v += db * q - 2.0 * b * su
+                f2[i, j] = v
+        # d(J_l^{-1}(+-phi) v)/dphi = S +- O for v = sig (ss, os_) and v = g_phi (sg, og)
+        for which in range(2):
+            if which == 0:
+                v0, v1, v2 = sig[e, 0], sig[e, 1], sig[e, 2]
+                s_, o_ = ss, os_
+            else:
+                v0, v1, v2 = g_phi[e, 0], g_phi[e, 1], g_phi[e, 2]
+                s_, o_ = sg, og
+            pv = p0 * v0 + p1 * v1 + p2 * v2
+            vv = (v0, v1, v2)
+            pp = (p0, p1, p2)
+            for i in range(3):
+                p2v_i = pp[i] * pv - t2 * vv[i]
+                for j in range(3):
+                    o = db * p2v_i * pp[j] + b * (pp[i] * vv[j] - 2.0 * vv[i] * pp[j])
+                    if i == j:
+                        o += b * pv
+                    o_[i, j] = o
+            s_[0, 0] = 0.0
+            s_[1, 1] = 0.0
+            s_[2, 2] = 0.0
+            s_[0, 1] = -0.5 * v2
+            s_[1, 0] = 0.5 * v2
+            s_[0, 2] = 0.5 * v1
+            s_[2, 0] = -0.5 * v1
+            s_[1, 2] = -0.5 * v0
+            s_[2, 1] = 0.5 * v0
+        for i in range(3):
+            for j in range(3):
+                dj[i, j] = d[e, i, j]
+                dj[i, 3 + j] = jli[e, i, j]
+        for i in range(6):
+            for j in range(6):
+                acc = 0.0
+                for k in range(3):
+                    acc += dj[k, i] * axial[k] * dj[k, j]
+                hy[i, j] = h * acc
+        for i in range(3):
+            for j in range(3):
+                hy[i, j] += h * f2[i, j]
+                dso = h * (ss[i, j] - os_[i, j])
+                hy[3 + i, j] -= dso
+                hy[j, 3 + i] -= dso
+            hy[i, i] += bend[i] / h
+        # J: phi rows [-Jli, Jri, 0], u rows [hat(u), 0, A^T/h]
+        u0, u1, u2 = u[e, 0], u[e, 1], u[e, 2]
+        for i in range(3):
+            for j in range(3):
+                jac[i, j] = -jli[e, i, j]
+                jac[i, 3 + j] = jli[e, j, i]
+                jac[i, 6 + j] = 0.0
+                jac[3 + i, 3 + j] = 0.0
+                jac[3 + i, 6 + j] = a[e, j, i] / h
+        jac[3, 0] = 0.0
+        jac[4, 1] = 0.0
+        jac[5, 2] = 0.0
+        jac[3, 1] = -u2
+        jac[4, 0] = u2
+        jac[3, 2] = u1
+        jac[5, 0] = -u1
+        jac[4, 2] = -u0
+        jac[5, 1] = u0
+        for i in range(9):
+            for j in range(6):
+                acc = 0.0
+                for k in range(6):
+                    acc += jac[k, i] * hy[k, j]
+                m[i, j] = acc
+        # g_u = h J_l^{-T} sig, gh = hat(g_u)
+        g0 = h * (jli[e, 0, 0] * sig[e, 0] + jli[e, 1, 0] * sig[e, 1] + jli[e, 2, 0] * sig[e, 2])
+        g1 = h * (jli[e, 0, 1] * sig[e, 0] + jli[e, 1, 1] * sig[e, 1] + jli[e, 2, 1] * sig[e, 2])
+        g2 = h * (jli[e, 0, 2] * sig[e, 0] + jli[e, 1, 2] * sig[e, 1] + jli[e, 2, 2] * sig[e, 2])
+        gh[0, 0] = 0.0
+        gh[1, 1] = 0.0
+        gh[2, 2] = 0.0
+        gh[0, 1] = -g2
+        gh[1, 0] = g2
+        gh[0, 2] = g1
+        gh[2, 0] = -g1
+        gh[1, 2] = -g0
+        gh[2, 1] = g0
+        for i in range(3):
+            for j in range(3):
+                m[i, j] += sg[i, j] - og[i, j]
+                m[i, 3 + j] += gh[i, j]
+                m[3 + i, j] += sg[i, j] + og[i, j]
+        for i in range(9):
+            for j in range(9):
+                acc = 0.0
+                for k in range(6):
+                    acc += m[i, k] * jac[k, j]
+                full[i, j] = acc
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += a[e, i, k] * gh[k, j]
+                full[6 + i, j] -= acc / h
+        for i in range(9):
+            for j in range(9):
+                out[e, i, j] = 0.5 * (full[i, j] + full[j, i])
+    return out
+
+
+if numba is not None:
+    _delta_scalar = numba.njit(cache=True, error_model="numpy")(_delta_scalar)
+    _hessians = numba.njit(cache=True, error_model="numpy")(_hessians)
+
+#: True when the compiled kernels are used
+COMPILED = numba is not None
+
+
+def element_hessians(a: np.ndarray, phi: np.ndarray, u: np.ndarray, sig: np.ndarray,
+                     d: np.ndarray, jli: np.ndarray, th2: np.ndarray, bt: np.ndarray,
+                     dbt: np.ndarray, g_phi: np.ndarray, axial: np.ndarray, bend: np.ndarray,
+                     h: float) -> np.ndarray:
+    """Exact element Hessians (n, 9, 9) in ``(w_a, w_b, dx)`` (see
+    :func:`energy.element_hessians_numpy`)."""
+    out = np.empty((phi.shape[0], 9, 9))
+    return _hessians(np.ascontiguousarray(a), phi, u, sig, d, jli, th2, bt, dbt, g_phi,
+                     axial, bend, float(h), out)

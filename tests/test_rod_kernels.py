@@ -1,0 +1,35 @@
+"""The compiled element Hessian kernel equals the numpy reference (and so the analytic
+Hessian, which tests/test_rod_exact.py checks against central differences)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from solver.rod import RodProperties, kernels
+from solver.rod import energy as en
+from solver.rod.model import Discretization
+
+pytestmark = pytest.mark.skipif(not kernels.COMPILED, reason="numba not installed")
+
+
+@pytest.mark.parametrize("n, spread", [(6, 0.9), (40, 0.05), (3, 2.0)])
+def test_compiled_hessians_equal_numpy(n, spread):
+    """Random frames and positions; ``spread`` (rad) sets the relative rotations across
+    elements (above 0.5 the closed forms instead of the series are used)."""
+    rng = np.random.default_rng(n)
+    props = RodProperties(EA=3e6, EI1=0.7, EI2=1.9, GJ=0.4, rho_L=0.3, length=0.4)
+    disc = Discretization.build(props, n)
+    steps = Rotation.from_rotvec(rng.uniform(-spread, spread, (n, 3)) / np.sqrt(3)).as_matrix()
+    r = np.empty((n + 1, 3, 3))
+    r[0] = np.eye(3)
+    for i in range(n):
+        r[i + 1] = r[i] @ steps[i]
+    x = np.concatenate([np.zeros((1, 3)), np.cumsum(
+        disc.h * (r[:-1, :, 2] + 0.01 * rng.normal(size=(n, 3))), axis=0)])
+    loads = disc.node_loads(np.array([0.0, 0.0, -9.81]))
+    _, _, et = en.gradient(disc, r, x, loads)
+    fast = en.element_hessians_analytic(disc, r, et)
+    ref = en.element_hessians_numpy(disc, r, et)
+    assert np.abs(fast - ref).max() <= 1e-12 * np.abs(ref).max()
