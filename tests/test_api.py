@@ -293,3 +293,22 @@ def test_each_jaw_gets_its_own_friction(scenario_dir):
     assert [sp.friction for sp in again.plugs[0].surface_pairs] == \
         [sp.friction for sp in sc.plugs[0].surface_pairs] == [(0.2, 0.4), None, (0.25, 0.25),
                                                               None]
+
+
+def test_a_breakdown_in_the_rod_solver_is_a_solve_error_naming_cable_and_waypoint(
+        reference, monkeypatch):
+    import solver.rod
+
+    sc, _ = reference
+
+    def breaks_at_wp3(props, elements, ca, cb, *, gravity, progress, cancel):
+        progress(1, len(ca))
+        progress(2, len(ca))
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(solver.rod, "solve_path", breaks_at_wp3)
+    with pytest.raises(solver.errors.SolveError) as exc:
+        study.run_study(sc)
+    err = exc.value
+    assert (err.cable, err.waypoint) == ("cable 1", 3)
+    assert str(err) == "cable 'cable 1', WP 3: cable mechanics failed: Singular matrix"
