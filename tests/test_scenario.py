@@ -300,3 +300,12 @@ def test_save_keeps_comments_key_order_and_mode_and_cleans_orphans(scenario_dir)
     assert os.stat(target).st_mode & 0o777 == 0o664
     assert not orphan.exists()
     assert not list(scenario_dir.glob(".study.toml.*.tmp"))
+
+
+def test_every_physical_range_is_documented():
+    from solver.scenario import limits
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "scenario_format.md").read_text()
+    missing = [name for name, v in vars(limits).items()
+               if isinstance(v, limits.Limit) and f"| {v.describe()} |" not in doc]
+    assert not missing, missing
