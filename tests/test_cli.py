@@ -160,3 +160,51 @@ def test_non_normalised_quaternion_is_warned(scenario_dir, capsys):
 def test_check_prints_the_work_estimate(scenario_dir, capsys):
     code, out, _ = _check_output(scenario_dir / "study.toml", capsys)
     assert code == 0 and "estimated run: ~" in out and "memory" in out
+
+
+def test_step_errors_come_without_opencascades_own_output(capfd):
+    case = ROOT / "tests" / "bad_inputs" / "cases" / "plug_mesh_bad_step.toml"
+    assert main(["check", str(case)]) == 2
+    out, err = capfd.readouterr()
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "bad.step" in lines[0], err
+
+
+def test_bom_accepted_and_null_byte_path_refused(scenario_dir, capsys):
+    p = scenario_dir / "study.toml"
+    p.write_bytes(b"\xef\xbb\xbf" + p.read_bytes())
+    assert main(["check", str(p)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(p) + "\0x"]) == 2
+    assert "null byte" in capsys.readouterr().err
+
+
+def test_check_does_not_load_a_large_binary_stl(scenario_dir, capsys, monkeypatch):
+    import numpy as np
+
+    import solver.contact
+    from solver.validation import LARGE_MESH_TRIANGLES
+
+    n = LARGE_MESH_TRIANGLES + 1
+    rec = np.zeros(n, dtype=[("normal", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
+    rng = np.random.default_rng(0)
+    rec["v"] = rng.uniform([-15, -10, -50], [15, 10, 0], size=(n, 3, 3))
+    big = scenario_dir / "big.stl"
+    with open(big, "wb") as fh:
+        fh.write(b"big".ljust(80) + np.uint32(n).tobytes() + rec.tobytes())
+    p = _edit(scenario_dir / "study.toml", 'mesh = "plug.stl"', 'mesh = "big.stl"')
+    text = p.read_text()
+    start = text.index('[[plugs.surface_pairs]]\nname = "SP2"')
+    p.write_text(text[:start] + text[text.index("[[cables]]"):])  # no face-index pair
+    real = solver.contact.load_mesh
+
+    def refuse_big(path, *a, **k):
+        assert Path(path).name != "big.stl", "check loaded the large plug mesh"
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(solver.contact, "load_mesh", refuse_big)
+    code, out, err = _check_output(p, capsys)
+    assert code == 0, err
+    assert f"plug 'box plug': {n} triangles" in out
+    assert "check reads only its size" in out
