@@ -31,6 +31,7 @@ def offer_recovery(window) -> None:
     from desktop.document import pending_recoveries, remove_recovery
     from solver.errors import InputError
     from solver.scenario import load_scenario
+    from solver.validation import resolve_mesh_defaults
 
     for path, meta in pending_recoveries():
         orig = meta.get("original") or "an unsaved scenario"
@@ -40,7 +41,7 @@ def offer_recovery(window) -> None:
                                  QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No)
         if r == QMessageBox.StandardButton.Yes:
             try:
-                sc = load_scenario(path)
+                sc = resolve_mesh_defaults(load_scenario(path))
             except InputError as exc:
                 window.show_message(f"recovery failed: {exc.one_line()}", error=True)
                 remove_recovery(path)
@@ -48,7 +49,6 @@ def offer_recovery(window) -> None:
             target = Path(orig) if meta.get("original") else None
             window.doc.load(sc, target)
             window.doc.undo_stack.resetClean()  # recovered edits count as unsaved
-            window.scene.set_scenario(sc)
             remove_recovery(path)
             return
         remove_recovery(path)

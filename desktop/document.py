@@ -16,6 +16,7 @@ from PySide6.QtCore import QObject, QStandardPaths, QTimer, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
 from solver.scenario import Scenario, atomic_write, dumps_scenario, load_scenario, save_scenario
+from solver.validation import resolve_mesh_defaults
 
 AUTOSAVE_INTERVAL_MS = 60_000
 
@@ -93,7 +94,7 @@ class ScenarioDocument(QObject):
     # ------------------------------------------------------------------ files
     def open(self, path: str | Path) -> Scenario:
         """Load a scenario file (raises solver.errors.InputError); clears the undo stack."""
-        sc = load_scenario(path)
+        sc = resolve_mesh_defaults(load_scenario(path))
         self.load(sc, Path(path).resolve())
         return sc
 

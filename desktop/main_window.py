@@ -139,10 +139,9 @@ class MainWindow(QMainWindow):
         self.setWindowTitle(f"{name}{' *' if self.doc.dirty else ''} — CableGrasp")
 
     def _scenario_changed(self, sc: Scenario) -> None:
-        self.scene.set_scenario(sc)
-        if self.result is not None:
-            self.scene.set_result(self.result if sc == self.result_scenario else None)
-        self.results.mark_stale(self.result is not None and sc != self.result_scenario)
+        fresh = self.result is not None and sc == self.result_scenario
+        self.scene.show_study(sc, self.result if fresh else None)
+        self.results.mark_stale(self.result is not None and not fresh)
 
     def show_message(self, text: str, error: bool = False) -> None:
         self.status.setText(text)
@@ -193,18 +192,18 @@ class MainWindow(QMainWindow):
         """Open a scenario file; errors are shown, never raised."""
         if confirm and not self.confirm_discard():
             return False
-        try:
-            self.doc.discard_autosave()
-            self.doc.open(path)
-        except InputError as exc:
-            self.show_message(exc.one_line(), error=True)
-            return False
+        previous = (self.result, self.result_scenario, self.scene._first)
         self.result = None
         self.result_scenario = None
+        self.scene._first = True  # the new scenario's camera
+        try:
+            self.doc.discard_autosave()
+            self.doc.open(path)  # → _scenario_changed: one scene rebuild
+        except InputError as exc:
+            self.result, self.result_scenario, self.scene._first = previous
+            self.show_message(exc.one_line(), error=True)
+            return False
         self.results.set_result(None)
-        self.scene.set_result(None)
-        self.scene._first = True
-        self.scene.set_scenario(self.doc.scenario)
         self._add_recent(self.doc.path)
         self.show_message(f"opened {self.doc.path}")
         return True
@@ -315,7 +314,8 @@ class MainWindow(QMainWindow):
     def _finished(self, res: StudyResult) -> None:
         self.result = res
         self.result_scenario = res.scenario
-        self.scene.set_result(res if self.doc.scenario == res.scenario else None)
+        fresh = self.doc.scenario == res.scenario
+        self.scene.show_study(self.doc.scenario, res if fresh else None)
         self.results.set_result(res)
         self.results.mark_stale(self.doc.scenario != res.scenario)
         self.results.set_waypoint(self.scene.waypoint())

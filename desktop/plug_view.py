@@ -47,6 +47,7 @@ from desktop.trajectory_editor import PoseEditor
 from desktop.widgets import INVALID_STYLE, QuantityEdit
 from solver.errors import InputError
 from solver.scenario import Plug, PoseSpec, SurfacePair
+from solver.scenario import default_cci as scenario_default_cci
 from solver.units import DIMENSIONLESS
 
 # (jaw A, jaw B) colours per pair: two different hues, so the jaws are told apart too
@@ -1016,7 +1017,7 @@ class PlugView(QWidget):
         except InputError as exc:
             self.error.emit(exc.one_line())
             return False
-        default_cci = PoseSpec((0.0, 0.0, float(mesh.bounds[0][2])), (np.pi, 0.0, 0.0))
+        default_cci = scenario_default_cci(float(mesh.bounds[0][2]))  # SPEC section 3
         plug = self.plug()
         if plug is None:
             new = Plug(name=path.stem, mesh=path.resolve(), mesh_unit=unit, cci=default_cci)

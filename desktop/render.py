@@ -13,10 +13,11 @@ from PySide6.QtCore import QPoint
 
 
 def make_plotter(parent):
-    """A Qt pyvista view that renders only when asked (no 5 Hz idle re-render timer)."""
+    """A Qt pyvista view that renders only when asked (no 5 Hz idle re-render timer) and
+    without multisampling (8× MSAA triples a render's cost on software OpenGL)."""
     from pyvistaqt import QtInteractor
 
-    plotter = QtInteractor(parent, auto_update=False)
+    plotter = QtInteractor(parent, auto_update=False, multi_samples=0)
     plotter.set_background("white")
     return plotter
 

@@ -8,9 +8,10 @@ import numpy as np
 from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-from PySide6.QtCore import Signal
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (
     QComboBox,
+    QFrame,
     QHBoxLayout,
     QLabel,
     QTableWidget,
@@ -59,6 +60,8 @@ class ResultsView(QWidget):
         self.figure = Figure(figsize=(8, 3.2), layout="constrained")
         self.canvas = FigureCanvasQTAgg(self.figure)
         self.canvas.mpl_connect("button_press_event", self._on_click)
+        self.canvas.mpl_connect("draw_event", self._after_draw)
+        self._markers: list[QFrame] = []  # current-waypoint markers over the curves
         self.table = QTableWidget(0, 0)
         self.gws_pair = QComboBox()
         self.gws_pair.currentIndexChanged.connect(lambda _i: self.draw_gws())
@@ -118,7 +121,7 @@ class ResultsView(QWidget):
         """Mark waypoint ``k`` (1-based) on the curves and in the GWS view."""
         self.current_wp = int(k)
         self._gws_dirty = True
-        self.draw_curves()
+        self._place_markers()  # a widget moves; the curves are not redrawn
         if self.tabs.currentIndex() == 2:
             self.draw_gws()
 
@@ -154,9 +157,37 @@ class ResultsView(QWidget):
             ax = fig.add_subplot(1, len(grs), i + 1)
             plot_gripper(ax, cab, gr)
             ax.xaxis.label.set_fontsize(8)
-            if 1 <= self.current_wp <= cab.n_waypoints + 1:
-                ax.axvline(self.current_wp, color="#444", lw=1.0, alpha=0.5)
         self.canvas.draw_idle()
+
+    def _after_draw(self, _event) -> None:
+        """After a full draw the axes may have moved: place the markers again."""
+        self._place_markers()
+
+    def _place_markers(self) -> None:
+        """The current-waypoint marker of each curve: a thin Qt line over the canvas, so
+        a waypoint step moves a widget instead of redrawing the figure."""
+        axes = [a for a in self.figure.axes if a.get_visible() and a.lines]
+        cab = self.cable_result()
+        while len(self._markers) < len(axes):
+            m = QFrame(self.canvas)
+            m.setStyleSheet("background: rgba(40, 40, 40, 150);")
+            m.setAttribute(Qt.WidgetAttribute.WA_TransparentForMouseEvents)
+            self._markers.append(m)
+        ratio = self.canvas.device_pixel_ratio or 1.0
+        height = self.canvas.height()
+        for i, m in enumerate(self._markers):
+            if cab is None or i >= len(axes) or not 1 <= self.current_wp <= cab.n_waypoints + 1:
+                m.hide()
+                continue
+            ax = axes[i]
+            x = ax.transData.transform((self.current_wp, 0.0))[0] / ratio
+            y0, y1 = ax.bbox.y0 / ratio, ax.bbox.y1 / ratio
+            m.setGeometry(round(x), round(height - y1), 2, max(round(y1 - y0), 1))
+            m.show()
+
+    def marker_x(self) -> list[int]:
+        """Widget x of each visible marker (for tests)."""
+        return [m.x() for m in self._markers if m.isVisible()]
 
     def _on_click(self, event) -> None:
         cab = self.cable_result()

@@ -1,6 +1,13 @@
-"""3-D scene: scene objects, plugs and cables at a chosen waypoint, gripper paths."""
+"""3-D scene: scene objects, plugs and cables at a chosen waypoint, gripper paths.
+
+The scene is built once per scenario or result (:meth:`SceneView.show`); a waypoint step
+only moves the plug actors (their user matrix) and replaces the cable's tube in place,
+then renders once — a step costs one render, also with software OpenGL.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
 
 import numpy as np
 import pyvista as pv
@@ -13,9 +20,9 @@ from PySide6.QtWidgets import (
     QVBoxLayout,
     QWidget,
 )
-from pyvistaqt import QtInteractor
 
 from desktop.meshes import load_metric_mesh, pose_matrix, to_polydata
+from desktop.render import make_plotter, one_render
 from solver.errors import InputError
 from solver.frames import Pose
 from solver.library import default_library
@@ -26,7 +33,19 @@ from solver.units import LENGTH, parse_quantity
 
 GRIPPER_COLORS = {"a": "#d62728", "b": "#1f77b4"}
 DEFAULT_CABLE_RADIUS = 0.005  # m, when the library gives no outer diameter
-PLAY_INTERVAL_MS = 400
+PLAY_INTERVAL_MS = 150  # ≥ 5 waypoints per second while playing; no timer otherwise
+TUBE_SIDES = 12
+
+
+@dataclass
+class _CableActors:
+    """The actors of one cable that change with the waypoint."""
+
+    plugs: dict[str, object] = field(default_factory=dict)  # gripper → plug actor
+    glyphs: dict[str, object] = field(default_factory=dict)  # gripper → EC axes actor
+    tube: pv.PolyData | None = None  # the cable's geometry, replaced in place
+    tube_actor: object | None = None
+    tube_scalars: str | None = None  # the array the tube is coloured by (None: grey line)
 
 
 class SceneView(QWidget):
@@ -44,16 +63,20 @@ class SceneView(QWidget):
         self._mesh_cache: dict[tuple[str, float], pv.PolyData] = {}
         self._paths: dict[str, dict[str, list[Pose]]] = {}
         self._traj: dict[str, object] = {}
+        self._actors: dict[str, _CableActors] = {}
+        self._curv_max = 0.0
         self.messages: list[str] = []
 
-        self.plotter = QtInteractor(self)
-        self.plotter.set_background("white")
+        self.plotter = make_plotter(self)
+        self.plotter.add_axes(color="black")
         self.slider = QSlider(Qt.Orientation.Horizontal)
         self.slider.setMinimum(1)
         self.slider.setMaximum(1)
+        self.slider.setToolTip("waypoint shown in the scene (←/→ step, Home/End)")
         self.slider.valueChanged.connect(self._on_slider)
         self.play = QPushButton("▶ Play")
         self.play.setCheckable(True)
+        self.play.setToolTip("play the trajectory waypoint by waypoint")
         self.play.toggled.connect(self._on_play)
         self.label = QLabel("WP 1 / 1")
         self.info = QLabel("")
@@ -75,9 +98,10 @@ class SceneView(QWidget):
         self._first = True
 
     # ------------------------------------------------------------------ data
-    def set_scenario(self, scenario: Scenario | None) -> None:
-        """Show a scenario (trajectories computed from it; results cleared when stale)."""
+    def show_study(self, scenario: Scenario | None, result: StudyResult | None) -> None:
+        """Show a scenario and (if not stale) its result: one rebuild, one render."""
         self.scenario = scenario
+        self.result = result
         self._paths.clear()
         self._traj.clear()
         self.messages = []
@@ -91,12 +115,6 @@ class SceneView(QWidget):
                 if poses is not None:
                     self._paths[cable.name] = poses
                     self._traj[cable.name] = traj
-        self._update_range()
-        self.redraw()
-
-    def set_result(self, result: StudyResult | None) -> None:
-        """Show the cables' centre lines of a solved study."""
-        self.result = result
         if result is not None:
             for cab in result.cables:
                 if cab.poses_ec is not None:
@@ -104,6 +122,14 @@ class SceneView(QWidget):
                     self._traj[cab.name] = cab.trajectory
         self._update_range()
         self.redraw()
+
+    def set_scenario(self, scenario: Scenario | None) -> None:
+        """Show a scenario without results."""
+        self.show_study(scenario, None)
+
+    def set_result(self, result: StudyResult | None) -> None:
+        """Show the cables' centre lines of a solved study (of the current scenario)."""
+        self.show_study(self.scenario if result is None else result.scenario, result)
 
     def n_waypoints(self) -> int:
         counts = [len(p["a"]) for p in self._paths.values()]
@@ -125,7 +151,7 @@ class SceneView(QWidget):
 
     # ------------------------------------------------------------------ playing
     def _on_slider(self, k: int) -> None:
-        self.redraw()
+        self.show_waypoint()
         self.waypoint_changed.emit(k)
 
     def _on_play(self, on: bool) -> None:
@@ -155,61 +181,140 @@ class SceneView(QWidget):
         return self._mesh_cache[key]
 
     def redraw(self) -> None:
-        """Rebuild the scene at the slider's waypoint."""
+        """Rebuild the whole scene at the slider's waypoint (one render)."""
         p = self.plotter
-        camera = None if self._first else p.camera_position
-        p.clear()
+        with one_render(p):
+            camera = None if self._first else p.camera_position
+            p.clear_actors()
+            for title in list(p.scalar_bars.keys()):
+                p.remove_scalar_bar(title, render=False)
+            self._actors = {}
+            sc = self.scenario
+            if sc is None:
+                self.label.setText("WP 1 / 1")
+                return
+            for obj in sc.scene:
+                mesh = self._mesh(obj.mesh, parse_quantity(f"1 {obj.mesh_unit}", LENGTH))
+                if mesh is not None:
+                    p.add_mesh(mesh, color=obj.color or "#b8b8b8", opacity=0.6,
+                               smooth_shading=False, reset_camera=False)
+            self._curv_max = self._curvature_max()
+            for cable in sc.cables:
+                if cable.name in self._paths:
+                    self._draw_paths(cable.name, self._paths[cable.name])
+                    self._actors[cable.name] = self._cable_actors(cable)
+            self.show_waypoint()
+            mapper = self._any_tube_mapper()
+            if self.result is not None and self._curv_max > 0 and mapper is not None:
+                p.add_scalar_bar(title="curvature [1/m]", n_labels=4, vertical=True,
+                                 position_x=0.88, position_y=0.1, width=0.06, height=0.6,
+                                 color="black", mapper=mapper)
+            p.add_text("gripper a", position="upper_left", font_size=9,
+                       color=GRIPPER_COLORS["a"])
+            p.add_text("\ngripper b", position="upper_left", font_size=9,
+                       color=GRIPPER_COLORS["b"])
+            if camera is None:
+                p.view_isometric(render=False)
+                p.reset_camera(render=False)
+                self._first = False
+            else:
+                p.camera_position = camera
+            self.info.setText("; ".join(self.messages[-2:]))
+
+    def _any_tube_mapper(self):
+        for a in self._actors.values():
+            if a.tube_actor is not None and a.tube_scalars is not None:
+                return a.tube_actor.mapper
+        return None
+
+    def _cable_actors(self, cable) -> _CableActors:
+        """Plug, EC-axes and cable actors of one cable (placed by :meth:`show_waypoint`)."""
         sc = self.scenario
+        out = _CableActors()
+        for g, plug_name in (("a", cable.plug_a), ("b", cable.plug_b)):
+            plug = sc.plug(plug_name) if plug_name else None
+            if plug is not None:
+                mesh = self._mesh(plug.mesh, plug.mesh_scale)
+                if mesh is not None:
+                    out.plugs[g] = self.plotter.add_mesh(mesh, color="#e0c060",
+                                                         smooth_shading=False,
+                                                         reset_camera=False)
+            out.glyphs[g] = self.plotter.add_mesh(_axes_glyph(0.02), color=GRIPPER_COLORS[g],
+                                                  line_width=3, reset_camera=False)
+        out.tube = pv.PolyData()
+        return out
+
+    def show_waypoint(self) -> None:
+        """Place every cable at the slider's waypoint (one render)."""
         k = self.slider.value()
         self.label.setText(f"WP {k} / {self.slider.maximum()}")
-        if sc is None:
-            p.render()
+        if self.scenario is None:
             return
-        for obj in sc.scene:
-            mesh = self._mesh(obj.mesh, parse_quantity(f"1 {obj.mesh_unit}", LENGTH))
-            if mesh is not None:
-                p.add_mesh(mesh, color=obj.color or "#b8b8b8", opacity=0.6, name=None,
-                           smooth_shading=False)
-        curv_max = self._curvature_max()
-        for cable in sc.cables:
-            poses = self._paths.get(cable.name)
-            if poses is None:
-                continue
-            i = min(k, len(poses["a"])) - 1
-            self._draw_paths(cable.name, poses)
-            for g, plug_name in (("a", cable.plug_a), ("b", cable.plug_b)):
-                pose = poses[g][i]
-                plug = sc.plug(plug_name) if plug_name else None
-                if plug is not None:
-                    mesh = self._mesh(plug.mesh, plug.mesh_scale)
-                    if mesh is not None:
-                        placed = mesh.transform(pose_matrix(pose), inplace=False)
-                        p.add_mesh(placed, color="#e0c060", smooth_shading=False)
-                p.add_mesh(_axes_glyph(pose, 0.02), color=GRIPPER_COLORS[g],
-                           line_width=3)
-            self._draw_cable(cable, poses, i, curv_max)
-        if self.result is not None and curv_max > 0:
-            p.add_scalar_bar(title="curvature [1/m]", n_labels=4, vertical=True,
-                             position_x=0.88, position_y=0.1, width=0.06, height=0.6,
-                             color="black")
-        p.add_text("gripper a", position="upper_left", font_size=9,
-                   color=GRIPPER_COLORS["a"])
-        p.add_text("\ngripper b", position="upper_left", font_size=9,
-                   color=GRIPPER_COLORS["b"])
-        p.add_axes(color="black")
-        if camera is None:
-            p.view_isometric()
-            p.reset_camera()
-            self._first = False
+        with one_render(self.plotter):
+            for cable in self.scenario.cables:
+                actors = self._actors.get(cable.name)
+                poses = self._paths.get(cable.name)
+                if actors is None or poses is None:
+                    continue
+                i = min(k, len(poses["a"])) - 1
+                for g in ("a", "b"):
+                    m = pose_matrix(poses[g][i])
+                    if g in actors.plugs:
+                        actors.plugs[g].user_matrix = m
+                    actors.glyphs[g].user_matrix = m
+                self._place_cable(cable, actors, poses, i)
+
+    def _place_cable(self, cable, actors: _CableActors, poses, i: int) -> None:
+        tube = self._tube(cable, poses, i)
+        if tube is None:
+            return
+        scalars = "curvature [1/m]" if "curvature [1/m]" in tube.point_data else None
+        if actors.tube_actor is None or actors.tube_scalars != scalars:
+            if actors.tube_actor is not None:
+                self.plotter.remove_actor(actors.tube_actor, render=False)
+            actors.tube.copy_from(tube)
+            kw = ({"scalars": scalars, "cmap": "viridis", "clim": (0.0, max(self._curv_max,
+                                                                             1e-9)),
+                   "show_scalar_bar": False} if scalars else
+                  {"color": "#888888", "line_width": 2, "opacity": 0.6})
+            actors.tube_actor = self.plotter.add_mesh(actors.tube, reset_camera=False, **kw)
+            actors.tube_scalars = scalars
         else:
-            p.camera_position = camera
-        self.info.setText("; ".join(self.messages[-2:]))
-        p.render()
+            actors.tube.copy_from(tube)
+
+    def _tube(self, cable, poses, i: int) -> pv.PolyData | None:
+        """The cable at waypoint i: the rod's centre line as a tube coloured by curvature,
+        or (no result) a grey straight line between the clamp points."""
+        cab = None
+        if self.result is not None:
+            try:
+                cab = self.result.cable(cable.name)
+            except KeyError:
+                cab = None
+        if cab is not None and cab.rod and i < len(cab.rod) and cab.rod[i].converged:
+            sol = cab.rod[i]
+            line = pv.lines_from_points(np.asarray(sol.centerline, float))
+            line.point_data["curvature [1/m]"] = np.asarray(sol.curvature, float)
+            return line.tube(radius=self._radius(cable), n_sides=TUBE_SIDES)
+        try:
+            ca, cb = clamp_poses(self.scenario, cable, {"a": [poses["a"][i]],
+                                                        "b": [poses["b"][i]]})
+        except (InputError, KeyError):
+            return None
+        return pv.Line(ca[0][0], cb[0][0])
+
+    @staticmethod
+    def _radius(cable) -> float:
+        if cable.type and cable.type in default_library():
+            od = default_library().get(cable.type).outer_diameter
+            if od:
+                return od / 2
+        return DEFAULT_CABLE_RADIUS
 
     def reset_camera(self) -> None:
-        self.plotter.view_isometric()
-        self.plotter.reset_camera()
-        self.plotter.render()
+        with one_render(self.plotter):
+            self.plotter.view_isometric(render=False)
+            self.plotter.reset_camera(render=False)
 
     def _curvature_max(self) -> float:
         if self.result is None:
@@ -231,38 +336,9 @@ class SceneView(QWidget):
                 line = pts
             if len(line) >= 2:
                 self.plotter.add_mesh(pv.lines_from_points(line), color=GRIPPER_COLORS[g],
-                                      line_width=2, opacity=0.8)
+                                      line_width=2, opacity=0.8, reset_camera=False)
             self.plotter.add_mesh(pv.PolyData(pts), color=GRIPPER_COLORS[g], point_size=7,
-                                  render_points_as_spheres=True)
-
-    def _draw_cable(self, cable, poses: dict[str, list[Pose]], i: int,
-                    curv_max: float) -> None:
-        radius = DEFAULT_CABLE_RADIUS
-        if cable.type and cable.type in default_library():
-            od = default_library().get(cable.type).outer_diameter
-            if od:
-                radius = od / 2
-        cab = None
-        if self.result is not None:
-            try:
-                cab = self.result.cable(cable.name)
-            except KeyError:
-                cab = None
-        if cab is not None and cab.rod and i < len(cab.rod) and cab.rod[i].converged:
-            sol = cab.rod[i]
-            line = pv.lines_from_points(np.asarray(sol.centerline, float))
-            line.point_data["curvature [1/m]"] = np.asarray(sol.curvature, float)
-            tube = line.tube(radius=radius, n_sides=16)
-            self.plotter.add_mesh(tube, scalars="curvature [1/m]", cmap="viridis",
-                                  clim=(0.0, max(curv_max, 1e-9)), show_scalar_bar=False)
-            return
-        try:
-            ca, cb = clamp_poses(self.scenario, cable, {"a": [poses["a"][i]],
-                                                        "b": [poses["b"][i]]})
-        except (InputError, KeyError):
-            return
-        line = pv.Line(ca[0][0], cb[0][0])
-        self.plotter.add_mesh(line, color="#888888", line_width=2, opacity=0.6)
+                                  render_points_as_spheres=True, reset_camera=False)
 
     # ------------------------------------------------------------------ output
     def screenshot(self) -> np.ndarray:
@@ -275,12 +351,9 @@ class SceneView(QWidget):
         self.plotter.close()
 
 
-def _axes_glyph(pose: Pose, size: float) -> pv.PolyData:
-    """Three short lines along the frame's axes (the EC frame of a plug)."""
-    o = pose.position
-    pts = [o + size * pose.rotation[:, j] for j in range(3)]
-    lines = [pv.Line(o, q) for q in pts]
-    out = lines[0]
-    for ln in lines[1:]:
-        out = out.merge(ln)
+def _axes_glyph(size: float) -> pv.PolyData:
+    """Three short lines along x, y, z of a frame at the origin (placed by user matrix)."""
+    out = pv.Line((0, 0, 0), (size, 0, 0))
+    for end in ((0, size, 0), (0, 0, size)):
+        out = out.merge(pv.Line((0, 0, 0), end))
     return out

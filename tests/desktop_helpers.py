@@ -108,3 +108,18 @@ def filleted_prism(half_x: float = 12.0, half_y: float = 7.0, height: float = 50
         v, f = trimesh.remesh.subdivide_to_size(body.vertices, body.faces, max_edge=max_edge)
         body = trimesh.Trimesh(v, f, process=True)
     return body
+
+
+def when_open(get_dialog, action, *, every_ms: int = 20, tries: int = 500) -> None:
+    """Run ``action(dialog)`` as soon as ``get_dialog()`` returns the (modal) dialog a
+    call is about to open — from the dialog's own event loop, as a user would."""
+    from PySide6.QtCore import QTimer
+
+    def attempt(n: int = 0) -> None:
+        dlg = get_dialog()
+        if dlg is not None and dlg.isVisible():
+            action(dlg)
+        elif n < tries:
+            QTimer.singleShot(every_ms, lambda: attempt(n + 1))
+
+    QTimer.singleShot(0, attempt)

@@ -13,8 +13,13 @@ import pytest
 os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("pyvistaqt")
 
-from desktop_helpers import filleted_prism, needs_display, write_small_scenario  # noqa: E402
-from PySide6.QtCore import QPoint, QStandardPaths, Qt, QTimer  # noqa: E402
+from desktop_helpers import (  # noqa: E402
+    filleted_prism,
+    needs_display,
+    when_open,
+    write_small_scenario,
+)
+from PySide6.QtCore import QPoint, QStandardPaths, Qt  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 from PySide6.QtWidgets import QApplication  # noqa: E402
 
@@ -102,7 +107,7 @@ def test_filleted_side_stops_at_its_fillet(view, tmp_path):
 
     # through the view with a real click, after loading this mesh as the plug
     v = view
-    QTimer.singleShot(100, lambda: v.mesh_dialog.accept())
+    when_open(lambda: v.mesh_dialog, lambda d: d.accept())
     assert v.set_plug_mesh(tmp_path / "rounded.stl")
     assert len(v.mesh.faces) == len(body.faces)
     v.set_view("front")
@@ -135,25 +140,23 @@ def test_keyboard_face_dialog(view, qtbot):
     v = view
     fx = _face(v, [1, 0, 0])
 
-    def fill_indices():
-        dlg = v.face_dialog
+    def fill_indices(dlg):
         QTest.keyClicks(dlg.indices, f"{fx}, 0-1")
         QTest.keyClick(dlg.indices, Qt.Key.Key_Return)
 
     v.activateWindow()
     qtbot.waitUntil(v.isActiveWindow)
-    QTimer.singleShot(100, fill_indices)
+    when_open(lambda: v.face_dialog, fill_indices)
     QTest.keyClick(v, Qt.Key.Key_I, Qt.KeyboardModifier.ControlModifier)
     assert v.selection == {fx, 0, 1}
 
-    def by_normal():
-        dlg = v.face_dialog
+    def by_normal(dlg):
         dlg.by_normal.setChecked(True)
         for box, val in zip(dlg.normal, (0.0, 0.0, -1.0), strict=True):
             box.setValue(val)
         QTest.keyClick(dlg, Qt.Key.Key_Return)
 
-    QTimer.singleShot(100, by_normal)
+    when_open(lambda: v.face_dialog, by_normal)
     v.select_dialog()
     assert v.selection == set(np.flatnonzero(v.mesh.face_normals[:, 2] < -0.99).tolist())
 
