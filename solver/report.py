@@ -21,6 +21,7 @@ from openpyxl.utils import get_column_letter
 from solver.governing import pair_summaries
 from solver.library import DISPLAY_UNITS, PARAMETERS, default_library
 from solver.results_io import provenance
+from solver.selection.select import cable_label
 from solver.study import StudyResult
 from solver.units import format_quantity
 
@@ -204,7 +205,7 @@ def _purchasing(ws, res: StudyResult, sel) -> int:
         if p.invalid:
             groups.setdefault((p.cable, p.gripper, p.invalid[0]), []).append(p.surface_pair)
     for (cable, g, why), names in groups.items():
-        _line(ws, r, f"Not valid, never recommended: cable {cable}, gripper {g}, "
+        _line(ws, r, f"Not valid, never recommended: {cable_label(cable)}, gripper {g}, "
               f"{', '.join(names)}: {why}", None, BAD_FILL)
         r += 1
     r += 1

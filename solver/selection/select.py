@@ -97,7 +97,7 @@ class Recommendation:
 
     def line(self, safety_factor: float) -> str:
         """The purchasing line of SPEC 7 / issue 12."""
-        cable = _cable_label(self.cable)
+        cable = cable_label(self.cable)
         if self.candidate is None:
             return f"No catalogue model for {cable}, gripper {self.gripper}: {self.reason}"
         c = self.candidate
@@ -112,7 +112,7 @@ class Recommendation:
         return text
 
 
-def _cable_label(name: str) -> str:
+def cable_label(name: str) -> str:
     """``cable X`` (a name that already reads "cable …" is kept as it is)."""
     return name if name.lower().startswith("cable") else f"cable {name}"
 
