@@ -13,7 +13,7 @@ import traceback
 from pathlib import Path
 
 from solver import __version__
-from solver.errors import InputError
+from solver.errors import InputError, SolveError
 from solver.formats import CONTACT_METHODS
 
 
@@ -39,13 +39,13 @@ def _parser() -> argparse.ArgumentParser:
                        "(docs/trajectories.md) and write the optimised scenario and its results")
     o.add_argument("scenario", type=Path, help="scenario TOML file")
     o.add_argument("--out", type=Path, required=True, help="output folder")
-    o.add_argument("--objective", default="every-pair",
-                   choices=("every-pair", "peak", "best-pair"))
-    o.add_argument("--max-duration", type=float, default=1.3,
+    o.add_argument("--objective", choices=("every-pair", "peak", "best-pair"),
+                   help="what to minimise (default every-pair)")
+    o.add_argument("--max-duration", type=float,
                    help="duration limit as a multiple of the original (default 1.3)")
-    o.add_argument("--evaluations", type=int, default=40, help="candidates per cable")
-    o.add_argument("--samples", type=int, default=16, help="quasi-random points per cable")
-    o.add_argument("--seed", type=int, default=1)
+    o.add_argument("--evaluations", type=int, help="solved candidates per cable (default 50)")
+    o.add_argument("--samples", type=int, help="quasi-random points per cable (default 12)")
+    o.add_argument("--seed", type=int, help="of the quasi-random sample (default 1)")
     par = o.add_mutually_exclusive_group()
     par.add_argument("--workers", type=int, help="worker processes (1: in this process)")
     par.add_argument("--dask", metavar="ADDRESS", help="Dask scheduler address or 'local'")
@@ -102,6 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"error: {exc.one_line()}", file=sys.stderr)
         return 2
+    except SolveError as exc:  # valid input, but the solve could not be completed
+        print(f"error: {exc.one_line()}", file=sys.stderr)
+        return 1
     except BrokenPipeError:  # e.g. `python -m solver run … | head`
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return 0

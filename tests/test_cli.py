@@ -208,3 +208,16 @@ def test_check_does_not_load_a_large_binary_stl(scenario_dir, capsys, monkeypatc
     assert code == 0, err
     assert f"plug 'box plug': {n} triangles" in out
     assert "check reads only its size" in out
+
+
+def test_solve_error_exits_1_with_one_line_naming_cable_and_waypoint(monkeypatch, capsys):
+    import solver.cli
+    from solver.errors import SolveError
+
+    def failing(args):
+        raise SolveError("cable mechanics failed: Singular matrix", cable="cable 1", waypoint=3)
+
+    monkeypatch.setattr(solver.cli, "_check", failing)
+    assert main(["check", "x.toml"]) == 1
+    err = capsys.readouterr().err
+    assert err == "error: cable 'cable 1', WP 3: cable mechanics failed: Singular matrix\n"
