@@ -448,9 +448,10 @@ def _read_delays(r: TableReader, d: dict, p: str, settings: Settings) -> tuple[D
         for j, other in enumerate(delays):
             if (other.gripper == delay.gripper and delay.from_waypoint <= other.to_waypoint
                     and other.from_waypoint <= delay.to_waypoint):
-                raise r.err(f"{dp}.from_waypoint", f"waypoints {delay.from_waypoint}–"
-                            f"{delay.to_waypoint} of gripper {delay.gripper!r} overlap "
-                            f"{p}.delays[{j}] ({other.from_waypoint}–{other.to_waypoint})")
+                raise r.err(f"{dp}.from_waypoint", f"cable {d.get('name')!r}: waypoints "
+                            f"{delay.from_waypoint}–{delay.to_waypoint} of gripper "
+                            f"{delay.gripper!r} overlap {p}.delays[{j}] "
+                            f"({other.from_waypoint}–{other.to_waypoint})")
         delays.append(delay)
     return tuple(delays)
 

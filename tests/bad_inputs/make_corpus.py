@@ -422,7 +422,7 @@ def _cable_cases() -> None:
     dl = f"{c}.delays"
     one = {"gripper": "a", "from_waypoint": 2, "to_waypoint": 3, "delay": "0.05 s"}
     mutate("delay_overlap", dl, [one, {**one, "from_waypoint": 3, "to_waypoint": 5}],
-           f"{dl}[1].from_waypoint", "overlap")
+           f"{dl}[1].from_waypoint", "cable 'auto'", "overlap")
     mutate("delay_gripper_c", f"{dl}[0].gripper", "c", f"{dl}[0].gripper", "is not one of")
     mutate("delay_to_before_from", f"{dl}[0].to_waypoint", 1, f"{dl}[0].to_waypoint",
            "is before")
