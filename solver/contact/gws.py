@@ -234,3 +234,55 @@ class VertexLP:
         if "Solved" in status:
             return float(sol.x[0]) * nx, status
         return np.nan, status
+
+
+class SimplexVertexLP:
+    """The vertex LP of :class:`VertexLP` solved by a compiled revised simplex
+    (:mod:`solver.contact._lp_kernel`): 8 rows whatever the number of vertices, so even
+    the paper's 728 vertices per jaw cost a fraction of a millisecond; along a sequence
+    of wrenches each solve starts from the previous optimal basis when it is still
+    feasible. Same optimum as the hull and the clarabel LP (to ~1e-12)."""
+
+    def __init__(self, va: np.ndarray, vb: np.ndarray, length: float, max_iter: int = 5000):
+        self.length = length
+        a, b = _scale(va, length), _scale(vb, length)
+        na, nb = len(a), len(b)
+        cols = np.zeros((8, 1 + na + nb + 2))
+        cols[6:, 0] = -1.0
+        cols[:6, 1:1 + na] = a.T
+        cols[6, 1:1 + na] = 1.0
+        cols[:6, 1 + na:1 + na + nb] = b.T
+        cols[7, 1 + na:1 + na + nb] = 1.0
+        cols[6, -2] = cols[7, -1] = 1.0
+        self.cols = np.ascontiguousarray(cols)
+        self.cost = np.zeros(cols.shape[1])
+        self.cost[0] = 1.0
+        self.max_iter = max_iter
+        self.pivots = 0                      # simplex pivots of the last call
+
+    def solve(self, x: np.ndarray) -> tuple[float, str]:
+        """Gauge of x (physical EC wrench); ``(nan, "failed")`` if the simplex failed."""
+        return self.solve_batch(np.asarray(x, float)[None])[0]
+
+    def solve_batch(self, xs: np.ndarray) -> list[tuple[float, str]]:
+        """:meth:`solve` per row of xs (k, 6), each from the previous row's basis."""
+        from solver.contact import _lp_kernel as kernel
+
+        out = []
+        basis = np.zeros(8, np.int64)
+        have = False
+        self.pivots = 0
+        for x in np.atleast_2d(np.asarray(xs, float)):
+            xs_ = _scale(x, self.length)
+            nx = float(np.linalg.norm(xs_))
+            if nx == 0:
+                out.append((0.0, "zero wrench"))
+                continue
+            status, f, piv = kernel.gauge_lp(self.cols, self.cost, xs_ / nx, basis, have,
+                                             basis, self.max_iter)
+            self.pivots += int(piv)
+            have = status == kernel.OPTIMAL
+            out.append((f * nx, "optimal") if status == kernel.OPTIMAL else
+                       (np.inf, "infeasible") if status == kernel.INFEASIBLE else
+                       (np.nan, "failed"))
+        return out

@@ -12,8 +12,10 @@ Methods of :meth:`SurfacePairModel.required_force`:
   fast dual solver with its own optimality check, falling back to the clarabel SOCP.
 - ``"exact-conic"``: the clarabel SOCP of the exact model only.
 - ``"hull"``: the paper's route: 6DLS ellipsoids → vertices → 6-D hull → facet scaling.
-- ``"lp"``: the same vertex model as an LP (agrees with ``"hull"``), clarabel, built once;
-  ``"lp-highs"``: the same LP through scipy's linprog/HiGHS.
+- ``"lp"``: the same vertex model as an LP (agrees with ``"hull"``): a compiled simplex
+  with 8 rows (:class:`SimplexVertexLP`), the clarabel LP if it ever fails;
+  ``"lp-clarabel"`` / ``"lp-highs"``: the same LP through clarabel / scipy's HiGHS.
+  The paper's linearisation, 728 vertices per jaw, is the default (``n_vertices``).
 - ``"socp"``: the 6DLS ellipsoids without linearisation (clarabel).
 """
 
@@ -34,6 +36,7 @@ from solver.contact.exact import (
 from solver.contact.gws import (
     EllipsoidSOCP,
     HullGWS,
+    SimplexVertexLP,
     VertexLP,
     jaw_vertices,
     lp_gauge,
@@ -44,7 +47,9 @@ from solver.contact.limit_surface import LimitSurface6D, fit_limit_surface
 from solver.contact.patches import Patch
 from solver.errors import InputError
 
-METHODS = ("exact", "exact-conic", "lp", "lp-highs", "socp", "hull")
+METHODS = ("exact", "exact-conic", "lp", "lp-clarabel", "lp-highs", "socp", "hull")
+PAPER_VERTICES = 728       # vertices per linearised 6DLS ellipsoid in the methodology paper
+DISPLAY_HULL_VERTICES = 40  # a 6-D hull the plots can afford (~1 s, ~60 000 facets)
 
 
 @dataclass
@@ -158,7 +163,8 @@ class SurfacePairModel:
     @classmethod
     def build(cls, patch_a: Patch, patch_b: Patch, mu: float, pressure: str = "uniform",
               grasp_axis: np.ndarray | None = None, n_twists: int = 600,
-              n_vertices: int = 40, name: str = "SP1", max_edge: float | str | None = "auto",
+              n_vertices: int = PAPER_VERTICES, name: str = "SP1",
+              max_edge: float | str | None = "auto",
               target_elements: int = DEFAULT_TARGET_ELEMENTS,
               seed: int = 0, mu_b: float | None = None) -> SurfacePairModel:
         """Build both jaws' exact element models and 6DLS fits.
@@ -219,7 +225,15 @@ class SurfacePairModel:
                 va, vb = self._get("vertices")
                 obj = HullGWS.build(va, vb, self.length)
             elif key == "lp":
+                obj = SimplexVertexLP(*self._get("vertices"), self.length)
+            elif key == "lp-clarabel":
                 obj = VertexLP(*self._get("vertices"), self.length)
+            elif key == "display-hull":
+                va, vb = (jaw_vertices(j.normal_wrench(), ls.shape,
+                                       min(self.n_vertices, DISPLAY_HULL_VERTICES), k)
+                          for k, (j, ls) in enumerate(zip(self.jaws, self.limit_surfaces,
+                                                           strict=True)))
+                obj = HullGWS.build(va, vb, self.length)
             elif key == "socp":
                 obj = EllipsoidSOCP(tuple(j.normal_wrench() for j in self.jaws),
                                     tuple(ls.shape for ls in self.limit_surfaces), self.length)
@@ -239,11 +253,14 @@ class SurfacePairModel:
     def gws_points(self, method: str = "hull", n_directions: int = 2000) -> np.ndarray:
         """Points (k, 6) of the GWS at 1 N jaw force (EC frame; N, N·m).
 
-        ``"hull"``: the vertices of the 6DLS hull. ``"exact"``: boundary points of the
-        exact GWS, the support points in ``n_directions`` spread directions.
+        ``"hull"``: the vertices of the 6DLS hull, built (for display) from at most 40
+        vertices per jaw (a 6-D hull over the paper's 2 × 728 is out of reach; the "lp"
+        answer uses all ``n_vertices``). ``"exact"``: boundary points of the exact GWS,
+        the support points in ``n_directions`` spread directions.
         """
         if method == "hull":
-            h = self.hull()
+            h = self.hull() if self.n_vertices <= DISPLAY_HULL_VERTICES \
+                else self._get("display-hull")
             pts = h.points.copy()
             pts[:, 3:] *= self.length
             return pts
@@ -302,6 +319,12 @@ class SurfacePairModel:
             status, solver = "ok", "qhull"
         elif method == "lp":
             f, status = self._get("lp").solve(x)
+            solver = "simplex"
+            if math.isnan(f):
+                f, status = self._get("lp-clarabel").solve(x)
+                solver = "clarabel"
+        elif method == "lp-clarabel":
+            f, status = self._get("lp-clarabel").solve(x)
             solver = "clarabel"
         elif method == "lp-highs":
             va, vb = self.vertices()
@@ -392,6 +415,8 @@ class SurfacePairModel:
         """:class:`ForceResult` per wrench (k, 6), warm-started like :meth:`required_forces`."""
         w = np.atleast_2d(np.asarray(wrenches, float))
         self._last_dual = None
+        if method == "lp":
+            return self._lp_results(w)
         if method != "exact" or not self.friction:
             return [self.required_force(wi, method) for wi in w]
         rows = np.flatnonzero(np.any(w != 0, axis=1) & np.all(np.isfinite(w), axis=1))
@@ -403,6 +428,24 @@ class SurfacePairModel:
         per_row = (time.perf_counter() - t0) / max(len(rows), 1)
         for k, sol in zip(rows, sols, strict=True):
             out[k] = self._exact_result(-w[k], sol, time.perf_counter() - per_row)
+        return out
+
+    def _lp_results(self, w: np.ndarray) -> list[ForceResult]:
+        """The vertex LP for every row of w (k, 6) in one simplex sequence (each solve from
+        the previous row's basis); a failed row is re-solved by :meth:`required_force`."""
+        ok = np.all(np.isfinite(w), axis=1) & np.any(w != 0, axis=1)
+        t0 = time.perf_counter()
+        sols = self._get("lp").solve_batch(-w[ok]) if ok.any() else []
+        dt = (time.perf_counter() - t0) / max(int(ok.sum()), 1)
+        it = iter(sols)
+        out = []
+        for k, wi in enumerate(w):
+            f, status = next(it) if ok[k] else (np.nan, "")
+            if not ok[k] or math.isnan(f):
+                out.append(self.required_force(wi, "lp"))
+                continue
+            reason = self._cannot_hold_reason(None) + " (6DLS model)" if math.isinf(f) else ""
+            out.append(ForceResult(f, "lp", reason, status, dt, solver="simplex"))
         return out
 
     # ------------------------------------------------------------------ report
