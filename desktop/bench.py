@@ -31,7 +31,6 @@ os.environ.setdefault("QT_API", "pyside6")
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "samples" / "battery_modules" / "battery_modules_cu.toml"
-MESH_TRIANGLES = 5000
 
 
 def _args(argv):
@@ -59,7 +58,7 @@ def _settle(app) -> None:
 
 
 def _test_mesh(folder: Path) -> Path:
-    """A closed plug-like mesh of ~5 000 triangles (mm)."""
+    """A closed plug-like mesh of 5 120 triangles (mm)."""
     import trimesh
 
     body = trimesh.creation.icosphere(subdivisions=4, radius=12.0)  # 5 120 faces
@@ -148,8 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     w.run_study()
     _wait(app, lambda: finished and w.worker is None, 600)
-    rows.append((f"re-run after changing {cable.name}'s length", f"{time.perf_counter() - t0:.2f} s "
-                 f"({w.status.text()})"))
+    rows.append((f"re-run after changing {cable.name}'s length",
+                 f"{time.perf_counter() - t0:.2f} s ({w.status.text()})"))
 
     # a 5 000-triangle plug mesh
     with tempfile.TemporaryDirectory() as tmp:
@@ -157,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         w.editors.setCurrentWidget(w.plug_view)
         _settle(app)
         loads = []
+        faces = 0
         for _ in range(args.repeat):
             QTimer.singleShot(0, lambda: w.plug_view.mesh_dialog.accept())
             plug_r.take()
@@ -164,10 +164,10 @@ def main(argv: list[str] | None = None) -> int:
             w.plug_view.set_plug_mesh(mesh)
             _settle(app)
             loads.append(time.perf_counter() - t0)
+            faces = len(w.plug_view.mesh.faces)
             w.doc.undo_stack.undo()
             _settle(app)
-        rows.append((f"load a {len(w.plug_view.mesh.faces) if w.plug_view.mesh is not None else MESH_TRIANGLES}"
-                     f"-triangle plug mesh (then undo)",
+        rows.append((f"load a {faces}-triangle plug mesh",
                      f"{1000 * statistics.median(loads):.0f} ms median"))
     w.doc.undo_stack.clear()
     w.doc.undo_stack.setClean()

@@ -31,6 +31,7 @@ from solver.scenario import Scenario
 from solver.study import StudyResult
 
 MAX_RECENT = 8
+PLUG_VIEW_SHARE = 0.40  # of the window width for the 3-D plug view on the plug tab
 SCENARIO_FILTER = "CableGrasp scenarios (*.toml)"
 
 
@@ -73,7 +74,11 @@ class MainWindow(QMainWindow):
         split.addWidget(self.editors)
         split.addWidget(right)
         split.setSizes([620, 880])
+        split.setCollapsible(0, False)
+        self.split = split
         self.setCentralWidget(split)
+        self.editors.currentChanged.connect(lambda _i: self._apply_layout())
+        self.plug_view.panel_toggled.connect(lambda _on: self._apply_layout())
 
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
@@ -132,6 +137,27 @@ class MainWindow(QMainWindow):
         a.triggered.connect(lambda _checked=False: slot())
         menu.addAction(a)
         return a
+
+    # ------------------------------------------------------------------ layout
+    def _apply_layout(self) -> None:
+        """On the plug tab the 3-D plug view gets at least PLUG_VIEW_SHARE of the window
+        width (the scene and results share the rest); elsewhere the editors get 40 %."""
+        total = max(self.split.width(), 1)
+        if self.editors.currentWidget() is self.plug_view:
+            pv = self.plug_view
+            panel = int(min(max(0.22 * self.width(), pv.side_tabs.minimumWidth()),
+                            pv.side_tabs.maximumWidth())) if pv.side_tabs.isVisible() else 0
+            need = (PLUG_VIEW_SHARE + 0.03) * self.width() + panel + 24
+            left = int(min(max(0.6 * total, need), 0.85 * total))
+            self.split.setSizes([left, total - left])
+            pv.split.setSizes([max(left - panel, 1), panel])
+        else:
+            left = int(0.4 * total)
+            self.split.setSizes([left, total - left])
+
+    def resizeEvent(self, event) -> None:  # noqa: N802 - Qt API
+        super().resizeEvent(event)
+        self._apply_layout()
 
     # ------------------------------------------------------------------ state
     def _update_title(self) -> None:

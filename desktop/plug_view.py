@@ -23,6 +23,8 @@ from PySide6.QtWidgets import (
     QListWidget,
     QListWidgetItem,
     QPushButton,
+    QScrollArea,
+    QSizePolicy,
     QSplitter,
     QTabWidget,
     QToolButton,
@@ -65,6 +67,7 @@ CLICK_SLOP_PX = 3  # a press and release further apart than this is a drag (rota
 STANDARD_VIEWS = {"front": "view_xz", "top": "view_xy", "side": "view_yz",
                   "iso": "view_isometric"}
 SIDE_PANEL_MAX_PX = 330
+SIDE_PANEL_MIN_PX = 180  # narrower windows scroll the panel instead of squeezing the view
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -105,6 +108,7 @@ class PlugView(QWidget):
 
     selection_changed = Signal(int)
     error = Signal(str)
+    panel_toggled = Signal(bool)
 
     def __init__(self, doc: ScenarioDocument, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -184,7 +188,7 @@ class PlugView(QWidget):
             b.clicked.connect(lambda _c=False, n=name: self.set_view(n))
             bar.addWidget(b)
             self.view_buttons[name] = b
-        self.grid_box = QCheckBox("grid [mm]")
+        self.grid_box = QCheckBox("grid")
         self.grid_box.setToolTip("bounding grid with labels in millimetres")
         self.grid_box.setChecked(True)
         self.grid_box.toggled.connect(lambda _on: self._rebuild())
@@ -194,6 +198,8 @@ class PlugView(QWidget):
         self.measure_button.setToolTip("click two points on the plug: their distance in mm")
         self.measure_button.toggled.connect(self._measure_toggled)
         self.measure_label = QLabel("")
+        self.measure_label.setSizePolicy(QSizePolicy.Policy.Ignored,
+                                         QSizePolicy.Policy.Preferred)
         self.panel_button = QToolButton()
         self.panel_button.setText("panel ▸")
         self.panel_button.setCheckable(True)
@@ -336,15 +342,17 @@ class PlugView(QWidget):
         ct.addWidget(cci_box)
         ct.addStretch(1)
         side = QTabWidget()
-        side.addTab(pairs_tab, "Surface pairs")
-        side.addTab(cci_tab, "CCI pose")
+        side.addTab(_scrolling(pairs_tab), "Surface pairs")
+        side.addTab(_scrolling(cci_tab), "CCI pose")
         side.setMaximumWidth(SIDE_PANEL_MAX_PX)
+        side.setMinimumWidth(SIDE_PANEL_MIN_PX)
         self.side_tabs = side
         return side
 
     def _panel_toggled(self, on: bool) -> None:
         self.side_tabs.setVisible(on)
         self.panel_button.setText("panel ▸" if on else "◂ panel")
+        self.panel_toggled.emit(on)
 
     def _mode_changed(self, index: int) -> None:
         curved = GROW_MODES[index] == "curved"
@@ -1067,6 +1075,15 @@ def _faces_fit(sp: SurfacePair, mesh: trimesh.Trimesh) -> bool:
         except InputError:
             return False
     return True
+
+
+def _scrolling(content: QWidget) -> QScrollArea:
+    """``content`` in a scroll area that fills the width (scrolls when too narrow)."""
+    area = QScrollArea()
+    area.setWidget(content)
+    area.setWidgetResizable(True)
+    area.setFrameShape(QScrollArea.Shape.NoFrame)
+    return area
 
 
 def _clean(v: float) -> float:
