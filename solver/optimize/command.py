@@ -235,8 +235,9 @@ def optimize_command(args) -> int:
     from solver.scenario import load_scenario
     from solver.validation import validate_geometry
 
-    opts = OptimizeOptions(args.objective, args.max_duration, args.evaluations, args.samples,
-                           args.seed)
+    given = {k: getattr(args, k) for k in ("objective", "max_duration", "evaluations",
+                                           "samples", "seed")}
+    opts = OptimizeOptions(**{k: v for k, v in given.items() if v is not None})
     opts.check()
     if args.workers is not None and args.workers < 1:
         raise InputError(f"must be ≥ 1, got {args.workers}", field="--workers")

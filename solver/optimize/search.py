@@ -15,14 +15,20 @@ strain below 1 %, no snap-through or branch flag); every force finite.
 
 Objectives (over waypoints 1…N; N+1* is the floor no trajectory can lower):
 
-- ``every-pair`` (default): the largest peak / floor (N+1*) of any gripper and surface
-  pair — every pair of both grippers counts, each relative to what it needs anyway;
+- ``every-pair`` (default): the ratios peak / floor (N+1*) of every gripper and surface
+  pair, combined as their power mean of order `SMOOTH_MAX_ORDER` (a smooth maximum:
+  close to the largest ratio, but every pair's excess counts, each relative to what the
+  pair needs anyway);
 - ``peak``: the largest required force of any gripper and surface pair, N;
 - ``best-pair``: per gripper the smallest peak over its surface pairs, the larger of
   the two grippers', N (the pair a designer would choose).
 
-Each is multiplied by ``1 + TIE_BREAK · mean(peak / floor)`` so that, where the primary
-value is stuck at a floor, the other pairs still get lower.
+``peak`` and ``best-pair`` are multiplied by ``1 + TIE_BREAK · mean(peak / floor)`` so
+that, where the primary value is stuck at a floor, the other pairs still get lower.
+
+Budget: ``evaluations`` candidates per cable whose rod was solved; candidates refused
+before the rod (duration over the limit, invalid plan) cost a few milliseconds and count
+only towards a cap of `CHEAP_FACTOR` × ``evaluations``.
 
 Method: a global stage — the original trajectory, the relaxed generator with a few
 blend exponents (`EXPONENTS`) and a scrambled Halton sample (`scipy.stats.qmc`) over the unit box of
@@ -52,6 +58,8 @@ OBJECTIVES: tuple[str, ...] = ("every-pair", "peak", "best-pair")
 SEARCH_METHOD = "lp"
 PENALTY = 1e9
 TIE_BREAK = 0.01
+SMOOTH_MAX_ORDER = 8
+CHEAP_FACTOR = 3
 EXPONENTS = (1.0, 2.0, 3.0, 5.0, 8.0)  # relaxed-generator blends always tried in the global stage
 
 
@@ -63,8 +71,8 @@ class OptimizeOptions:
 
     objective: str = "every-pair"
     max_duration: float = 1.3
-    evaluations: int = 40
-    samples: int = 16
+    evaluations: int = 50
+    samples: int = 12
     seed: int = 1
 
     def check(self) -> None:
@@ -119,6 +127,7 @@ class Evaluation:
     peaks: dict[tuple[str, str], float] = field(default_factory=dict)
     floors: dict[tuple[str, str], float] = field(default_factory=dict)
     index: int = 0  # evaluation number of its cable, 1-based (set by the driver)
+    solved: bool = False  # the rod was solved (False: refused before, a few ms)
 
 
 # ------------------------------------------------------------------------------ one candidate
@@ -161,7 +170,8 @@ def objective_value(peaks: dict, floors: dict, objective: str) -> float:
         grippers = sorted({g for g, _ in peaks})
         primary = max(min(v for (g, _), v in peaks.items() if g == gg) for gg in grippers)
     else:  # every-pair
-        primary = max(ratios)
+        r = np.asarray(ratios, dtype=float)
+        return float(np.mean(r ** SMOOTH_MAX_ORDER) ** (1.0 / SMOOTH_MAX_ORDER))
     return primary * (1.0 + TIE_BREAK * float(np.mean(ratios)))
 
 
@@ -183,6 +193,7 @@ def evaluate(c: Candidate) -> Evaluation:
         ev.objective = PENALTY * (1 + ev.duration_s / limit)
         return ev
     one = Prepared(prep.scenario, SEARCH_METHOD, {c.cable: plan}, prep.pair_models)
+    ev.solved = True
     try:
         res = solve_cable(one, c.cable, method=SEARCH_METHOD)
     except SolveError as exc:
@@ -267,6 +278,11 @@ class CableSearch:
             self.original = ev
 
     @property
+    def solved(self) -> int:
+        """Evaluations that solved the rod (not refused before it)."""
+        return sum(1 for e in self.history if e.solved)
+
+    @property
     def best(self) -> Evaluation:
         feas = [e for e in self.history if e.feasible]
         pool = feas or self.history
@@ -327,7 +343,8 @@ def search(prepared: Prepared, cables: Sequence[Cable], opts: OptimizeOptions, e
     while gens:
         if cancel is not None and cancel():
             raise Cancelled()
-        names = [n for n in gens if len(out[n].history) < opts.evaluations]
+        names = [n for n in gens if out[n].solved < opts.evaluations
+                 and len(out[n].history) < CHEAP_FACTOR * opts.evaluations]
         for n in [n for n in gens if n not in names]:
             gens.pop(n)[0].close()
         if not names:
