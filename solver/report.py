@@ -98,9 +98,11 @@ def write_report(res: StudyResult, path: Path, selection=None) -> None:
     wb = Workbook()
     _summary_sheet(wb.active, res, selection)
     _inputs_sheet(wb.create_sheet("Inputs"), res)
-    used = {"summary", "inputs", "assumptions", "provenance"}
+    used = {"summary", "inputs", "assumptions", "provenance", "selection loads"}
     for cab in res.cables:
         _cable_sheet(wb.create_sheet(_sheet_name(cab.name, used)), cab, res)
+    if selection is not None:
+        _selection_loads_sheet(wb.create_sheet("Selection loads"), selection)
     _assumptions_sheet(wb.create_sheet("Assumptions"), res)
     _provenance_sheet(wb.create_sheet("Provenance"), res)
     for ws in wb.worksheets:
@@ -239,6 +241,34 @@ def _purchasing(ws, res: StudyResult, sel) -> int:
         _row(ws, r, row, fmt="0.######")
         r += 1
     return r + 2
+
+
+def _selection_loads_sheet(ws, sel) -> None:
+    """Per (cable, gripper, pair): the loads the selection checked, with the governing
+    waypoint and acceleration direction (SPEC 7.3) and the jaw-guide maxima (G frame)."""
+    _text(ws, 1, 1, "Loads of the selection per surface pair").font = TITLE
+    _text(ws, 2, 1, "F* = largest required force over waypoints 1…N and N+1* at the "
+          "selection's friction, with the plug's weight and the worst inertia direction "
+          "(EC frame). Jaw-guide loads: maxima over both jaws and all waypoints, gripper "
+          "frame G (x = grasp axis, z = approach), at the jaw guide points.")
+    head = ["Cable", "Gripper", "Surface pair", "μ", "Finger length [mm]", "Approach (EC)",
+            "F* [N]", "Governing WP", "Governing acceleration direction (EC)", "|Fz| [N]",
+            "|Mx| [N·m]", "|My| [N·m]", "|Mz| [N·m]", "Pressure per grip force [MPa/kN]",
+            "Validity"]
+    _row(ws, 4, head, head=True)
+    ws.row_dimensions[4].height = 45
+    for i, p in enumerate(sel.pairs, start=5):
+        d = p.governing_direction
+        vals = [p.cable, p.gripper, p.surface_pair, p.friction, p.finger_length * 1e3,
+                ", ".join(f"{v:.3g}" for v in p.approach), p.required_force, p.governing,
+                "-" if d is None else ", ".join(f"{v:+.3f}" for v in d),
+                p.guide_max["Fz"], p.guide_max["Mx"], p.guide_max["My"], p.guide_max["Mz"],
+                p.pressure_per_newton * 1e-3, "; ".join(p.invalid) if p.invalid else "ok"]
+        _row(ws, i, vals, fmt="0.000")
+        if p.invalid:
+            ws.cell(row=i, column=len(vals)).fill = BAD_FILL
+    _widths(ws, {1: 12, 2: 8, 3: 9, 4: 6, 5: 9, 6: 14, 7: 10, 8: 9, 9: 22, 10: 9, 11: 9,
+                 12: 9, 13: 9, 14: 12, 15: 40})
 
 
 def _line(ws, r: int, text: str, font=None, fill=None) -> None:

@@ -77,3 +77,11 @@ def test_invalid_waypoints_red_with_reason_and_6dls_marks(book):
     cells = [c for row in summ.iter_rows() for c in row
              if c.value == "not valid at WP 2 (see the cable sheet)"]
     assert cells and _rgb(cells[0]) == BAD_FILL.fgColor.rgb[-6:]
+
+
+def test_selection_loads_sheet_names_the_governing_case(book):
+    ws = book["Selection loads"]
+    head = {ws.cell(4, c).value: c for c in range(1, 16)}
+    assert ws.cell(5, head["F* [N]"]).value == pytest.approx(30.0, rel=1e-6)
+    assert ws.cell(5, head["|Mx| [N·m]"]).value == pytest.approx(0.75, rel=1e-6)
+    assert ws.cell(5, head["Governing acceleration direction (EC)"]).value == "-"
