@@ -343,10 +343,10 @@ def _elements(patch, element_size: float | None) -> int:
 
 
 def _waypoints(sc: Scenario, cable) -> int:
+    """Waypoints a cable is solved at (a wrench table's own count is bounded by its
+    reader; settings.waypoints stands in for it here)."""
     if cable.trajectory_kind == "explicit waypoints":
         return len(cable.waypoints)
-    if cable.trajectory_kind == "wrench table":
-        return sc.settings.waypoints  # the table's own count is bounded by the reader
     return sc.settings.waypoints
 
 
