@@ -133,7 +133,13 @@ def _check(args) -> int:
 
     sc = resolve_mesh_defaults(load_scenario(args.scenario))
     report = check_geometry(sc)
+    from solver.selection.select import prepare_selection
+
+    chosen = prepare_selection(sc)  # [selection]: reads the gripper catalogue (bad → exit 2)
     print(scenario_summary(sc))
+    if chosen is not None:
+        print(f"\nSelection: {len(chosen[1])} gripper models from "
+              f"{', '.join(Path(f).name for f in chosen[1].files)}")
     print("\nGeometry:")
     for fact in report.facts:
         print(f"  {fact}")

@@ -86,3 +86,14 @@ def test_approach_against_a_derived_grasp_axis_exits_2(tmp_path):
     line = p.stderr.strip()
     assert "flat.toml" in line and "plugs[0].surface_pairs[0].approach" in line
     assert "perpendicular" in line
+
+
+def test_check_reads_the_catalogue(tmp_path):
+    good = _run("check", flat_jaw_files(tmp_path / "ok"))
+    assert good.returncode == 0 and "Selection: 6 gripper models from grippers.toml" in \
+        good.stdout
+    bad = flat_jaw_files(tmp_path / "bad", catalogue=CATALOGUE.replace('mass = "0.3 kg"\n',
+                                                                       "", 1))
+    p = _run("check", bad)
+    assert p.returncode == 2
+    assert "grippers.toml: models[2].mass: missing required key" in p.stderr
