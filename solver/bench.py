@@ -14,22 +14,33 @@ REFERENCE = RESOURCES.parent / "samples" / "battery_modules" / "battery_modules_
 
 
 def bench_study(report=print, repeats: int = 3) -> dict:
-    """Whole reference study (3 cables × 2 grippers × 4 surface pairs × 16 evaluations)."""
+    """Whole reference study (3 cables × 2 grippers × 4 surface pairs × 17 evaluations):
+    best and median wall time of ``repeats`` runs after a warm-up, with the stages."""
     from solver.scenario import load_scenario
     from solver.study import run_study
 
     sc = load_scenario(REFERENCE)
-    run_study(sc)  # warm-up (imports, caches)
-    times, last = [], None
+    try:
+        from solver.validation import resolve_mesh_defaults
+
+        sc = resolve_mesh_defaults(sc)
+    except ImportError:
+        pass
+    run_study(sc)  # warm-up (imports, compiled-kernel cache, contact-model cache)
+    times, cpu, runs = [], [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        last = run_study(sc)
+        t0, c0 = time.perf_counter(), time.process_time()
+        runs.append(run_study(sc))
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     med = statistics.median(times)
-    report(f"reference study {REFERENCE.name}: median {med:.2f} s over {repeats} runs "
-           f"(contact models {last.timings['contact_models_s']:.2f} s, rod "
-           f"{last.timings['rod_s']:.2f} s, grasp forces {last.timings['grasp_force_s']:.2f} s)")
-    return {"median_s": med, "runs_s": times, "timings_last_s": last.timings}
+    best = runs[times.index(min(times))]
+    stages = ", ".join(f"{k.removesuffix('_s').replace('_', ' ')} {v:.2f} s"
+                       for k, v in best.timings.items() if k != "total_s")
+    report(f"reference study {REFERENCE.name}: best {min(times):.2f} s, median {med:.2f} s "
+           f"over {repeats} runs (CPU {min(cpu):.2f} s); stages of the best run: {stages}")
+    return {"median_s": med, "best_s": min(times), "runs_s": times, "cpu_s": cpu,
+            "timings_best_s": best.timings}
 
 
 def run_benchmarks(which: str = "all", json_path: Path | None = None, report=print) -> int:

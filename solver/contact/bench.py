@@ -3,24 +3,39 @@
 One run measures, on analytic jaw geometries (cylindrical jaws R = 10 mm, 2 × 60° wrap,
 20 mm long; flat 20 × 10 mm jaws; Ø10 mm discs), μ = 0.5, uniform pressure:
 
-- build times per surface for 300, 2 000 and 10 000 elements: element model, 6DLS fit,
-  fast exact solver set-up, conic (clarabel) set-up;
-- time per required-force evaluation for every method;
-- 6-D hull build time and size;
+- the compiled exact solver's first-call compile time (fresh numba cache, in a
+  subprocess) and the cached load time;
+- per size (~300, 2 000, 10 000 elements per jaw): build times; the same wrenches
+  solved by the compiled dual, the numpy dual (reference) and the clarabel conic program,
+  cold (each wrench alone) and warm (a smooth 20-waypoint sequence, one batch call):
+  medians per evaluation (best of ``repeats`` per wrench), ratios, Newton iterations,
+  conic fallbacks, agreement; the 6DLS routes (vertex LP by simplex at 728 vertices,
+  the clarabel LP, SOCP, and at the middle size the 40-vertex 6-D hull = LP);
+- the per-row marginal cost of a wrench-table row in a run (exact + 6DLS LP at 728
+  vertices + the CSV output) over 400 rows at 1 600 elements per jaw;
 - deviation of every method from the exact answer, and of the exact answer from the
   analytic values, on every test case.
+
+Times are wall clock on a possibly shared machine: the medians take the best of a few
+repeats of each evaluation, which filters most of the noise of other processes.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 
 import numpy as np
 
 from solver.contact import shapes
-from solver.contact.pair import SurfacePairModel
+from solver.contact.gws import SimplexVertexLP, jaw_vertices
+from solver.contact.pair import PAPER_VERTICES, SurfacePairModel
 
 MU = 0.5
 ALPHA = math.pi / 6
@@ -44,31 +59,6 @@ def _wrenches(k: int, seed: int = 0) -> np.ndarray:
     return w
 
 
-def _time_evals(model: SurfacePairModel, wrenches: np.ndarray, method: str) -> tuple[float,
-                                                                                   np.ndarray]:
-    """Mean wall time per evaluation (s) and the forces."""
-    forces = []
-    t0 = time.perf_counter()
-    for w in wrenches:
-        forces.append(model.required_force(w, method).force)
-    return (time.perf_counter() - t0) / len(wrenches), np.asarray(forces)
-
-
-def _exact_stats(model: SurfacePairModel, wrenches: np.ndarray) -> dict:
-    """Per-evaluation times of the default exact method, cold and warm-started."""
-    times, via_dual = [], 0
-    for w in wrenches:
-        t0 = time.perf_counter()
-        res = model.required_force(w, "exact")
-        times.append(time.perf_counter() - t0)
-        via_dual += int(res.solver == "dual")
-    t0 = time.perf_counter()
-    model.required_forces(_trajectory(len(wrenches)))
-    warm = (time.perf_counter() - t0) / len(wrenches)
-    return {"mean_s": float(np.mean(times)), "median_s": float(np.median(times)),
-            "fast_path": f"{via_dual}/{len(wrenches)}", "warm_sequence_mean_s": warm}
-
-
 def _trajectory(k: int) -> np.ndarray:
     """A smooth sequence of k wrenches (like waypoints along a trajectory)."""
     t = np.linspace(0, 1, k)[:, None]
@@ -82,76 +72,230 @@ def _rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a[ok] - b[ok]) / b[ok]
 
 
+def _best(fn: Callable[[], object], repeats: int) -> tuple[float, object]:
+    """Best wall time (s) of ``repeats`` calls and the last result."""
+    best, out = math.inf, None
+    for _ in range(max(repeats, 1)):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def _per_eval(fn: Callable[[np.ndarray], object], wrenches: np.ndarray,
+              repeats: int) -> tuple[float, list]:
+    """Median over the wrenches of the best-of-``repeats`` time of fn(w); results."""
+    times, outs = [], []
+    for w in wrenches:
+        t, out = _best(lambda w=w: fn(w), repeats)
+        times.append(t)
+        outs.append(out)
+    return float(statistics.median(times)), outs
+
+
+_COMPILE_SNIPPET = """
+import time, numpy as np
+t0 = time.perf_counter()
+from solver.contact import shapes
+from solver.contact.pair import build_jaws
+from solver.contact.exact import DualExactSolver
+from solver.contact.gws import SimplexVertexLP
+_, ja, jb = build_jaws(*shapes.flat_pair(na=4, nb=2), 0.5, "uniform")
+t1 = time.perf_counter()
+DualExactSolver((ja, jb)).solve(np.array([0.0, 0.0, 75.0, 0.0, 0.0, 0.0]))
+SimplexVertexLP(np.eye(6)[:3] + 0.1, -np.eye(6)[:3] - 0.1, 0.01).solve(np.ones(6))
+print(time.perf_counter() - t1)
+"""
+
+
+def compile_times() -> dict:
+    """First call of the compiled kernels with an empty numba cache (compile + write the
+    cache) and a second process loading them from that cache; seconds."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = []
+        for _ in range(2):
+            r = subprocess.run([sys.executable, "-c", _COMPILE_SNIPPET], env=env,
+                               capture_output=True, text=True, timeout=900)
+            out.append(float(r.stdout.strip().splitlines()[-1]) if r.returncode == 0
+                       else math.nan)
+    return {"first_call_s": out[0], "cached_call_s": out[1]}
+
+
+def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, with_hull: bool
+              ) -> dict:
+    n_theta, n_len = _cylinder_grid(size)
+    pa, pb = shapes.cylinder_pair(n_theta=n_theta, n_len=n_len)
+    t0 = time.perf_counter()
+    model = SurfacePairModel.build(pa, pb, MU, max_edge=None, n_twists=600)
+    t_build = time.perf_counter() - t0
+    m = model.jaws[0].m
+    dual, conic = model._get("dual"), model._get("conic")
+    bt = model.build_times
+    row = {"elements_per_surface": m, "build_total_s": t_build,
+           "elements_s_per_surface": bt["elements_s"] / 2,
+           "limit_surface_s_per_surface": bt["limit_surfaces_s"] / 2,
+           "dual_setup_s": bt["dual_s"], "conic_setup_s": bt["conic_s"],
+           "fit_rms": [ls.fit_rms for ls in model.limit_surfaces]}
+    n_conic = len(wrenches) if m <= 2500 else max(3, len(wrenches) // 5)
+    n_numpy = len(wrenches) if m <= 2500 else max(5, len(wrenches) // 2)
+    # cold: each wrench alone
+    t_c, sols = _per_eval(lambda w: dual.solve(-w), wrenches, repeats)
+    t_n, sols_n = _per_eval(lambda w: dual.solve_numpy(-w), wrenches[:n_numpy], 1)
+    t_k, sols_k = _per_eval(lambda w: conic.solve(-w), wrenches[:n_conic], 1)
+    f_c = np.array([s.force for s in sols])
+    f_k = np.array([s.force for s in sols_k])
+    # warm: a smooth trajectory in one batch call (compiled) / a start chain (numpy)
+    traj = _trajectory(len(wrenches))
+    t_w, warm = _best(lambda: dual.solve_batch(-traj), 3 * repeats)
+    t_w /= len(traj)
+    c0 = time.process_time()
+    dual.solve_batch(-traj)
+    cpu_w = (time.process_time() - c0) / len(traj)
+
+    def numpy_chain():
+        out, start = [], None
+        for w in traj:
+            out.append(dual.solve_numpy(-w, start))
+            start = out[-1].dual if out[-1].certified else None
+        return out
+
+    t_nw, warm_n = _best(numpy_chain, 1)
+    t_nw /= len(traj)
+    f_w = np.array([s.force for s in warm])
+    f_wk = np.array([conic.solve(-w).force for w in traj[:n_conic]])
+    fallbacks = sum(not s.certified for s in sols + warm)
+    # 6DLS routes at the paper's 728 vertices
+    t_lp, lp = _per_eval(lambda w: model.required_force(w, "lp").force, wrenches, repeats)
+    t_lpc, lpc = _per_eval(lambda w: model.required_force(w, "lp-clarabel").force,
+                           wrenches[:5], 1)
+    t_socp, _ = _per_eval(lambda w: model.required_force(w, "socp").force, wrenches, repeats)
+    row.update({
+        "eval_exact_median_s": t_c, "eval_exact_numpy_median_s": t_n,
+        "eval_exact_conic_median_s": t_k,
+        "eval_exact_warm_s": t_w, "eval_exact_warm_cpu_s": cpu_w,
+        "eval_exact_numpy_warm_s": t_nw,
+        "numpy_over_compiled_cold": t_n / t_c, "conic_over_compiled_cold": t_k / t_c,
+        "numpy_over_compiled_warm": t_nw / t_w,
+        "iterations_cold_median": float(np.median([s.iterations for s in sols])),
+        "iterations_warm_median": float(np.median([s.iterations for s in warm[1:]])),
+        "iterations_numpy_cold_median": float(np.median([s.iterations for s in sols_n])),
+        "iterations_numpy_warm_median": float(np.median([s.iterations for s in warm_n[1:]])),
+        "fallbacks": int(fallbacks), "evaluations": len(sols) + len(warm),
+        "exact_vs_conic_max_rel": float(np.max(np.abs(_rel(f_c[:n_conic], f_k)))),
+        "warm_vs_conic_max_rel": float(np.max(np.abs(_rel(f_w[:n_conic], f_wk)))),
+        "exact_below_conic_max_rel": float(max(0.0, -np.min(_rel(f_c[:n_conic], f_k)))),
+        "eval_lp_s": t_lp, "eval_lp_clarabel_s": t_lpc, "eval_socp_s": t_socp,
+        "lp_vs_lp_clarabel_max_rel": float(np.max(np.abs(_rel(lp[:5], lpc)))),
+        "lp_vs_exact_median_rel": float(np.median(_rel(lp, f_c))),
+        "cylinder_exact_vs_analytic_rel": float(f_c[0] / CYL_ANALYTIC - 1)})
+    report(f"- {m} elements/surface: build {t_build:.2f} s (elements "
+           f"{row['elements_s_per_surface'] * 1e3:.1f} ms, 6DLS "
+           f"{row['limit_surface_s_per_surface'] * 1e3:.0f} ms per surface; exact set-up "
+           f"{bt['dual_s'] * 1e3:.0f} ms, conic set-up {bt['conic_s'] * 1e3:.0f} ms)")
+    report(f"  exact, cold (median, best of {repeats}): compiled {t_c * 1e3:.3f} ms, numpy "
+           f"{t_n * 1e3:.2f} ms ({t_n / t_c:.1f}x), clarabel conic {t_k * 1e3:.1f} ms "
+           f"({t_k / t_c:.0f}x); Newton iterations {row['iterations_cold_median']:.0f} "
+           f"(numpy {row['iterations_numpy_cold_median']:.0f})")
+    report(f"  exact, warm along {len(traj)} waypoints: compiled {t_w * 1e3:.3f} ms/eval "
+           f"(CPU {cpu_w * 1e3:.3f} ms), "
+           f"numpy {t_nw * 1e3:.2f} ms ({t_nw / t_w:.1f}x); iterations "
+           f"{row['iterations_warm_median']:.0f} (numpy {row['iterations_numpy_warm_median']:.0f});"
+           f" conic fallbacks {fallbacks}/{row['evaluations']}")
+    report(f"  compiled vs conic: max |rel| {row['exact_vs_conic_max_rel']:.1e} cold, "
+           f"{row['warm_vs_conic_max_rel']:.1e} warm (clarabel's own tolerance 1e-9); "
+           f"cylinder 75 N: {f_c[0]:.3f} N vs analytic {CYL_ANALYTIC:.3f} N "
+           f"({row['cylinder_exact_vs_analytic_rel'] * 100:+.3f} %)")
+    report(f"  6DLS at {PAPER_VERTICES} vertices/jaw: LP (simplex) {t_lp * 1e3:.3f} ms, "
+           f"LP (clarabel) {t_lpc * 1e3:.1f} ms ({t_lpc / t_lp:.0f}x), SOCP "
+           f"{t_socp * 1e3:.2f} ms; simplex = clarabel LP to "
+           f"{row['lp_vs_lp_clarabel_max_rel']:.0e}")
+    if with_hull:
+        row.update(_hull_row(model, wrenches, repeats, report))
+    return row
+
+
+def _hull_row(model: SurfacePairModel, wrenches: np.ndarray, repeats: int, report) -> dict:
+    """The paper's 6-D hull at 40 vertices per jaw against the LP over the same vertices."""
+    nv = 40
+    va, vb = (jaw_vertices(j.normal_wrench(), ls.shape, nv, k)
+              for k, (j, ls) in enumerate(zip(model.jaws, model.limit_surfaces, strict=True)))
+    lp = SimplexVertexLP(va, vb, model.length)
+    from solver.contact.gws import HullGWS, lp_gauge
+
+    t0 = time.perf_counter()
+    hull = HullGWS.build(va, vb, model.length)
+    t_hull = time.perf_counter() - t0
+    t_h, f_h = _per_eval(lambda w: hull.gauge(-w), wrenches, repeats)
+    t_lp, f_lp = _per_eval(lambda w: lp.solve(-w)[0], wrenches, repeats)
+    t_hi, f_hi = _per_eval(lambda w: lp_gauge(va, vb, -w, model.length)[0], wrenches, 1)
+    out = {"hull_build_s": t_hull, "hull_vertices": int(len(hull.points)),
+           "hull_facets": hull.n_facets, "eval_hull_s": t_h, "eval_lp40_s": t_lp,
+           "eval_lp_highs_s": t_hi,
+           "hull_vs_lp_max_rel": float(np.max(np.abs(_rel(f_h, f_lp)))),
+           "lp_highs_vs_lp_max_rel": float(np.max(np.abs(_rel(f_hi, f_lp)))),
+           "hull_build_over_lp_eval": t_hull / t_lp}
+    report(f"  6-D hull ({nv} vertices/jaw): build {t_hull:.2f} s, {len(hull.points)} "
+           f"vertices, {hull.n_facets} facets, eval {t_h * 1e3:.2f} ms; hull = LP to "
+           f"{out['hull_vs_lp_max_rel']:.1e} (HiGHS {out['lp_highs_vs_lp_max_rel']:.0e}); "
+           f"LP {t_lp * 1e3:.3f} ms (HiGHS {t_hi * 1e3:.2f} ms); hull build / LP eval = "
+           f"{t_hull / t_lp:.0f}x")
+    return out
+
+
+def per_row_cost(report=print, elements: int = 1600, rows: int = 400,
+                 repeats: int = 3) -> dict:
+    """Marginal cost of one wrench-table row in a run: the exact force (warm batch), the
+    6DLS companion (LP at 728 vertices) and the CSV row, at ``elements`` per jaw."""
+    from solver.results_io import fmt
+
+    n_theta, n_len = _cylinder_grid(elements)
+    model = SurfacePairModel.build(*shapes.cylinder_pair(n_theta=n_theta, n_len=n_len), MU,
+                                   max_edge=None, n_twists=600)
+    traj = _trajectory(rows)
+    model.required_force_results(traj[:2])
+    model.required_forces(traj[:2], "lp")
+    t_exact, res = _best(lambda: model.required_force_results(traj), 2 * repeats)
+    t_lp, lp = _best(lambda: model.required_forces(traj, "lp"), 2 * repeats)
+
+    def output():
+        return [",".join(fmt(v) for v in (*w, r.force, f)) for w, r, f in zip(traj, res, lp,
+                                                                            strict=True)]
+
+    t_out, _ = _best(output, repeats)
+    per = (t_exact + t_lp + t_out) / rows
+    out = {"elements_per_surface": model.jaws[0].m, "rows": rows,
+           "exact_s_per_row": t_exact / rows, "lp728_s_per_row": t_lp / rows,
+           "output_s_per_row": t_out / rows, "total_s_per_row": per,
+           "fallbacks": int(sum(r.solver == "clarabel" for r in res)),
+           "lp_below_exact_rows": int(np.sum(lp < np.array([r.force for r in res])))}
+    report(f"per-row marginal cost ({rows} rows, {model.jaws[0].m} elements/jaw, best of "
+           f"{repeats}): {per * 1e3:.3f} ms = exact {t_exact / rows * 1e3:.3f} + 6DLS LP "
+           f"({PAPER_VERTICES} vertices) {t_lp / rows * 1e3:.3f} + output "
+           f"{t_out / rows * 1e3:.4f} ms; conic fallbacks {out['fallbacks']}, 6DLS below "
+           f"exact on {out['lp_below_exact_rows']} rows")
+    return out
+
+
 def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
-        n_wrenches: int = 20) -> dict:
+        n_wrenches: int = 20, repeats: int = 3, compile_time: bool | None = None) -> dict:
     """Run the benchmark; ``report`` receives human-readable lines. Returns all figures."""
     out: dict = {"mu": MU, "sizes": {}, "cases": {}}
     report(f"contact benchmark: mu = {MU}, uniform pressure, cylindrical jaws "
-           "R = 10 mm, 2 x 60 deg, 20 mm long")
+           "R = 10 mm, 2 x 60 deg, 20 mm long; wall-clock medians, best of "
+           f"{repeats} per evaluation (shared machine)")
+    if compile_time if compile_time is not None else len(sizes) > 1:
+        out["compile"] = compile_times()
+        report(f"compiled kernels: first call with an empty cache "
+               f"{out['compile']['first_call_s']:.1f} s (compile, once per installation), "
+               f"from the cache {out['compile']['cached_call_s']:.2f} s")
     wrenches = _wrenches(n_wrenches)
-    for size in sizes:
-        n_theta, n_len = _cylinder_grid(size)
-        pa, pb = shapes.cylinder_pair(n_theta=n_theta, n_len=n_len)
-        t0 = time.perf_counter()
-        model = SurfacePairModel.build(pa, pb, MU, max_edge=None, n_twists=600,
-                                       n_vertices=40)
-        t_build = time.perf_counter() - t0
-        m = model.jaws[0].m
-        model._get("dual")
-        model._get("conic")
-        bt = model.build_times
-        row = {"elements_per_surface": m, "build_total_s": t_build,
-               "elements_s_per_surface": bt["elements_s"] / 2,
-               "limit_surface_s_per_surface": bt["limit_surfaces_s"] / 2,
-               "dual_setup_s": bt["dual_s"], "conic_setup_s": bt["conic_s"],
-               "fit_rms": [ls.fit_rms for ls in model.limit_surfaces]}
-        n_conic = n_wrenches if m <= 2500 else max(3, n_wrenches // 5)
-        t_exact, f_exact = _time_evals(model, wrenches, "exact")
-        stats = _exact_stats(model, wrenches)
-        t_conic, f_conic = _time_evals(model, wrenches[:n_conic], "exact-conic")
-        t_lp, f_lp = _time_evals(model, wrenches, "lp")
-        t_highs, f_highs = _time_evals(model, wrenches, "lp-highs")
-        t_socp, f_socp = _time_evals(model, wrenches, "socp")
-        row.update({
-            "eval_exact_s": t_exact, "eval_exact_median_s": stats["median_s"],
-            "exact_fast_path": stats["fast_path"],
-            "eval_exact_warm_sequence_s": stats["warm_sequence_mean_s"],
-            "eval_exact_conic_s": t_conic,
-            "eval_lp_s": t_lp, "eval_lp_highs_s": t_highs, "eval_socp_s": t_socp,
-            "lp_highs_vs_lp_max_rel": float(np.max(np.abs(_rel(f_highs, f_lp)))),
-            "exact_vs_conic_max_rel": float(np.max(np.abs(_rel(f_exact[:n_conic], f_conic)))),
-            "lp_vs_exact_median_rel": float(np.median(_rel(f_lp, f_exact))),
-            "socp_vs_exact_median_rel": float(np.median(_rel(f_socp, f_exact))),
-            "cylinder_exact_vs_analytic_rel": float(f_exact[0] / CYL_ANALYTIC - 1)})
-        report(f"- {m} elements/surface: build {t_build:.2f} s (elements "
-               f"{row['elements_s_per_surface'] * 1e3:.1f} ms, 6DLS "
-               f"{row['limit_surface_s_per_surface'] * 1e3:.0f} ms per surface; exact set-up "
-               f"{bt['dual_s'] * 1e3:.0f} ms, conic set-up {bt['conic_s'] * 1e3:.0f} ms)")
-        report(f"  per evaluation: exact mean {t_exact * 1e3:.2f} ms, median "
-               f"{stats['median_s'] * 1e3:.2f} ms (fast path {stats['fast_path']}, warm-started"
-               f" sequence {stats['warm_sequence_mean_s'] * 1e3:.2f} ms), exact-conic "
-               f"{t_conic * 1e3:.1f} ms, LP {t_lp * 1e3:.2f} ms (HiGHS {t_highs * 1e3:.2f} ms), "
-               f"SOCP {t_socp * 1e3:.2f} ms")
-        report(f"  exact vs conic max {row['exact_vs_conic_max_rel']:.1e}; cylinder 75 N axial:"
-               f" exact {f_exact[0]:.3f} N vs analytic {CYL_ANALYTIC:.3f} N "
-               f"({row['cylinder_exact_vs_analytic_rel'] * 100:+.3f} %)")
-        if size == sizes[min(1, len(sizes) - 1)]:
-            t0 = time.perf_counter()
-            hull = model.hull()
-            t_hull = time.perf_counter() - t0
-            t_h, f_h = _time_evals(model, wrenches, "hull")
-            row.update({"hull_build_s": t_hull, "hull_vertices": int(len(hull.points)),
-                        "hull_facets": hull.n_facets, "eval_hull_s": t_h,
-                        "hull_vs_lp_max_rel": float(np.max(np.abs(_rel(f_h, f_lp)))),
-                        "hull_build_over_lp_eval": t_hull / t_lp,
-                        "hull_build_over_lp_highs_eval": t_hull / t_highs,
-                        "hull_build_over_socp_eval": t_hull / t_socp})
-            report(f"  6-D hull ({model.n_vertices} vertices/jaw): build {t_hull:.2f} s, "
-                   f"{len(hull.points)} vertices, {hull.n_facets} facets, eval "
-                   f"{t_h * 1e3:.2f} ms; hull = LP to {row['hull_vs_lp_max_rel']:.1e}; hull "
-                   f"build / LP eval = {t_hull / t_lp:.0f}x (HiGHS {t_hull / t_highs:.0f}x), / SOCP"
-                   f" eval = {t_hull / t_socp:.0f}x")
-        out["sizes"][str(m)] = row
+    for k, size in enumerate(sizes):
+        row = _size_row(size, wrenches, repeats, report,
+                        with_hull=k == min(1, len(sizes) - 1))
+        out["sizes"][str(row["elements_per_surface"])] = row
+    if len(sizes) > 1:
+        out["per_row"] = per_row_cost(report, repeats=repeats)
     out["cases"] = deviation_table(report)
     return out
 
