@@ -87,6 +87,10 @@ def settings_from_scenario(sc) -> SelectionSettings | None:
                 continue
             pairs[(p.name, sp.name)] = PairGeometry(length, getattr(sp, "approach", None))
     sf = sel.safety_factor if sel.safety_factor is not None else sc.settings.safety_factor
+    if sel.friction_min is not None and sel.friction_min > sc.settings.friction:
+        raise InputError(f"{sel.friction_min:g} is above settings.friction = "
+                         f"{sc.settings.friction:g}: a lower bound must not exceed the "
+                         "friction of the study", file=sc.path, field="selection.friction_min")
     out = SelectionSettings(
         safety_factor=sf, catalogue=sel.catalogue, friction_min=sel.friction_min,
         robot_acceleration=sel.robot_acceleration, gravity=tuple(sc.settings.gravity),
