@@ -115,7 +115,7 @@ NEVER_IMPORTED = [
     "pytest", "_pytest", "pytestqt", "pytest_xvfb", "pytest_benchmark", "hypothesis",
     "ruff", "setuptools", "pkg_resources", "distutils", "PyInstaller",
     # heavy optional backends that trimesh / scipy / pint probe but we never use
-    "torch", "tensorflow", "jax", "cupy", "dask", "pandas", "sympy", "numba",
+    "torch", "tensorflow", "jax", "cupy", "dask", "pandas", "sympy",
     "xarray", "sparse", "h5py", "netCDF4", "babel",
     # pyvista's example downloads fetch from the internet; the app loads local meshes only
     # (pyvista imports pyvista.examples, which imports pooch: pooch stays, the HTTP stack it
@@ -225,11 +225,21 @@ def lean(analysis) -> None:
     analysis.datas = [e for e in analysis.datas if keep(e)]
 
 
+# The compiled contact kernels (numba, cache=True) need their source FILE: numba's cache
+# is keyed on it and refuses to cache (the solver then compiles them in every process,
+# tens of seconds) for a module that exists only inside the archive. Collected as .py
+# files, they import from _internal/solver/contact/ and cache next to themselves (or in
+# the user's cache folder when the bundle is read-only, solver/contact/_jit.py), so the
+# compile time is paid once per installation.
+KERNELS = {"solver.contact._exact_kernel": "py", "solver.contact._lp_kernel": "py",
+           "solver.contact._jit": "py"}
+
 COMMON = dict(
     pathex=[str(ROOT)],
     datas=DATAS,
     runtime_hooks=[],
     noarchive=False,
+    module_collection_mode=KERNELS,
 )
 
 # --------------------------------------------------------------------------- solver

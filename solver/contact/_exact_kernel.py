@@ -33,6 +33,8 @@ import math
 import numpy as np
 from numba import njit
 
+from solver.contact._jit import cache_enabled
+
 FASTMATH = {"reassoc"}
 
 # status codes of solve_one
@@ -46,7 +48,8 @@ P_TOL, P_DELTA0, P_DELTA_MIN, P_MAX_ITER, P_DELTA_FACTOR, P_RESID_TOL, P_RADIUS0
     P_DELTA_WARM, P_STAGE_TOL, P_DELTA_POLISH, P_POLISH_ITER = range(11)
 N_PARAMS = 11
 
-_JIT = {"cache": True, "error_model": "numpy", "fastmath": FASTMATH, "nogil": True}
+_JIT = {"cache": cache_enabled(__file__), "error_model": "numpy", "fastmath": FASTMATH,
+        "nogil": True}
 
 
 @njit(**_JIT)

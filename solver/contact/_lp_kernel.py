@@ -20,12 +20,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from solver.contact._jit import cache_enabled
+
 OPTIMAL = 0
 INFEASIBLE = 1
 FAILED = 2
 
 _M = 8
-_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
+_JIT = {"cache": cache_enabled(__file__), "error_model": "numpy", "nogil": True}
 
 
 @njit(**_JIT)
