@@ -30,14 +30,16 @@ class Equilibrium:
 
 
 class ExactEquilibrium:
-    """Required force and jaw wrenches for one surface pair at friction ``mu``."""
+    """Required force and jaw wrenches for one surface pair, each jaw's friction capped at
+    ``mu`` (None: the jaws' own μ). A cap, so that a pair whose jaws already have a lower μ
+    (per-pair friction) is never evaluated at a higher one."""
 
     def __init__(self, jaws, length: float, mu: float | None = None):
         if mu is not None:
-            jaws = tuple(dataclasses.replace(j, mu=float(mu)) for j in jaws)
+            jaws = tuple(dataclasses.replace(j, mu=min(float(mu), j.mu)) for j in jaws)
         self.jaws = tuple(jaws)
         self.length = length
-        self.mu = self.jaws[0].mu
+        self.mu = max(j.mu for j in self.jaws)
         self._dual = DualExactSolver(self.jaws, length) if self.mu > 0 else None
         self._conic: ConicExactSolver | None = None
 

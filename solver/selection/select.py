@@ -45,7 +45,7 @@ class PairSelection:
     gripper: str
     plug: str
     surface_pair: str
-    friction: float                        # μ used
+    friction: float                        # μ used (a cap on each jaw's own μ)
     finger_length: float                   # m
     approach: tuple[float, float, float]   # EC
     labels: list[str]                      # rows: "1" … "N", "N+1*"
@@ -216,7 +216,8 @@ def _evaluate_pair(res, settings: SelectionSettings, cab, g: str, gr, plug, pf):
         except InputError as exc:
             raise exc.with_context(file=settings.file) from None
     frame = gripper_frame(model, geom.finger_length, approach)
-    mu = settings.friction_min if settings.friction_min is not None else model.mu
+    own = max(j.mu for j in model.jaws)
+    mu = own if settings.friction_min is None else min(settings.friction_min, own)
     rows = _external_rows(res, settings, cab, g, gr, plug.name)
     labels = cab.labels()
     case = PairLoadCase(rows, labels)
