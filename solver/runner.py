@@ -6,11 +6,18 @@ import os
 import sys
 import time
 import warnings as warnings_module
+from collections.abc import Callable
 from pathlib import Path
 
 from solver.errors import InputError
 from solver.governing import pair_summaries, recommendation_status, recommended
-from solver.outputs.folder import FolderLock, check_out_path, fault_point, write_folder
+from solver.outputs.folder import (
+    FolderLock,
+    check_is_result_folder,
+    check_out_path,
+    fault_point,
+    write_folder,
+)
 from solver.scenario import load_scenario
 from solver.study import StudyResult, run_study
 
@@ -51,14 +58,19 @@ def check_output_folder(out: Path | str) -> Path:
                          field="--out")
     if out.is_dir() and not os.access(out, os.W_OK):
         raise InputError("the folder is not writable", file=out, field="--out")
+    check_is_result_folder(out)
     return out
 
 
-def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=None
-                  ) -> list[Path]:
+def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=None,
+                  extra: Callable[[Path], None] | None = None) -> list[Path]:
     """Write every result file of ``res`` into ``out`` atomically: the folder holds the
     complete old or the complete new result at every instant (`solver.outputs.folder`).
-    A second writer of the same folder gets an InputError naming this process."""
+    A second writer of the same folder gets an InputError naming this process.
+
+    ``extra(tmp)`` may write further files (or change ours) in the new folder before it
+    is swapped in, so that they appear atomically with the rest.
+    """
 
     def fill(tmp: Path) -> None:
         from solver.report import write_report
@@ -79,6 +91,8 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
 
             write_plots(res, tmp / "plots")
             fault_point("plots")
+        if extra is not None:
+            extra(tmp)
 
     return write_folder(out, fill)
 

@@ -223,3 +223,27 @@ def test_out_that_is_not_a_folder_of_its_own_is_refused(bad, capsys):
         folder.check_out_path(bad)
     assert main(["run", "nonexistent.toml", "--out", bad]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_a_folder_of_other_files_is_not_swapped(results, tmp_path):
+    from solver.runner import check_output_folder, write_outputs
+
+    home = tmp_path / "Documents"
+    home.mkdir()
+    (home / "thesis.docx").write_text("years of work")
+    for call in (lambda: check_output_folder(home),
+                 lambda: write_outputs(results["new"], home, plots=False)):
+        with pytest.raises(InputError) as e:
+            call()
+        assert "not a CableGrasp result (thesis.docx)" in str(e.value)
+    assert (home / "thesis.docx").read_text() == "years of work"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["Documents"]
+
+
+def test_extra_files_appear_with_the_result(results, tmp_path):
+    from solver.runner import write_outputs
+
+    out = tmp_path / "res"
+    write_outputs(results["new"], out, plots=False,
+                  extra=lambda tmp: (tmp / "optimized.toml").write_text("x"))
+    assert (out / "optimized.toml").read_text() == "x" and _kind(out, results) == "new"

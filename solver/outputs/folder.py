@@ -76,6 +76,19 @@ def check_out_path(out: Path | str) -> Path:
     return p.absolute()
 
 
+def check_is_result_folder(out: Path) -> None:
+    """Refuse a folder that holds files but no CableGrasp result: swapping it would move
+    the user's folder (a typo like ``--out ~/Documents``)."""
+    if not out.is_dir():
+        return
+    names = {p.name for p in out.iterdir()}
+    if names and not names & set(OWN_NAMES):
+        some = ", ".join(sorted(names)[:3])
+        raise InputError(f"holds files that are not a CableGrasp result ({some}"
+                         f"{', …' if len(names) > 3 else ''}); give a new or empty folder, or "
+                         "one a run wrote before", file=out, field="--out")
+
+
 class FolderLock:
     """An exclusive lock on writing ``out`` (a context manager)."""
 
@@ -207,6 +220,7 @@ def write_folder(out: Path, fill: Callable[[Path], Iterable[Path] | None]) -> li
         repair(out)
         if out.exists() and not out.is_dir():
             raise InputError("exists and is not a folder", file=out, field="--out")
+        check_is_result_folder(out)
         new = out.with_name(f"{_new_prefix(out)}{os.getpid()}")
         new.mkdir()
         try:
