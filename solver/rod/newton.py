@@ -27,6 +27,7 @@ from . import energy as en
 from .banded import ScaledHessian, sub_band
 from .model import Discretization
 from .problem import Clamps, Evaluation, Problem, RodState, linear_step
+from .stability import lowest_scaled_eigenpair
 from .steps import damped_step, escape_step
 from .threads import single_blas_thread
 
@@ -71,6 +72,7 @@ class StaticResult:
     section_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     hessian_band: np.ndarray | None = None
     symmetric_escapes: int = 0   # escape steps whose branch the symmetry rule chose
+    neutral: bool = False        # stable only up to a zero-stiffness mode (see _neutral)
 
 
 def element_hessians(disc: Discretization, r: np.ndarray, x: np.ndarray, et: en.ElementTerms,
@@ -85,6 +87,19 @@ def full_hessian(disc: Discretization, r: np.ndarray, ev: Evaluation, opt: Solve
                  ) -> np.ndarray:
     """Full lower band (12, 6(N+1)) of the Hessian at the iterate ``(r, ev)``."""
     return en.assemble_band(disc, element_hessians(disc, r, ev.x, ev.et, opt))
+
+
+#: smallest eigenvalue of the Jacobi-scaled Hessian (diagonal 1) still counted as zero
+NEUTRAL_TOL = 1e-9
+
+
+def _neutral(lin: ScaledHessian) -> bool:
+    """Positive semi-definite up to round-off: the lowest eigenvalue of the scaled Hessian
+    is zero within :data:`NEUTRAL_TOL`. Such an equilibrium is one of a continuous family
+    (e.g. an isotropic rod, EI1 = EI2, whose bent shape can turn about the chord between
+    clamps on it at no energy cost): no descent exists, Cholesky fails by round-off."""
+    lam, _, _ = lowest_scaled_eigenpair(lin)
+    return lam >= -NEUTRAL_TOL
 
 
 def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.ndarray,
@@ -120,6 +135,7 @@ class _Newton:
         self.iterations = 0
         self.negative_steps = 0
         self.symmetric_escapes = 0
+        self.neutral = False
         self.shift = 0.0
         self.full_band: np.ndarray | None = None
         self.pd_here: bool | None = None   # Hessian positive definite at the iterate?
@@ -145,7 +161,8 @@ class _Newton:
             converged=True, reason="", residual=residual, iterations=self.iterations,
             state=state, energy=energy, wrench_a=w_a, wrench_b=w_b, stable=True,
             negative_curvature_steps=self.negative_steps, section_forces=ev.t,
-            hessian_band=self.full_band, symmetric_escapes=self.symmetric_escapes)
+            hessian_band=self.full_band, symmetric_escapes=self.symmetric_escapes,
+            neutral=self.neutral)
 
     def run(self, frames0: np.ndarray, force0: np.ndarray | None) -> StaticResult:
         opt, prob = self.opt, self.prob
@@ -181,7 +198,9 @@ class _Newton:
             lin = ScaledHessian(sub_band(self.full_band, prob.lo, prob.hi))
             pd = lin.positive_definite
             self.pd_here = pd
-            if res <= tol and pd and ev.gap is None:
+            if res <= tol and ev.gap is None and (pd or (self.neutral and _neutral(lin))):
+                if not pd:
+                    return self._success(r, res, energy, ev)
                 continue
             g_all = np.concatenate([ev.g_x, ev.g_w], axis=1).ravel()
             if pd and self.shift == 0.0:
@@ -199,6 +218,10 @@ class _Newton:
                 out = damped_step(prob, lin, r, g_full, g_red, energy,
                                   max(self.shift, 1e-10), opt.max_rotation_step)
             else:
+                moved = self._neutral_step(r, ev, lin, g_full, energy, roundoff)
+                if moved is not None:
+                    r, ev, energy = moved
+                    continue
                 if opt.max_negative_steps is not None and \
                         self.negative_steps >= opt.max_negative_steps:
                     return self._failure(
@@ -211,6 +234,9 @@ class _Newton:
             if not out.accepted:
                 if res <= 10.0 * tol and pd:
                     return self._success(r, res, energy, ev)
+                if res <= 10.0 * tol and _neutral(lin):
+                    self.neutral = True
+                    return self._success(r, res, energy, ev)
                 return self._failure(r, f"no descent step found (residual {res:.3e} N*m)",
                                      res, energy, ev)
             self.pd_here = False
@@ -218,6 +244,40 @@ class _Newton:
             r = out.frames
             ev = prob.evaluate(r, None)
             energy = out.energy
+
+    def _neutral_step(self, r: np.ndarray, ev: Evaluation, lin: ScaledHessian,
+                      g_full: np.ndarray, energy: float, roundoff: float
+                      ) -> tuple[np.ndarray, Evaluation, float] | None:
+        """Semi-definite Hessian (a zero-stiffness mode, :func:`_neutral`): the Newton step
+        regularised by the shift :data:`NEUTRAL_TOL` (no motion along the neutral mode),
+        accepted if it halves the residual without raising the energy beyond round-off.
+        Near such states the energy decrease of a step is below round-off, so the energy
+        alone cannot accept it (and the escape finds no descent)."""
+        if not _neutral(lin):
+            return None
+        d = lin.solve(-g_full, 10.0 * NEUTRAL_TOL)
+        if d is None:
+            return None
+        prob = self.prob
+        dw = d.reshape(-1, 6)[:, 3:]
+        big = float(np.abs(dw).max())
+        if not big <= self.opt.max_rotation_step:
+            return None
+        r_try = prob.update(r, dw, 1.0)
+        e_try, ct = prob.energy_chords(r_try)
+        if not e_try <= energy + ROUNDOFF_SLACK * roundoff:
+            return None
+        try:
+            ev_new = prob.evaluate(r_try, None, ct)
+        except en.GeometryError:
+            return None
+        res_old = float(np.abs(prob.free_rotation_gradient(ev.g_w)).max())
+        res_new = float(np.abs(prob.free_rotation_gradient(ev_new.g_w)).max())
+        if not res_new <= 0.5 * res_old:
+            return None
+        self.neutral = True
+        self.pd_here = False
+        return r_try, ev_new, e_try
 
     def _undamped(self, r: np.ndarray, ev: Evaluation, lin: ScaledHessian, g_all: np.ndarray,
                   energy: float, roundoff: float

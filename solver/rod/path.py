@@ -161,9 +161,13 @@ class _Leg:
     warnings: list[str] = field(default_factory=list)
     bifurcation: str = ""        # branch rule used where stability was lost, "" if none
     unconfirmed: bool = False    # a shape-guess restart was kept without confirmation
+    neutral: bool = False        # the last state is stable only up to a zero-stiffness mode
     reason: str = ""             # why no equilibrium was found ("" on success)
 
 
+#: flag of a neutrally stable waypoint (docs/rod.md, "Flags")
+NEUTRAL_FLAG = ("neutral equilibrium: a zero-stiffness mode (e.g. an isotropic rod turning "
+                "about the chord), the wrench direction depends on imperfections")
 #: branch rule reported in the bifurcation flag (docs/rod.md, "Bifurcations")
 RULE_SYMMETRY = "the symmetry rule (mid-span towards +d1, else +d2, of clamp A)"
 
@@ -247,6 +251,7 @@ class _Tracker:
             band = res.hessian_band
             prev_energy = res.energy
             leg.substeps += 1
+            leg.neutral = res.neutral
 
         def snap(tn: float, res: StaticResult, what: str) -> None:
             drop = (prev_energy - res.energy) if prev_energy is not None else 0.0
@@ -309,10 +314,11 @@ class _Tracker:
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
                 # stability lost at a symmetric state: Newton from the predictor had to leave
-                # an indefinite Hessian along a mode the motion does not favour (bisected
-                # like a jump, to locate it; the symmetry rule picks the branch)
+                # an indefinite Hessian along a mode the motion does not favour, and the
+                # symmetry rule picked the branch. Not bisected: just past the bifurcation
+                # the energy gained by leaving it (~ overshoot^2) is below round-off.
                 lost = continued and res.symmetric_escapes > 0
-                if (jump or lost) and dt > o.min_step * 4:
+                if jump and dt > o.min_step * 4:
                     dt *= 0.5
                     continue
                 if jump:
@@ -537,6 +543,8 @@ def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
                 flags.append(f"bifurcation at WP {k + 1}: branch chosen by {leg.bifurcation}")
             if leg.unconfirmed:
                 flags.append("restart not confirmed by continuation")
+            if leg.neutral and not leg.reason:
+                flags.append(NEUTRAL_FLAG)
             reason = leg.reason
             if reason or res is None:
                 break
