@@ -64,6 +64,11 @@ def run_benchmarks(which: str = "all", json_path: Path | None = None, report=pri
 
         report("== GUI re-run of one cable ==")
         out["rerun"] = bench_rerun.run(report)
+    if which == "accuracy":  # ~1 min: the 6DLS error range of docs/contact.md
+        from solver.contact import bench as contact_bench
+
+        report("== contact accuracy (6DLS vs exact) ==")
+        out["accuracy"] = contact_bench.accuracy_table(report)
     if which == "sweep":  # minutes: not part of "all"
         from solver.sweep import bench as sweep_bench
 

@@ -345,3 +345,56 @@ def deviation_table(report: Callable[[str], None] = print, n_vertices: int = 40)
         report(f"  {name:44s} {ana} {exact:9.3f} {row['socp_dev'] * 100:+7.2f}% "
                f"{row['hull_dev'] * 100:+7.2f}%")
     return table
+
+
+def accuracy_table(report: Callable[[str], None] = print, loads_per_case: int = 12,
+                   seed: int = 0) -> dict:
+    """Deviation of the 6DLS routes from the exact model over the broad case set
+    (:mod:`solver.contact.cases`: flat, 30/60/90° arcs, sphere cap, V-groove, the HV50
+    pairs, μ 0.2/0.5/1.0, mixed force/torque loads): per geometry and overall, the min /
+    median / max of (6DLS − exact) / exact for the LP at the paper's 728 vertices, the LP
+    at 40 vertices (= the 40-vertex 6-D hull) and the ellipsoid SOCP, and how many loads
+    each route UNDER-estimates (an unsafe answer)."""
+    from solver.contact import cases
+
+    routes = {"lp728": PAPER_VERTICES, "lp40": 40}
+    dev: dict[str, dict[str, list[float]]] = {}
+    report(f"6DLS vs exact over the case set ({loads_per_case} loads per geometry and mu; "
+           "600 twists per jaw; deviation (6DLS - exact) / exact):")
+    for k, case in enumerate(cases.cases()):
+        model = SurfacePairModel.build(*case.patches, case.mu, max_edge=None)
+        lp40 = SimplexVertexLP(*(jaw_vertices(j.normal_wrench(), ls.shape, 40, i)
+                                 for i, (j, ls) in enumerate(zip(model.jaws,
+                                                                 model.limit_surfaces,
+                                                                 strict=True))),
+                               model.length)
+        w = cases.loads(loads_per_case, seed=seed + k)
+        exact = np.array([r.force for r in model.required_force_results(w)])
+        values = {"lp728": model.required_forces(w, "lp"),
+                  "lp40": np.array([f for f, _ in lp40.solve_batch(-w)]),
+                  "socp": np.array([model.required_force(x, "socp").force for x in w])}
+        row = dev.setdefault(case.geometry, {r: [] for r in (*routes, "socp")})
+        for r, v in values.items():
+            row[r].extend(_rel(v, exact).tolist())
+    table: dict = {}
+    every = {r: [] for r in (*routes, "socp")}
+    report(f"  {'geometry':20s} " + " ".join(f"{r:>27s}" for r in every))
+    for geo, row in dev.items():
+        table[geo] = {r: _summary(v) for r, v in row.items()}
+        for r, v in row.items():
+            every[r].extend(v)
+        report(f"  {geo:20s} " + " ".join(_fmt_summary(table[geo][r]) for r in every))
+    table["all"] = {r: _summary(v) for r, v in every.items()}
+    report(f"  {'all':20s} " + " ".join(_fmt_summary(table['all'][r]) for r in every))
+    return table
+
+
+def _summary(v: list[float]) -> dict:
+    a = np.asarray(v, float)
+    return {"min": float(a.min()), "median": float(np.median(a)), "max": float(a.max()),
+            "under": int(np.sum(a < -1e-9)), "n": int(len(a))}
+
+
+def _fmt_summary(s: dict) -> str:
+    return (f"{s['min'] * 100:+6.1f} {s['median'] * 100:+5.1f} {s['max'] * 100:+6.1f}% "
+            f"({s['under']:>2d}/{s['n']} low)")
