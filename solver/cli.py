@@ -66,7 +66,7 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("--quiet", action="store_true", help="no progress every 500 inputs")
     b = sub.add_parser("bench", help="run benchmarks and print medians and ratios")
     b.add_argument("which", nargs="?", default="all", choices=("all", "rod", "contact", "study",
-                                                                "rerun", "sweep"))
+                                                                "rerun", "sweep", "accuracy"))
     b.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     return p
 
