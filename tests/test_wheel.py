@@ -56,17 +56,34 @@ def test_wheel_ships_the_data(installed):
     assert not (pkg / "resources" / "__pycache__").exists()
 
 
-def test_check_and_run_the_reference_study_outside_the_checkout(installed, tmp_path):
+def outside_copy(installed: Path, tmp_path: Path) -> Path:
+    """The installed reference sample copied to a folder outside the checkout, its plug
+    meshes pointing at those shipped inside the installed package."""
     pkg = installed / "solver"
     sample = pkg / "samples" / "battery_modules"
     work = tmp_path / "elsewhere"
     shutil.copytree(sample / "scene", work / "scene")
-    # the sample's plug meshes: those shipped inside the installed package
     text = (sample / "battery_modules_cu.toml").read_text(encoding="utf-8")
     assert "../../resources/plugs/hv50" in text
     text = text.replace("../../resources/plugs/hv50",
                         (pkg / "resources" / "plugs" / "hv50").as_posix())
     (work / "study.toml").write_text(text, encoding="utf-8")
+    return work
+
+
+def check_run_output(work: Path) -> None:
+    with open(work / "out" / "grasp_forces.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 3 * 2 * 4 * 17  # cables × grippers × pairs × (15 + 16* + mating-only)
+    assert all(r["status"] for r in rows) and rows[0]["status"] == "ok"
+    assert (work / "out" / "report.xlsx").is_file()
+
+
+def test_check_and_run_the_reference_study_outside_the_checkout(installed, tmp_path):
+    """``run`` with the 6DLS LP route: a fresh install's first exact solve compiles the
+    numba kernel (tens of CPU seconds), which the slow test below covers."""
+    work = outside_copy(installed, tmp_path)
+    pkg = installed / "solver"
     env = solver_env(installed)
 
     where = run([sys.executable, "-c", "import solver.library as m; print(m.__file__); "
@@ -79,15 +96,23 @@ def test_check_and_run_the_reference_study_outside_the_checkout(installed, tmp_p
     assert r.returncode == 0, r.stdout + r.stderr
     assert "HV-50-Cu" in r.stdout
     # the installed sample itself also resolves its relative paths in place
-    r = run([sys.executable, "-m", "solver", "check", str(sample / "battery_modules_al.toml")],
-            cwd=work, env=env)
+    al = pkg / "samples" / "battery_modules" / "battery_modules_al.toml"
+    r = run([sys.executable, "-m", "solver", "check", str(al)], cwd=work, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
 
-    r = run([sys.executable, "-m", "solver", "run", "study.toml", "--out", "out", "--quiet"],
-            cwd=work, env=env)
+    r = run([sys.executable, "-m", "solver", "run", "study.toml", "--out", "out", "--quiet",
+             "--method", "lp"], cwd=work, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
-    with open(work / "out" / "grasp_forces.csv", newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    assert len(rows) == 3 * 2 * 4 * 17  # cables × grippers × pairs × (15 + 16* + mating-only)
-    assert all(r["status"] for r in rows) and rows[0]["status"] == "ok"
-    assert (work / "out" / "report.xlsx").is_file()
+    check_run_output(work)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("CABLEGRASP_SLOW") != "1",
+                    reason="compiles the exact kernel in a fresh install (minutes on a busy "
+                           "machine): set CABLEGRASP_SLOW=1")
+def test_run_with_the_default_exact_method_from_the_installed_wheel(installed, tmp_path):
+    work = outside_copy(installed, tmp_path)
+    r = run([sys.executable, "-m", "solver", "run", "study.toml", "--out", "out", "--quiet"],
+            cwd=work, env=solver_env(installed), timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+    check_run_output(work)
