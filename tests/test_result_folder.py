@@ -247,3 +247,30 @@ def test_extra_files_appear_with_the_result(results, tmp_path):
     write_outputs(results["new"], out, plots=False,
                   extra=lambda tmp: (tmp / "optimized.toml").write_text("x"))
     assert (out / "optimized.toml").read_text() == "x" and _kind(out, results) == "new"
+
+
+def test_a_real_run_killed_while_writing_keeps_the_old_result(results, tmp_path):
+    """`python -m solver run` as a user starts it, SIGKILLed (by the fault hook) just
+    after writing its CSV into the new folder: DIR still holds the old result; the next
+    run replaces it and leaves nothing behind."""
+    scenario = _fast_scenario(tmp_path / "sc", 0.5)
+    out = tmp_path / "res"
+    _copy_write(_ref_folder(results, tmp_path, "new"), out)  # "new" = friction 0.25
+    cmd = [sys.executable, "-m", "solver", "run", str(scenario), "--out", str(out), "--quiet"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300,
+                       env={**os.environ, FAULT_ENV: "2"})
+    assert p.returncode == -signal.SIGKILL, p.stderr
+    assert _kind(out, results) == "new"
+    assert [q.name for q in tmp_path.iterdir() if q.name.startswith(".res.new-")]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert _kind(out, results) == "old"  # friction 0.5 again
+    _no_orphans(out)
+
+
+def _ref_folder(results, tmp_path: Path, kind: str) -> Path:
+    from solver.runner import write_outputs
+
+    ref = tmp_path / f"ref_{kind}"
+    write_outputs(results[kind], ref, plots=False)
+    return ref
