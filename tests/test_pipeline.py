@@ -172,7 +172,8 @@ def test_failure_leaves_nothing_half_written(box_study, tmp_path, monkeypatch, c
     out = tmp_path / "out"
     assert main(["run", str(box_study), "--out", str(out), "--quiet"]) == 1
     assert "internal error" in capsys.readouterr().err
-    assert list(out.iterdir()) == []
+    # the result folder appears atomically (solver/outputs/folder.py): no folder, or empty
+    assert not out.exists() or list(out.iterdir()) == []
 
 
 def test_bad_input_in_run_exit_2(box_study, tmp_path):
