@@ -309,3 +309,15 @@ def test_every_physical_range_is_documented():
     missing = [name for name, v in vars(limits).items()
                if isinstance(v, limits.Limit) and f"| {v.describe()} |" not in doc]
     assert not missing, missing
+
+
+def test_named_choices_agree_with_their_implementations():
+    """The lists the reader offers (solver/formats.py) are the ones the modules implement."""
+    from solver import formats
+    from solver.contact import mesh, pressure
+    from solver.contact.pair import METHODS
+
+    assert tuple(mesh.MESH_SUFFIXES) == formats.MESH_SUFFIXES
+    assert tuple(mesh.STEP_SUFFIXES) == formats.STEP_SUFFIXES
+    assert tuple(pressure.PRESSURE_MODELS) == formats.PRESSURE_MODELS
+    assert set(formats.CONTACT_METHODS) <= set(METHODS)
