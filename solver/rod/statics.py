@@ -7,6 +7,8 @@ The solver itself lives in :mod:`newton` (Newton with exact position elimination
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .model import Discretization, RodProperties
@@ -35,7 +37,21 @@ def solve_static(props: RodProperties, n_elements: int,
         p_a, r_a, np.asarray(clamp_b[0], dtype=float), np.asarray(clamp_b[1], dtype=float))
     loads = disc.node_loads(np.asarray(gravity, dtype=float), tip_force)
     state = initial_state or straight_state(disc, p_a, r_a)
-    return newton(disc, clamps, loads, state.frames, options)
+    opt = options or SolverOptions()
+    res = newton(disc, clamps, loads, state.frames, opt)
+    if not res.converged and res.iterations >= opt.max_iterations:
+        # no continuation to shorten the way: just past a buckling load (e.g. 1.01 x the
+        # lateral-torsional one) leaving the unstable state takes ~100 Newton steps, the
+        # energy gained per step being tiny; continue from where the budget ran out
+        more = replace(opt, max_iterations=PATIENCE * opt.max_iterations)
+        again = newton(disc, clamps, loads, res.state.frames, more)
+        again.iterations += res.iterations
+        res = again
+    return res
+
+
+#: budget factor of the second attempt of :func:`solve_static`
+PATIENCE = 10
 
 
 __all__ = ["Clamps", "RodState", "SolverOptions", "StaticResult", "newton",
