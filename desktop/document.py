@@ -115,6 +115,7 @@ class ScenarioDocument(QObject):
         if target is None:
             raise RuntimeError("no file name: use save as")
         written = save_scenario(self.scenario, target)
+        self.discard_autosave()  # under the old name: Save As must not leave it behind
         if written != self.path:
             self.path = written
             self.path_changed.emit(str(written))

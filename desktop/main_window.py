@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -31,8 +32,18 @@ from solver.scenario import Scenario
 from solver.study import StudyResult
 
 MAX_RECENT = 8
+SOLVED_SCENARIO = "solved_scenario.toml"  # exported beside a result of unsaved edits
 PLUG_VIEW_SHARE = 0.40  # of the window width for the 3-D plug view on the plug tab
 SCENARIO_FILTER = "CableGrasp scenarios (*.toml)"
+
+
+def same_physics(a: Scenario | None, b: Scenario | None) -> bool:
+    """True when ``a`` and ``b`` differ at most in the safety factor (which scales the
+    answer but changes no solved number)."""
+    if a is None or b is None:
+        return a is b
+    return a == dataclasses.replace(b, settings=dataclasses.replace(
+        b.settings, safety_factor=a.settings.safety_factor))
 
 
 class MainWindow(QMainWindow):
@@ -52,6 +63,8 @@ class MainWindow(QMainWindow):
         self.ask = ask  # False in tests and scripted runs: no modal dialogs
         self.result: StudyResult | None = None
         self.result_scenario: Scenario | None = None
+        self.result_saved = False  # the result was solved from the file as saved
+        self._run_saved = False
         self.worker: StudyWorker | None = None
         self._draining: list[StudyWorker] = []  # cancelled workers still stopping
         self.settings = QSettings("CableGrasp", "CableGrasp")
@@ -69,7 +82,7 @@ class MainWindow(QMainWindow):
         right = QSplitter(Qt.Orientation.Vertical)
         right.addWidget(self.scene)
         right.addWidget(self.results)
-        right.setSizes([520, 420])
+        right.setSizes([430, 520])
         split = QSplitter()
         split.addWidget(self.editors)
         split.addWidget(right)
@@ -99,6 +112,7 @@ class MainWindow(QMainWindow):
         self.scene.waypoint_changed.connect(self.results.set_waypoint)
         self.results.waypoint_clicked.connect(self.scene.set_waypoint)
         self.plug_view.error.connect(lambda msg: self.show_message(msg, error=True))
+        self.results.safety_factor_edited.connect(self.set_safety_factor)
         if self.doc.scenario is not None:
             self._scenario_changed(self.doc.scenario)
         self._update_title()
@@ -120,7 +134,8 @@ class MainWindow(QMainWindow):
         undo = self.doc.undo_stack.createUndoAction(self, "&Undo")
         undo.setShortcut(QKeySequence.StandardKey.Undo)
         redo = self.doc.undo_stack.createRedoAction(self, "&Redo")
-        redo.setShortcut(QKeySequence.StandardKey.Redo)
+        redo.setShortcuts([QKeySequence(QKeySequence.StandardKey.Redo),
+                           QKeySequence("Ctrl+Y")])
         e.addAction(undo)
         e.addAction(redo)
         s = self.menuBar().addMenu("&Study")
@@ -146,7 +161,7 @@ class MainWindow(QMainWindow):
         if self.editors.currentWidget() is self.plug_view:
             pv = self.plug_view
             panel = int(min(max(0.22 * self.width(), pv.side_tabs.minimumWidth()),
-                            pv.side_tabs.maximumWidth())) if pv.side_tabs.isVisible() else 0
+                            pv.side_tabs.maximumWidth())) if not pv.side_tabs.isHidden() else 0
             need = (PLUG_VIEW_SHARE + 0.03) * self.width() + panel + 24
             left = int(min(max(0.6 * total, need), 0.85 * total))
             self.split.setSizes([left, total - left])
@@ -165,15 +180,25 @@ class MainWindow(QMainWindow):
         self.setWindowTitle(f"{name}{' *' if self.doc.dirty else ''} — CableGrasp")
 
     def _scenario_changed(self, sc: Scenario) -> None:
-        fresh = self.result is not None and sc == self.result_scenario
+        fresh = self.result is not None and same_physics(sc, self.result_scenario)
         self.scene.show_study(sc, self.result if fresh else None)
         self.results.mark_stale(self.result is not None and not fresh)
+        self.results.set_safety_factor(sc.settings.safety_factor)
 
     def show_message(self, text: str, error: bool = False) -> None:
         self.status.setText(text)
         self.status.setStyleSheet("color: #b00000;" if error else "")
         if error and self.ask:
             QMessageBox.warning(self, "CableGrasp", text)
+
+    def set_safety_factor(self, sf: float) -> None:
+        """The safety factor as one undoable edit (the results stay valid: it only
+        scales the answer)."""
+        sc = self.doc.scenario
+        if sc is None or sf == sc.settings.safety_factor:
+            return
+        self.doc.apply(dataclasses.replace(sc, settings=dataclasses.replace(
+            sc.settings, safety_factor=float(sf))), f"safety factor {sf:g}")
 
     # ------------------------------------------------------------------ files
     def recent_files(self) -> list[str]:
@@ -249,13 +274,15 @@ class MainWindow(QMainWindow):
         return self.save_to(Path(path))
 
     def save_to(self, path: Path) -> bool:
+        existed = Path(path).exists()
         try:
             written = self.doc.save(path)
         except (OSError, InputError, ValueError) as exc:
             self.show_message(f"could not save {path}: {exc}", error=True)
             return False
         self._add_recent(written)
-        self.show_message(f"saved {written} (previous version kept as .bak)")
+        self.show_message(f"saved {written}" + (" (previous version kept as .bak)"
+                                                if existed else ""))
         return True
 
     def export_dialog(self) -> None:
@@ -282,18 +309,36 @@ class MainWindow(QMainWindow):
     def export_to(self, folder: Path, *, force: bool = False) -> list[Path]:
         """Write report.xlsx, CSV, JSON and PNG plots into ``folder`` (atomically).
 
-        A report that is open in an office program (lock file beside it) is only
-        overwritten with ``force``."""
-        from solver.runner import check_not_open, write_outputs
+        A result solved from unsaved edits is exported with the scenario that was solved
+        (``solved_scenario.toml`` in the folder; the provenance hashes that text, not the
+        file on disk). A report that is open in an office program (lock file beside it)
+        is only overwritten with ``force``."""
+        import tempfile
 
+        from solver.runner import check_not_open, write_outputs
+        from solver.scenario import atomic_write, dumps_scenario
+
+        res = self.result
+        unsaved = not self.result_saved
         try:
             if not force:
                 check_not_open(folder)
-            written = write_outputs(self.result, folder)
+            if not unsaved:
+                written = write_outputs(res, folder)
+            else:
+                text = dumps_scenario(res.scenario, Path(folder)).encode("utf-8")
+                with tempfile.TemporaryDirectory() as tmp:
+                    solved = Path(tmp) / SOLVED_SCENARIO
+                    solved.write_bytes(text)
+                    written = write_outputs(dataclasses.replace(
+                        res, scenario=dataclasses.replace(res.scenario, path=solved)), folder)
+                atomic_write(Path(folder) / SOLVED_SCENARIO, text)
+                written.append(Path(folder) / SOLVED_SCENARIO)
         except (OSError, InputError) as exc:
             self.show_message(f"export failed: {exc}", error=True)
             return []
-        self.show_message(f"exported {len(written)} files into {folder}")
+        note = f" (solved from unsaved changes: see {SOLVED_SCENARIO})" if unsaved else ""
+        self.show_message(f"exported {len(written)} files into {folder}{note}")
         return written
 
     # ------------------------------------------------------------------ study
@@ -303,6 +348,7 @@ class MainWindow(QMainWindow):
         Cables whose inputs did not change since the last result are reused."""
         if self.worker is not None or self.doc.scenario is None:
             return False
+        self._run_saved = not self.doc.dirty and self.doc.path is not None
         self.worker = StudyWorker(self.doc.scenario, self, previous=self.result,
                                   after=list(self._draining))
         self.worker.progress.connect(self._progress)
@@ -340,7 +386,8 @@ class MainWindow(QMainWindow):
     def _finished(self, res: StudyResult) -> None:
         self.result = res
         self.result_scenario = res.scenario
-        fresh = self.doc.scenario == res.scenario
+        self.result_saved = self._run_saved
+        fresh = same_physics(self.doc.scenario, res.scenario)
         self.scene.show_study(self.doc.scenario, res if fresh else None)
         self.results.set_result(res)
         self.results.mark_stale(self.doc.scenario != res.scenario)

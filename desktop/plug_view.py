@@ -546,8 +546,11 @@ class PlugView(QWidget):
                         patch = to_polydata(load_metric_mesh(f, plug.mesh_scale))
                     except InputError:
                         continue
-                    self.plotter.add_mesh(patch, color=color, opacity=0.85, pickable=False,
-                                          reset_camera=False)
+                    actor = self.plotter.add_mesh(patch, color=color, pickable=False,
+                                                  reset_camera=False)
+                    # drawn over the coplanar plug faces instead of fighting them
+                    actor.mapper.SetResolveCoincidentTopologyToPolygonOffset()
+                    actor.mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(-2, -2)
 
     def _draw_grid(self) -> None:
         b = np.asarray(self.mesh.bounds, float)  # metres

@@ -9,6 +9,7 @@ from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QBrush, QColor, QFont
 from PySide6.QtWidgets import (
     QComboBox,
     QFrame,
@@ -22,18 +23,16 @@ from PySide6.QtWidgets import (
 )
 from scipy.spatial import ConvexHull, QhullError
 
+from desktop.formatting import column_scale, eng
+from desktop.summary_strip import SummaryStrip, governing
+from solver.governing import pair_summaries
 from solver.plots import plot_gripper
 from solver.study import CableResult, StudyResult
 
 GWS_METHODS = ("hull", "exact")
-
-
-def _fmt(v: float, digits: int = 4) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "n/a"
-    if math.isinf(v):
-        return "cannot hold"
-    return f"{v:.{digits}g}"
+CURRENT_ROW = "#dbe9ff"
+INVALID_TEXT = "#b00000"
+SF_COLOR = "#d62728"
 
 
 class ResultsView(QWidget):
@@ -43,6 +42,7 @@ class ResultsView(QWidget):
     """
 
     waypoint_clicked = Signal(int)
+    safety_factor_edited = Signal(float)
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -57,12 +57,21 @@ class ResultsView(QWidget):
         top.addWidget(self.cable_combo, 1)
         top.addWidget(self.stale)
 
+        self.summary = SummaryStrip()
+        self.summary.safety_factor_edited.connect(self._sf_edited)
+        self.summaries = []  # solver.governing.PairSummary of the result
         self.figure = Figure(figsize=(8, 3.2), layout="constrained")
         self.canvas = FigureCanvasQTAgg(self.figure)
+        self.canvas.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+        self.canvas.setToolTip("click a waypoint to show it; ←/→ step through the waypoints")
+        self.canvas.mpl_connect("key_press_event", self._on_key)
         self.canvas.mpl_connect("button_press_event", self._on_click)
         self.canvas.mpl_connect("draw_event", self._after_draw)
         self._markers: list[QFrame] = []  # current-waypoint markers over the curves
         self.table = QTableWidget(0, 0)
+        self.table.setTabKeyNavigation(False)  # Tab leaves the table
+        self.table.setEditTriggers(QTableWidget.EditTrigger.NoEditTriggers)
+        self._current_row: int | None = None
         self.gws_pair = QComboBox()
         self.gws_pair.currentIndexChanged.connect(lambda _i: self.draw_gws())
         self.gws_method = QComboBox()
@@ -88,6 +97,7 @@ class ResultsView(QWidget):
         lay = QVBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
         lay.addLayout(top)
+        lay.addWidget(self.summary)
         lay.addWidget(self.tabs, 1)
         self._gws_dirty = True
         self.refresh()
@@ -95,6 +105,7 @@ class ResultsView(QWidget):
     # ------------------------------------------------------------------ data
     def set_result(self, result: StudyResult | None) -> None:
         self.result = result
+        self.summaries = pair_summaries(result) if result is not None else []
         self.stale.setText("")
         self.cable_combo.blockSignals(True)
         self.cable_combo.clear()
@@ -122,11 +133,24 @@ class ResultsView(QWidget):
         self.current_wp = int(k)
         self._gws_dirty = True
         self._place_markers()  # a widget moves; the curves are not redrawn
+        self._mark_current_row()
         if self.tabs.currentIndex() == 2:
             self.draw_gws()
 
+    def set_safety_factor(self, sf: float) -> None:
+        """The scenario's safety factor (shown in the strip and on the curves)."""
+        if sf != self.summary.sf.value():
+            self.summary.set_safety_factor(sf)
+            self.draw_curves()
+
+    def _sf_edited(self, sf: float) -> None:
+        self.draw_curves()
+        self.safety_factor_edited.emit(sf)
+
     def refresh(self) -> None:
         self._gws_dirty = True
+        cab = self.cable_result()
+        self.summary.show_cable(self.summaries, cab.name if cab else "")
         self.draw_curves()
         self.fill_table()
         self._draw_current_tab()
@@ -157,6 +181,7 @@ class ResultsView(QWidget):
             ax = fig.add_subplot(1, len(grs), i + 1)
             plot_gripper(ax, cab, gr)
             ax.xaxis.label.set_fontsize(8)
+            self._mark_governing(ax, cab, gr.gripper)
         self.canvas.draw_idle()
 
     def _after_draw(self, _event) -> None:
@@ -189,6 +214,33 @@ class ResultsView(QWidget):
         """Widget x of each visible marker (for tests)."""
         return [m.x() for m in self._markers if m.isVisible()]
 
+    def _mark_governing(self, ax, cab: CableResult, gripper: str) -> None:
+        """Circle the governing maximum; draw the force with the safety factor."""
+        s = governing(self.summaries, cab.name, gripper)
+        if s is None or not np.isfinite(s.max_force):
+            return
+        x = cab.labels().index(s.at) + 1
+        color = SF_COLOR if s.valid else INVALID_TEXT
+        ax.plot([x], [s.max_force], marker="o", ms=13, mfc="none", mec=color, mew=1.6,
+                ls="none")
+        ax.annotate(f"max {eng(s.max_force, 'N', 3)} ({s.surface_pair})"
+                    + ("" if s.valid else f" [{s.status}]"), (x, s.max_force),
+                    textcoords="offset points", xytext=(-8, 9), ha="right", fontsize=8,
+                    color=color)
+        sf = self.summary.sf.value()
+        ax.axhline(sf * s.max_force, color=SF_COLOR, lw=1.2, ls="-.")
+        ax.text(0.01, sf * s.max_force, f" S = {sf:g}: {eng(sf * s.max_force, 'N', 3)}",
+                transform=ax.get_yaxis_transform(), va="bottom", fontsize=8, color=SF_COLOR)
+        ax.set_ylim(top=max(ax.get_ylim()[1], 1.12 * sf * s.max_force))
+
+    def _on_key(self, event) -> None:
+        cab = self.cable_result()
+        if cab is None or event.key not in ("left", "right", "home", "end"):
+            return
+        k = {"left": self.current_wp - 1, "right": self.current_wp + 1, "home": 1,
+             "end": cab.n_waypoints}[event.key]
+        self.waypoint_clicked.emit(min(max(k, 1), cab.n_waypoints))
+
     def _on_click(self, event) -> None:
         cab = self.cable_result()
         if cab is None or event.inaxes is None or event.xdata is None:
@@ -208,47 +260,90 @@ class ResultsView(QWidget):
 
     # ------------------------------------------------------------------ table
     def fill_table(self) -> None:
+        """One row per waypoint (N+1* and mating-only last): time, status, the cable
+        wrench per gripper, the required force per surface pair. Engineering notation;
+        rows outside the model's validity in red with the reason; the maximum of each
+        pair in bold; the current waypoint's row highlighted."""
         t = self.table
         cab = self.cable_result()
         t.clear()
+        self._current_row = None
         if cab is None:
             t.setRowCount(0)
             t.setColumnCount(0)
             return
-        headers = ["waypoint", "time [s]"]
-        cols = []
-        for g, gr in cab.grippers.items():
-            headers += [f"{g}: |F| [N]", f"{g}: |T| [N·m]"]
-            cols.append(("wrench", gr))
-            for pf in gr.pairs:
-                headers.append(f"{g}: {pf.surface_pair} [N]")
-        labels = cab.labels() + ["mating only"]
-        t.setColumnCount(len(headers))
-        t.setRowCount(len(labels))
-        t.setHorizontalHeaderLabels(headers)
         n = cab.n_waypoints
-        for r, lab in enumerate(labels):
-            vals: list[str] = [lab]
-            vals.append(_fmt(float(cab.times[r]), 4) if cab.times is not None and r < n
-                        else "")
-            for gr in cab.grippers.values():
-                if r < n:
-                    w = gr.wrench_cci[r]
-                    vals += [_fmt(float(np.linalg.norm(w[:3]))),
-                             _fmt(float(np.linalg.norm(w[3:])))]
-                else:
-                    vals += ["", ""]
-                for pf in gr.pairs:
-                    f = pf.forces[r] if r <= n else pf.mating_only
-                    vals.append(_fmt(float(f)))
-            for c, v in enumerate(vals):
-                item = QTableWidgetItem(v)
-                if r < n and c >= 2:
-                    gr_reason = self._reason(cab, r)
-                    if gr_reason and v in ("n/a", "cannot hold"):
-                        item.setToolTip(gr_reason)
+        labels = cab.labels() + ["mating only"]
+        columns: list[tuple[str, str, str, list]] = [
+            ("time", "s", "time of the waypoint along the trajectory",
+             [float(cab.times[r]) if cab.times is not None and r < n else None
+              for r in range(len(labels))])]
+        for g, gr in cab.grippers.items():
+            W = np.asarray(gr.wrench_cci, float)
+            columns.append((f"{g}: |F|", "N", f"magnitude of the cable force on plug {g} "
+                            "(CCI frame)", [float(np.linalg.norm(W[r, :3])) if r < n
+                                            else None for r in range(len(labels))]))
+            columns.append((f"{g}: |T|", "N·m", f"magnitude of the cable torque on plug {g} "
+                            "about the CCI origin", [float(np.linalg.norm(W[r, 3:])) if r < n
+                                                     else None for r in range(len(labels))]))
+            for pf in gr.pairs:
+                vals = [float(pf.forces[r]) if r <= n else float(pf.mating_only)
+                        for r in range(len(labels))]
+                columns.append((f"{g}: {pf.surface_pair}", "N",
+                                f"required grasp force per jaw, gripper {g}, surface pair "
+                                f"{pf.surface_pair} (N+1*: mounted plus mating wrench)", vals))
+        status = [cab.status_of(lab) if r <= n else "ok" for r, lab in enumerate(labels)]
+        t.setColumnCount(2 + len(columns))
+        t.setRowCount(len(labels))
+        heads = [("waypoint", "waypoint label (N+1* = the last waypoint with the plug mounted "
+                  "and the mating wrench)"), ("status", "ok, or why the waypoint's numbers "
+                                              "are outside the model's validity")]
+        heads += [(f"{name} [{unit}]", tip) for name, unit, tip, _v in columns]
+        for c, (text, tip) in enumerate(heads):
+            item = QTableWidgetItem(text)
+            item.setToolTip(tip)
+            t.setHorizontalHeaderItem(c, item)
+        bold = QFont()
+        bold.setBold(True)
+        for c, (_name, unit, _tip, vals) in enumerate(columns, start=2):
+            scale = column_scale(vals)
+            finite = [v if v is not None and np.isfinite(v) else -np.inf for v in vals[:n + 1]]
+            k_max = int(np.argmax(finite)) if any(np.isfinite(finite)) else -1
+            for r, v in enumerate(vals):
+                item = QTableWidgetItem("" if v is None else eng(v, unit, scale=scale))
+                item.setTextAlignment(Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter)
+                if r == k_max and unit == "N" and ":" in _name and "|" not in _name:
+                    item.setFont(bold)
+                    item.setToolTip("maximum over the trajectory")
                 t.setItem(r, c, item)
+        for r, lab in enumerate(labels):
+            t.setItem(r, 0, QTableWidgetItem(lab))
+            t.setItem(r, 1, QTableWidgetItem(status[r]))
+            if status[r] != "ok":
+                reason = self._reason(cab, r) or status[r]
+                for c in range(t.columnCount()):
+                    item = t.item(r, c)
+                    if item is not None:
+                        item.setForeground(QColor(INVALID_TEXT))
+                        item.setToolTip(f"outside the model's validity: {reason}")
         t.resizeColumnsToContents()
+        self._mark_current_row()
+
+    def _mark_current_row(self) -> None:
+        """Highlight the current waypoint's row (background; selection untouched)."""
+        t = self.table
+        cab = self.cable_result()
+        if cab is None or t.rowCount() == 0:
+            return
+        row = min(max(self.current_wp, 1), cab.n_waypoints) - 1
+        for r, color in ((self._current_row, None), (row, CURRENT_ROW)):
+            if r is None:
+                continue
+            for c in range(t.columnCount()):
+                item = t.item(r, c)
+                if item is not None:
+                    item.setBackground(QColor(color) if color else QBrush())
+        self._current_row = row
 
     @staticmethod
     def _reason(cab: CableResult, r: int) -> str:

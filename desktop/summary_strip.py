@@ -1,0 +1,102 @@
+"""The answer on screen: per gripper end of a cable the governing required grasp force,
+the recommended surface pair and the force with the (editable) safety factor.
+
+The numbers come from :func:`solver.governing.pair_summaries` — the same ones the
+report and the command line print; a maximum that rests on a waypoint outside the
+model's validity says so instead of looking like an answer.
+"""
+
+from __future__ import annotations
+
+import math
+
+from PySide6.QtCore import Signal
+from PySide6.QtWidgets import QDoubleSpinBox, QHBoxLayout, QLabel, QWidget
+
+from desktop.formatting import eng
+from solver.governing import PairSummary
+
+SAFETY_RANGE = (1.0, 100.0)  # the scenario reader's limits for settings.safety_factor
+
+
+def governing(summaries: list[PairSummary], cable: str, gripper: str) -> PairSummary | None:
+    """The recommended pair's summary of one gripper end (None when there is none)."""
+    for s in summaries:
+        if s.cable == cable and s.gripper == gripper and s.recommended:
+            return s
+    return None
+
+
+def end_text(summaries: list[PairSummary], cable: str, gripper: str, sf: float) -> str:
+    """One gripper end's answer as rich text."""
+    rows = [s for s in summaries if s.cable == cable and s.gripper == gripper]
+    if not rows:
+        return ""
+    s = governing(summaries, cable, gripper)
+    head = f"<b>{gripper}</b>: "
+    if s is None:
+        reasons = "; ".join(sorted({r.status for r in rows if not r.valid})) or \
+            "no surface pair holds the plug"
+        return head + f"<span style='color:#b00000'>no answer ({reasons})</span>"
+    if math.isinf(s.max_force):
+        return head + "<span style='color:#b00000'>no surface pair can hold the plug</span>"
+    text = (f"{head}{eng(s.max_force, 'N')} ({s.surface_pair}, WP {s.at}) × {sf:g} = "
+            f"<b>{eng(sf * s.max_force, 'N')}</b>")
+    if not s.valid:
+        text += f" <span style='color:#b00000'>[{s.status}]</span>"
+    return text
+
+
+class SummaryStrip(QWidget):
+    """A one-line answer above the curves; ``safety_factor_edited(float)`` when the user
+    changes the safety factor (the main window makes it a scenario edit)."""
+
+    safety_factor_edited = Signal(float)
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.summaries: list[PairSummary] = []
+        self.cable = ""
+        self.label = QLabel("")
+        self.label.setWordWrap(True)
+        self.label.setToolTip("governing required grasp force per jaw of each gripper end: "
+                              "the recommended surface pair's maximum over the trajectory "
+                              "(N+1* = mounted plus the mating wrench), then times the "
+                              "safety factor S")
+        self.sf = QDoubleSpinBox()
+        self.sf.setRange(*SAFETY_RANGE)
+        self.sf.setDecimals(2)
+        self.sf.setSingleStep(0.1)
+        self.sf.setPrefix("safety factor ")
+        self.sf.setToolTip("safety factor applied to the required grasp force "
+                           "(settings.safety_factor, 1 … 100)")
+        self.sf.setKeyboardTracking(False)
+        self.sf.valueChanged.connect(self._sf_changed)
+        lay = QHBoxLayout(self)
+        lay.setContentsMargins(4, 2, 4, 2)
+        lay.addWidget(self.label, 1)
+        lay.addWidget(self.sf)
+
+    def set_safety_factor(self, sf: float) -> None:
+        self.sf.blockSignals(True)
+        self.sf.setValue(sf)
+        self.sf.blockSignals(False)
+        self.refresh()
+
+    def show_cable(self, summaries: list[PairSummary], cable: str) -> None:
+        self.summaries = summaries
+        self.cable = cable
+        self.refresh()
+
+    def refresh(self) -> None:
+        if not self.summaries:
+            self.label.setText("<span style='color:#777'>no results yet - Study ▸ Run (F5)"
+                               "</span>")
+            return
+        parts = [end_text(self.summaries, self.cable, g, self.sf.value()) for g in "ab"]
+        self.label.setText("required grasp force per jaw, gripper " + " &nbsp;·&nbsp; ".join(
+            p for p in parts if p))
+
+    def _sf_changed(self, v: float) -> None:
+        self.refresh()
+        self.safety_factor_edited.emit(float(v))
