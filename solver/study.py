@@ -26,6 +26,7 @@ import dataclasses
 import io
 import math
 import pickle
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
@@ -265,6 +266,22 @@ def plan_cable(sc: Scenario, cable: Cable) -> CablePlan:
 
 # ------------------------------------------------------------------------------ contact
 _MODELS: OrderedDict[tuple, object] = OrderedDict()
+_MODELS_LOCK = threading.Lock()  # the GUI solves in a worker thread, sweeps may too
+
+
+def _cached_model(key: tuple):
+    with _MODELS_LOCK:
+        model = _MODELS.get(key)
+        if model is not None:
+            _MODELS.move_to_end(key)
+        return model
+
+
+def _cache_model(key: tuple, model) -> None:
+    with _MODELS_LOCK:
+        _MODELS[key] = model
+        while len(_MODELS) > MODEL_CACHE_SIZE:
+            _MODELS.popitem(last=False)
 
 
 def _file_key(path: Path | None) -> tuple | None:
@@ -314,9 +331,9 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
     for plug, sp in todo:
         _check(cancel)
         key = model_key(sc, plug, sp)
-        if cache and key in _MODELS:
-            _MODELS.move_to_end(key)
-            models[(plug.name, sp.name)] = _MODELS[key]
+        hit = _cached_model(key) if cache else None
+        if hit is not None:
+            models[(plug.name, sp.name)] = hit
             continue
         i = sc.plugs.index(plug)
         if plug.name not in meshes:
@@ -335,9 +352,7 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
                                    ) from None
         models[(plug.name, sp.name)] = model
         if cache:
-            _MODELS[key] = model
-            while len(_MODELS) > MODEL_CACHE_SIZE:
-                _MODELS.popitem(last=False)
+            _cache_model(key, model)
         built += 1
         if progress:
             progress(built, n_build)
@@ -346,7 +361,8 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
 
 def clear_model_cache() -> None:
     """Forget the cached contact models (e.g. after editing a mesh file in place)."""
-    _MODELS.clear()
+    with _MODELS_LOCK:
+        _MODELS.clear()
 
 
 def load_pair_patches(sc: Scenario, plug: Plug, sp: SurfacePair, mesh=None):
