@@ -2,7 +2,9 @@
 
 Each input is a valid small study mutated at one to three random places (a value
 replaced by one of a pool of hostile values, a key removed or misspelt, an array
-emptied or repeated, or bytes of the TOML text flipped, cut or inserted). Each one is
+emptied or repeated, or bytes of the TOML text flipped, cut or inserted); one input in
+five also gets a damaged wrench table (a hostile cell, a repeated or missing line, a
+stray byte). Each one is
 written to a file and checked in this process exactly as ``python -m solver check``
 does. An input passes when check exits 0 (accepted) or 2 (refused on one line); it
 fails on exit 1 (an uncaught exception), on more than one stderr line for a refusal, or
@@ -52,14 +54,39 @@ def _box(lo, hi):
     return tris
 
 
+WRENCH_TABLE = ("waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n"
+                "1,a,0,1,0,0,0,0\n2,a,0,2,1,0,0.01,0\n")
+CSV_CELLS = ["", "x", "nan", "inf", "-inf", "1e307", "1e400", "-0", "0x10", "1,2", '"',
+             "99999999999999999999", "a", "b", "c", "\x00", "é", " 1 "]
+
+
+def _table_text(rng: random.Random) -> bytes:
+    """The wrench table, hostile in one cell, one line or a few bytes (1 in 5 inputs)."""
+    if rng.random() >= 0.2:
+        return WRENCH_TABLE.encode()
+    rows = [r.split(",") for r in WRENCH_TABLE.strip().split("\n")]
+    choice = rng.random()
+    if choice < 0.6:
+        r = rng.randrange(len(rows))
+        rows[r][rng.randrange(len(rows[r]))] = rng.choice(CSV_CELLS)
+    elif choice < 0.8:
+        rows.insert(rng.randrange(1, len(rows) + 1), list(rng.choice(rows)))
+    else:
+        del rows[rng.randrange(len(rows))]
+    text = "\n".join(",".join(r) for r in rows).encode("utf-8", "replace")
+    if rng.random() < 0.2:
+        i = rng.randrange(len(text) + 1)
+        text = text[:i] + bytes([rng.randrange(256)]) + text[i:]
+    return text
+
+
 def write_base_files(folder: Path) -> None:
     """The plug mesh (30 × 20 × 50 mm), its two side patches and a wrench table."""
     box = _box((-15.0, -10.0, -50.0), (15.0, 10.0, 0.0))
     (folder / "plug.stl").write_bytes(_stl(box))
     (folder / "jaw_a.stl").write_bytes(_stl([t for t in box if all(p[0] == 15 for p in t)]))
     (folder / "jaw_b.stl").write_bytes(_stl([t for t in box if all(p[0] == -15 for p in t)]))
-    (folder / "w.csv").write_text("waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n"
-                                  "1,a,0,1,0,0,0,0\n2,a,0,2,1,0,0.01,0\n")
+    (folder / "w.csv").write_text(WRENCH_TABLE)
 
 
 def _pose(p, rpy=("0 deg", "0 deg", "0 deg")) -> dict:
@@ -273,6 +300,7 @@ def run_fuzz(n: int, *, seed: int = 0, seconds: float | None = None,
                 break
             text = _text(mutate(base, rng), rng)
             path.write_bytes(text)
+            (folder / "w.csv").write_bytes(_table_text(rng))
             full = i % full_every == 0
             code, err, dt = check_in_process(path) if full else parse_in_process(path)
             rep.inputs += 1
@@ -290,6 +318,7 @@ def run_fuzz(n: int, *, seed: int = 0, seconds: float | None = None,
             if save is not None and code not in (0, 2):
                 save.mkdir(parents=True, exist_ok=True)
                 (save / f"input_{seed}_{i}.toml").write_bytes(text)
+                (save / f"input_{seed}_{i}.w.csv").write_bytes((folder / "w.csv").read_bytes())
             rep.seconds = time.perf_counter() - t0
             if progress is not None and (i + 1) % 500 == 0:
                 progress(rep)
