@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 
-from PySide6.QtCore import Qt
-from PySide6.QtGui import QBrush
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QBrush, QColor, QPalette
 from PySide6.QtWidgets import (
     QComboBox,
     QHBoxLayout,
     QHeaderView,
+    QLabel,
     QPushButton,
+    QStyledItemDelegate,
     QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
@@ -28,21 +30,60 @@ NO_PLUG = "(none)"
 COLUMNS = ["name", "type", "length", *PARAMETERS, "plug A", "plug B", "trajectory"]
 QUANTITY_COLUMNS = {"length": (LENGTH, "m"),
                     **{k: (dim, DISPLAY_UNITS[k]) for k, dim in PARAMETERS.items()}}
+MEANINGS = {
+    "name": "the cable's name (unique)",
+    "type": "cable type from the library (fills the parameters) or inline values",
+    "length": "cable length between the two clamps",
+    "EA": "axial stiffness E·A",
+    "EI1": "bending stiffness about the first cross-section axis",
+    "EI2": "bending stiffness about the second cross-section axis",
+    "GJ": "torsional stiffness G·J",
+    "rho_L": "mass per unit length",
+    "plug A": "plug held by gripper a (at s = 0)",
+    "plug B": "plug held by gripper b (at s = L)",
+    "trajectory": "automatic (from supply and mating poses), explicit waypoints or a "
+                  "wrench table",
+}
+INVALID_ROLE = Qt.ItemDataRole.UserRole + 1  # the reason a cell was refused
+OVERRIDE_COLOR = QColor("#fff1bf")  # a value that replaces the library type's
+
+
+class _InvalidDelegate(QStyledItemDelegate):
+    """Paints refused cells red also while they are selected."""
+
+    def initStyleOption(self, option, index) -> None:  # noqa: N802 - Qt API
+        super().initStyleOption(option, index)
+        if index.data(INVALID_ROLE):
+            option.palette.setColor(QPalette.ColorRole.Highlight, QColor("#c62828"))
+            option.palette.setColor(QPalette.ColorRole.HighlightedText, QColor("#ffffff"))
 
 
 class CableTable(QWidget):
     """Edits the scenario's cables. Every quantity cell is validated with pint; an invalid
-    cell turns red with the reason as tooltip and never reaches the scenario."""
+    cell turns red (also while selected) with the reason as tooltip, below the table and
+    in ``feedback(text, is_error)`` (the main window's status bar), and never reaches the
+    scenario. Values that override the library type's are marked."""
+
+    feedback = Signal(str, bool)
 
     def __init__(self, doc: ScenarioDocument, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.doc = doc
         self.library = default_library()
         self.table = QTableWidget(0, len(COLUMNS))
-        self.table.setHorizontalHeaderLabels(COLUMNS)
         self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Interactive)
         self.table.horizontalHeader().setStretchLastSection(True)
         self.table.itemChanged.connect(self._item_changed)
+        self.table.setItemDelegate(_InvalidDelegate(self.table))
+        for c, key in enumerate(COLUMNS):
+            unit = QUANTITY_COLUMNS[key][1] if key in QUANTITY_COLUMNS else ""
+            head = QTableWidgetItem(f"{key} [{unit}]" if unit else key)
+            head.setToolTip(MEANINGS.get(key, key) + (f", in {unit} (any unit of the same "
+                                                      "kind may be typed)" if unit else ""))
+            self.table.setHorizontalHeaderItem(c, head)
+        self.message = QLabel("")
+        self.message.setWordWrap(True)
+        self.message.setStyleSheet("color: #b00000;")
         self.add_button = QPushButton("Add cable")
         self.add_button.clicked.connect(self.add_cable)
         self.remove_button = QPushButton("Remove cable")
@@ -54,6 +95,7 @@ class CableTable(QWidget):
         lay = QVBoxLayout(self)
         lay.setContentsMargins(2, 2, 2, 2)
         lay.addWidget(self.table, 1)
+        lay.addWidget(self.message)
         lay.addLayout(row)
         self._updating = False
         doc.changed.connect(lambda _s: self.refresh())
@@ -81,8 +123,7 @@ class CableTable(QWidget):
                     dim, unit = QUANTITY_COLUMNS[key]
                     v = c.length if key == "length" else c.parameters.get(key)
                     item = QTableWidgetItem("" if v is None else display_text(v, unit, 5))
-                    if key != "length" and c.type and key not in dict(c.overrides):
-                        item.setToolTip(f"from the library type {c.type}")
+                    self._mark_source(item, c, key, unit)
                     self.table.setItem(r, col, item)
                 for col, key in ((8, "plug_a"), (9, "plug_b")):
                     pc = QComboBox()
@@ -107,8 +148,23 @@ class CableTable(QWidget):
 
     def cell_error(self, row: int, key: str) -> str:
         """The reason a cell was refused ("" when valid)."""
-        item = self.table.item(row, COLUMNS.index(key))
-        return item.toolTip() if item.background().color() == INVALID_COLOR else ""
+        return self.table.item(row, COLUMNS.index(key)).data(INVALID_ROLE) or ""
+
+    def _mark_source(self, item: QTableWidgetItem, c: Cable, key: str, unit: str) -> None:
+        """Library values say where they come from; overrides are marked."""
+        if key == "length" or not c.type:
+            item.setToolTip(f"{MEANINGS[key]} [{unit}]")
+            return
+        if key in dict(c.overrides):
+            lib = self.library.get(c.type).parameters().get(key)
+            item.setBackground(QBrush(OVERRIDE_COLOR))
+            f = item.font()
+            f.setBold(True)
+            item.setFont(f)
+            item.setToolTip(f"overrides the library value of {c.type}"
+                            + (f" ({display_text(lib, unit, 5)})" if lib is not None else ""))
+        else:
+            item.setToolTip(f"from the library type {c.type}")
 
     # ------------------------------------------------------------------ edits
     def _cable(self, row: int) -> Cable:
@@ -164,12 +220,17 @@ class CableTable(QWidget):
             parameters=params), f"{key} = {text}")
 
     def _mark(self, item: QTableWidgetItem, reason: str) -> None:
+        """Red with the reason (tooltip, below the table, status bar) or back to normal."""
         self._updating = True
         try:
             item.setBackground(QBrush(INVALID_COLOR) if reason else QBrush())
             item.setToolTip(reason)
+            item.setData(INVALID_ROLE, reason or None)
         finally:
             self._updating = False
+        where = f"{self.table.item(item.row(), 0).text()}: " if reason else ""
+        self.message.setText(f"{where}{reason}")
+        self.feedback.emit(f"{where}{reason}" if reason else "", bool(reason))
 
     def set_type(self, row: int, type_name: str) -> None:
         """Choose a library type (fills the parameters) or inline values."""

@@ -112,6 +112,7 @@ class MainWindow(QMainWindow):
         self.scene.waypoint_changed.connect(self.results.set_waypoint)
         self.results.waypoint_clicked.connect(self.scene.set_waypoint)
         self.plug_view.error.connect(lambda msg: self.show_message(msg, error=True))
+        self.cable_table.feedback.connect(self._feedback)
         self.results.safety_factor_edited.connect(self.set_safety_factor)
         if self.doc.scenario is not None:
             self._scenario_changed(self.doc.scenario)
@@ -190,6 +191,11 @@ class MainWindow(QMainWindow):
         self.status.setStyleSheet("color: #b00000;" if error else "")
         if error and self.ask:
             QMessageBox.warning(self, "CableGrasp", text)
+
+    def _feedback(self, text: str, error: bool) -> None:
+        """Input feedback in the status bar (no dialog: the field stays red)."""
+        self.status.setText(text)
+        self.status.setStyleSheet("color: #b00000;" if error else "")
 
     def set_safety_factor(self, sf: float) -> None:
         """The safety factor as one undoable edit (the results stay valid: it only

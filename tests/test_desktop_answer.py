@@ -216,3 +216,40 @@ def test_new_plug_mesh_asks_about_index_pairs(window, qtbot, tmp_path):
     bad.write_text("solid x\nendsolid x\n")
     assert not pv.set_plug_mesh(bad)
     assert "broken.stl" in w.status.text()
+
+
+def test_cable_table_feedback_stays_red_when_selected(window, qtbot):
+    from PySide6.QtWidgets import QApplication
+
+    from desktop.cable_table import COLUMNS
+
+    w = window
+    w.editors.setCurrentWidget(w.cable_table)
+    t = w.cable_table.table
+    col = COLUMNS.index("EI1")
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow)
+    t.setCurrentCell(0, col)
+    t.setFocus()
+    QTest.keyClick(t, Qt.Key.Key_F2)
+    editor = QApplication.focusWidget()
+    editor.selectAll()
+    QTest.keyClicks(editor, "0.4 kg")  # not a bending stiffness
+    QTest.keyClick(editor, Qt.Key.Key_Return)
+    qtbot.waitUntil(lambda: w.cable_table.cell_error(0, "EI1") != "", timeout=3000)
+    reason = w.cable_table.cell_error(0, "EI1")
+    assert "EI1" in reason
+    assert reason in w.cable_table.message.text() and reason in w.status.text()
+    # selected, the cell is still red
+    t.setCurrentCell(0, col)
+    qtbot.wait(20)
+    img = t.viewport().grab().toImage()
+    rect = t.visualItemRect(t.item(0, col))
+    c = img.pixelColor(rect.left() + 2, rect.top() + 2)
+    assert c.red() > 150 and c.red() > c.green() + 60, c.name()
+    # header tooltips name meaning and unit; an override is marked
+    assert "bending stiffness" in t.horizontalHeaderItem(col).toolTip()
+    assert "N*m^2" in t.horizontalHeaderItem(col).toolTip()
+    w.cable_table.set_cell(0, "rho_L", "0.5 kg/m")
+    item = t.item(0, COLUMNS.index("rho_L"))
+    assert item.font().bold() and "overrides the library value" in item.toolTip()
