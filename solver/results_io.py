@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import json
 import math
@@ -15,7 +14,7 @@ import numpy as np
 
 from solver import __version__
 from solver.scenario import scenario_to_dict
-from solver.study import CableResult, StudyResult
+from solver.study import CableResult, StudyResult, input_hashes
 
 CSV_HEADER = ["cable", "gripper", "surface_pair", "waypoint", "time_s", "Fx_N", "Fy_N", "Fz_N",
               "Tx_Nm", "Ty_Nm", "Tz_Nm", "required_force_N", "status"]
@@ -89,25 +88,10 @@ def _arr(a, digits: int | None = None):
     return [_arr(r) for r in a] if a.ndim > 1 else [_num(v) for v in a]
 
 
-def sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def provenance(res: StudyResult) -> dict:
-    sc = res.scenario
-    files = {}
-    if sc.path is not None and Path(sc.path).exists():
-        files[str(sc.path)] = sha256(Path(sc.path))
-    for p in sc.plugs:
-        for f in [p.mesh] + [x for sp in p.surface_pairs for x in (sp.jaw_a, sp.jaw_b) if x]:
-            files[str(f)] = sha256(f)
-    for c in sc.cables:
-        if c.wrench_table is not None:
-            files[str(c.wrench_table)] = sha256(c.wrench_table)
+    """Program and library versions, and the SHA-256 of the input files (taken when the
+    study was prepared, keyed by their path relative to the scenario's folder)."""
+    files = dict(res.inputs) or input_hashes(res.scenario)
     import numpy
     import scipy
     import trimesh

@@ -23,8 +23,10 @@ evaluation. ``cancel()`` returning True stops at the next unit with
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import io
 import math
+import os
 import pickle
 import threading
 import time
@@ -155,6 +157,8 @@ class StudyResult(PlainPickle):
     cables: list[CableResult]
     pair_models: dict[tuple[str, str], object]  # (plug, pair) → SurfacePairModel
     timings: dict[str, float]
+    #: SHA-256 of every input file, keyed by its path relative to the scenario's folder
+    inputs: dict[str, str] = field(default_factory=dict)
 
     def cable(self, name: str) -> CableResult:
         for c in self.cables:
@@ -188,6 +192,8 @@ class Prepared(PlainPickle):
     plans: dict[str, CablePlan]
     pair_models: dict[tuple[str, str], object]  # (plug, pair) → SurfacePairModel
     timings: dict[str, float] = field(default_factory=dict)
+    #: SHA-256 of every input file, keyed by its path relative to the scenario's folder
+    inputs: dict[str, str] = field(default_factory=dict)
 
     def plan(self, cable: str | Cable) -> CablePlan:
         """The plan of a cable given by name, or of a (possibly edited) :class:`Cable`.
@@ -262,6 +268,26 @@ def plan_cable(sc: Scenario, cable: Cable) -> CablePlan:
     if poses is None:
         return CablePlan(cable, None, None, None, read_wrench_table(cable.wrench_table))
     return CablePlan(cable, traj, poses, clamp_poses(sc, cable, poses))
+
+
+def file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def input_hashes(sc: Scenario) -> dict[str, str]:
+    """SHA-256 of the scenario file and every file it names (meshes, patches, wrench
+    tables), keyed by the path relative to the scenario's folder (portable)."""
+    base = Path(sc.path).parent if sc.path is not None else Path.cwd()
+    files: list[Path] = [Path(sc.path)] if sc.path is not None else []
+    for p in sc.plugs:
+        files += [p.mesh] + [x for sp in p.surface_pairs for x in (sp.jaw_a, sp.jaw_b) if x]
+    files += [c.wrench_table for c in sc.cables if c.wrench_table is not None]
+    return {Path(os.path.relpath(f, base)).as_posix(): file_sha256(Path(f))
+            for f in files if Path(f).is_file()}
 
 
 # ------------------------------------------------------------------------------ contact
@@ -433,7 +459,8 @@ def _prepare(sc: Scenario, plans: dict[str, CablePlan], t_plans: float,
     t0 = time.perf_counter()
     models = build_pair_models(sc, model_progress, cancel)
     return Prepared(sc, method or sc.settings.contact_method, plans, models,
-                    {"trajectories_s": t_plans, "contact_models_s": time.perf_counter() - t0})
+                    {"trajectories_s": t_plans, "contact_models_s": time.perf_counter() - t0},
+                    input_hashes(sc))
 
 
 def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn | None = None,
@@ -609,7 +636,7 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     timings["total_s"] = time.perf_counter() - t0
     if progress:
         progress(1.0, "done")
-    return StudyResult(sc, prep.method, results, prep.pair_models, timings)
+    return StudyResult(sc, prep.method, results, prep.pair_models, timings, prep.inputs)
 
 
 def _evaluations(method: str, six_dls: bool) -> int:

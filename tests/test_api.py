@@ -312,3 +312,21 @@ def test_a_breakdown_in_the_rod_solver_is_a_solve_error_naming_cable_and_waypoin
     err = exc.value
     assert (err.cable, err.waypoint) == ("cable 1", 3)
     assert str(err) == "cable 'cable 1', WP 3: cable mechanics failed: Singular matrix"
+
+
+def test_cable_results_hold_no_path_of_this_machine(reference):
+    """What a worker sends back, and the file hashes, name no absolute path; only the
+    input echo (StudyResult.scenario) keeps the scenario as it was loaded."""
+    import json
+
+    from solver.results_io import results_json
+
+    _, res = reference
+    here = str(ROOT).encode()
+    for cab in res.cables:
+        assert here not in pickle.dumps(cab)
+    assert res.inputs and not any(Path(k).is_absolute() for k in res.inputs)
+    assert "battery_modules_cu.toml" in res.inputs
+    assert "../../resources/plugs/hv50/plug.stl" in res.inputs
+    doc = json.loads(results_json(res))
+    assert doc["provenance"]["sha256"] == res.inputs
