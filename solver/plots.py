@@ -14,6 +14,9 @@ import numpy as np  # noqa: E402
 
 from solver.study import CableResult, GripperResult, StudyResult  # noqa: E402
 
+FIG_HEIGHT_IN = 4.2
+MARGINS_IN = (0.82, 0.1, 0.55, 0.3)   # left, right, bottom, top: room for the axis labels
+
 
 def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "cable"
@@ -54,10 +57,15 @@ def write_plots(res: StudyResult, folder: Path) -> list[Path]:
         grs = [g for g in cab.grippers.values() if g.pairs]
         if not grs:
             continue
-        fig, axes = plt.subplots(1, len(grs), figsize=(6.5 * len(grs), 4.2), squeeze=False)
+        width = 6.5 * len(grs)
+        fig, axes = plt.subplots(1, len(grs), figsize=(width, FIG_HEIGHT_IN), squeeze=False)
         for ax, gr in zip(axes[0], grs, strict=True):
             plot_gripper(ax, cab, gr)
-        fig.tight_layout()
+        # fixed margins (inches) instead of tight_layout, which draws the figure an
+        # extra time to measure it (a third of the plotting time)
+        fig.subplots_adjust(left=MARGINS_IN[0] / width, right=1 - MARGINS_IN[1] / width,
+                            bottom=MARGINS_IN[2] / FIG_HEIGHT_IN,
+                            top=1 - MARGINS_IN[3] / FIG_HEIGHT_IN, wspace=0.18)
         path = folder / f"{_safe(cab.name)}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
