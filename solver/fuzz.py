@@ -295,6 +295,10 @@ def run_fuzz(n: int, *, seed: int = 0, seconds: float | None = None,
         folder = Path(tmp)
         write_base_files(folder)
         path = folder / "input.toml"
+        # warm-up, not counted: the first check of a process imports and compiles the
+        # solver (seconds), which is no property of any input
+        path.write_bytes(tomli_w.dumps(base).encode())
+        check_in_process(path)
         for i in range(n):
             if seconds is not None and time.perf_counter() - t0 > seconds:
                 break
