@@ -15,9 +15,7 @@ import numpy as np
 import trimesh
 
 from solver.errors import InputError
-
-MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf")
-STEP_SUFFIXES = (".step", ".stp")
+from solver.formats import MESH_SUFFIXES, STEP_SUFFIXES
 
 
 def step_supported() -> bool:

@@ -13,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from solver.errors import InputError
-
-PRESSURE_MODELS = ("uniform", "hertz")
+from solver.formats import PRESSURE_MODELS
 
 
 def principal_axes(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
