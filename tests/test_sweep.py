@@ -204,3 +204,39 @@ def test_store_ignores_half_written_variants(tmp_path):
     store.open()  # resume
     assert not (store.variants / ".tmp-0003-x").exists()
     assert store.completed() == {}
+
+
+def _cand(model, mass, grip, req, passes, limiting, fz=1.0):
+    return {"cable": "c", "gripper": "a", "surface_pair": "SP1", "vendor": "V",
+            "model": model, "part_number": "", "mass": mass, "required_force": req,
+            "design_force": 2 * req, "grip_force": grip, "permissible_force": float("inf"),
+            "guide_max": {"Fz": fz, "Mx": 0.1, "My": 0.0, "Mz": 0.0}, "passes": passes,
+            "limiting": limiting, "margins": {"grip": (grip - 2 * req) / grip * 100},
+            "recommended": False}
+
+
+def test_selection_uses_the_worst_variant():
+    from solver.sweep.selection import combine
+    from solver.sweep.task import VariantOutcome
+
+    outcomes = {
+        1: VariantOutcome(1, None, candidates=[_cand("small", 0.3, 50, 20, True, "grip 20 %"),
+                                               _cand("big", 0.9, 200, 20, True, "grip 80 %")]),
+        2: VariantOutcome(2, None, candidates=[
+            _cand("small", 0.3, 50, 30, False, "grip 60 N > 50 N", fz=5.0),
+            _cand("big", 0.9, 200, 30, True, "grip 70 %", fz=5.0)]),
+    }
+    sel = combine(outcomes)
+    small, big = sel.candidates
+    assert (small.passes, big.passes) == (False, True)
+    assert small.limiting == "variant 2: grip 60 N > 50 N"
+    assert big.required_force == 30 and big.design_force == 60 and big.guide_max["Fz"] == 5.0
+    assert big.recommended and not small.recommended
+    assert big.limiting == "variant 2: grip 70 %"  # the smallest margin
+    assert sel.lines[0].startswith("Buy V big for cable c, gripper a, surface pair SP1: worst "
+                                   "case over the variants 30.0 N")
+    # a failed variant leaves no model certified
+    outcomes[3] = VariantOutcome(3, "rod failed")
+    sel = combine(outcomes)
+    assert not any(c.passes for c in sel.candidates)
+    assert sel.lines[0].startswith("No catalogue model passes in every variant")

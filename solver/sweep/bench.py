@@ -71,7 +71,7 @@ def run(report=print, workers: int = 2, repeats: int = 2, one_by_one: int = 3) -
     picked = [scenarios[k] for k in range(0, len(variants), step)][:one_by_one]
     serial = statistics.mean(_single_study(sc) for sc in picked)
     with tempfile.TemporaryDirectory() as tmp, PoolExecutor(workers) as ex:
-        list(ex.map(os.getpid, range(workers)))  # start the workers before timing
+        list(ex.map(abs, range(workers)))  # start the workers before timing
         t0 = time.perf_counter()
         res = run_sweep(spec, Path(tmp) / "out", ex, plots=False)
         wall = time.perf_counter() - t0

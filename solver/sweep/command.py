@@ -129,12 +129,12 @@ def _clock(s: float) -> str:
 
 
 def sweep_command(args) -> int:
-    from solver.runner import check_output_folder
     from solver.sweep.executor import make_executor
     from solver.sweep.run import run_sweep
+    from solver.sweep.store import check_out_folder
 
     spec = load_sweep(args.sweep)
-    check_output_folder(args.out)
+    check_out_folder(args.out)
     progress = Progress(args.quiet)
     t0 = time.perf_counter()
 

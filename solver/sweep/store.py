@@ -66,6 +66,25 @@ def sweep_rows(spec: SweepSpec, values: tuple, outcome: VariantOutcome) -> list[
              r.waypoint, r.status] for r in outcome.rows]
 
 
+def check_out_folder(out: Path) -> None:
+    """Refuse an --out that cannot hold this sweep, before any solving: not a folder,
+    not writable, or holding files other than a sweep's results."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a folder", file=out, field="--out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder: {exc.strerror}", file=out,
+                         field="--out") from None
+    if not os.access(out, os.W_OK):
+        raise InputError("the folder is not writable", file=out, field="--out")
+    if any(out.iterdir()) and not (out / "sweep.json").is_file():
+        raise InputError("holds files that are not a sweep's results; give a new or empty "
+                         "folder, or the folder of the sweep to resume", file=out,
+                         field="--out")
+
+
 class SweepStore:
     """The output folder of one sweep."""
 
@@ -80,7 +99,7 @@ class SweepStore:
     # --- opening / resuming ----------------------------------------------------------
     def open(self) -> None:
         """Create the folder or check it holds this sweep; remove half-written leftovers."""
-        self.variants.mkdir(parents=True, exist_ok=True)
+        self.out.mkdir(parents=True, exist_ok=True)
         manifest = self.out / "sweep.json"
         mine = {"schema": RESULTS_SCHEMA, "name": self.spec.name,
                 "sweep_file": self.spec.path.name, "variants": self.n,
@@ -97,6 +116,7 @@ class SweepStore:
                                  file=self.out, field="--out")
         else:
             atomic_write(manifest, json.dumps(mine, indent=1).encode())
+        self.variants.mkdir(exist_ok=True)  # after sweep.json: a resumable folder has both
         for d in self.variants.iterdir():
             if d.name.startswith(_TMP_PREFIX):
                 shutil.rmtree(d, ignore_errors=True)

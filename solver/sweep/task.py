@@ -85,7 +85,8 @@ def solve_variant(task: VariantTask) -> VariantOutcome:
     try:
         prepared = _with_worker_models(task)
         sc = prepared.scenario
-        cables = [solve_cable(prepared, c.name) for c in sc.cables]
+        # the sweep writes the default method's forces only: skip the 6DLS companion route
+        cables = [solve_cable(prepared, c.name, six_dls=False) for c in sc.cables]
         res = StudyResult(sc, prepared.method, cables, prepared.pair_models,
                           {"total_s": time.perf_counter() - t0})
         out = outcome_of(task.number, res)
@@ -140,9 +141,8 @@ def outcome_of(number: int, res: StudyResult) -> VariantOutcome:
         rows.append(GoverningRow(s.cable, s.gripper, s.surface_pair, force, s.at, status))
     for cab in res.cables:
         for g, gr in cab.grippers.items():
-            if not gr.pairs:  # no plug or no surface pair: no grasp force
-                why = "no plug" if gr.plug is None else "plug without surface pairs"
-                rows.append(GoverningRow(cab.name, g, "-", None, "", f"failed: {why}"))
+            if not gr.pairs:  # no plug or no surface pair: nothing to grasp (as in SPEC 5)
+                rows.append(GoverningRow(cab.name, g, "-", None, "", "ok"))
     curves = []
     for cab in res.cables:
         labels = tuple(cab.labels())
