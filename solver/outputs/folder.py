@@ -48,7 +48,31 @@ def fault_point(name: str) -> None:
         return
     _faults[0] += 1
     if _faults[0] == int(at):
-        os.kill(os.getpid(), signal.SIGKILL)
+        os.kill(os.getpid(), getattr(signal, "SIGKILL", signal.SIGTERM))
+
+
+def _try_lock(fd: int) -> bool:
+    """An exclusive, non-blocking lock on an open file; False when another process has it.
+
+    POSIX ``flock`` (released by the kernel when the holder dies); ``msvcrt`` on Windows.
+    """
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        except OSError:
+            return False
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as exc:
+        if exc.errno in (errno.EWOULDBLOCK, errno.EACCES):
+            return False
+        raise
+    return True
 
 
 def previous_of(out: Path) -> Path:
@@ -98,23 +122,18 @@ class FolderLock:
         self.fd: int | None = None
 
     def __enter__(self) -> FolderLock:
-        import fcntl
-
         if self.path in _held:  # this process holds it already (run → write_folder)
             _held[self.path][1] += 1
             self.fd = _held[self.path][0]
             return self
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
-            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip() or "?"
+        if not _try_lock(fd):
+            os.lseek(fd, 0, os.SEEK_SET)
+            holder = os.read(fd, 32).decode("ascii", "replace").strip() or "?"
             os.close(fd)
-            if exc.errno in (errno.EWOULDBLOCK, errno.EACCES):
-                raise InputError(f"{self.out} is being written by process {holder}",
-                                 file=self.out, field="--out") from None
-            raise
+            raise InputError(f"{self.out} is being written by process {holder}",
+                             file=self.out, field="--out")
         try:
             same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
         except FileNotFoundError:
@@ -123,7 +142,8 @@ class FolderLock:
             os.close(fd)
             return self.__enter__()
         os.ftruncate(fd, 0)
-        os.pwrite(fd, str(os.getpid()).encode(), 0)
+        os.lseek(fd, 0, os.SEEK_SET)
+        os.write(fd, str(os.getpid()).encode())
         self.fd = fd
         _held[self.path] = [fd, 1]
         return self
@@ -134,8 +154,12 @@ class FolderLock:
         _held[self.path][1] -= 1
         if _held[self.path][1] == 0:
             del _held[self.path]
-            self.path.unlink(missing_ok=True)  # still ours: nobody else holds the lock
-            os.close(self.fd)
+            try:
+                self.path.unlink(missing_ok=True)  # still ours: nobody else holds the lock
+                os.close(self.fd)
+            except OSError:  # Windows refuses to remove an open file: close it first
+                os.close(self.fd)
+                self.path.unlink(missing_ok=True)
         self.fd = None
 
 
@@ -195,7 +219,7 @@ def _link_or_copy(src, dst) -> None:
 
 def _fsync_tree(root: Path) -> None:
     for p in [*sorted(root.rglob("*")), root]:
-        if p.is_symlink():
+        if p.is_symlink() or (os.name == "nt" and p.is_dir()):  # no directory fsync there
             continue
         fault_point(f"fsync {p.name}")
         fd = os.open(p, os.O_RDONLY)
