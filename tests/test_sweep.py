@@ -240,3 +240,27 @@ def test_selection_uses_the_worst_variant():
     sel = combine(outcomes)
     assert not any(c.passes for c in sel.candidates)
     assert sel.lines[0].startswith("No catalogue model passes in every variant")
+
+
+def test_progress_bar_on_a_terminal_and_lines_per_10_percent_otherwise():
+    import io
+
+    from solver.sweep.command import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Terminal()
+    p = Progress(stream=tty)
+    for k in range(0, 21):
+        p(k, 20)
+    p.close()
+    assert "20/20" in tty.getvalue() and "variant" in tty.getvalue()
+    pipe = io.StringIO()
+    p = Progress(stream=pipe)
+    for k in (4, 5, 6, 13, 20):  # resumed at 4 of 20; then 3 results, a jump, the end
+        p(k, 20)
+    lines = pipe.getvalue().splitlines()
+    assert [line.split("%")[0].split()[-1] for line in lines] == ["30", "60", "100"]
+    assert all("ETA" in line for line in lines)
