@@ -3,9 +3,9 @@
 Candidates are `TrajectoryPlan` s of a cable (`solver.optimize.space`). One candidate
 evaluation = the cable's trajectory, the rod statics at every waypoint and the required
 grasp forces of every surface pair at both grippers, through `solver.study.solve_cable`
-with the paper's 6DLS route (LP over the limit-surface vertices, `SEARCH_METHOD`: the
-study evaluates it anyway, so the search pays for one contact route only); the final
-answers are recomputed with the scenario's method by the caller.
+with the SOCP on the 6DLS ellipsoids (`SEARCH_METHOD`, the fastest route, within a few
+per cent of the exact one) and without the 6DLS companion; the answers reported are
+recomputed with the scenario's method by the caller.
 
 Constraints (an infeasible candidate gets `PENALTY` plus its number of bad waypoints):
 supply, removal, pre-pose and mating poses unchanged and both grippers synchronised
@@ -55,7 +55,7 @@ from solver.study import OK, CablePlan, Prepared, cci_in_ec, clamp_poses, solve_
 from solver.trajectory import CableGeometry, TrajectoryPlan, automatic_trajectory
 
 OBJECTIVES: tuple[str, ...] = ("every-pair", "peak", "best-pair")
-SEARCH_METHOD = "lp"
+SEARCH_METHOD = "socp"
 PENALTY = 1e9
 TIE_BREAK = 0.01
 SMOOTH_MAX_ORDER = 8
@@ -195,7 +195,7 @@ def evaluate(c: Candidate) -> Evaluation:
     one = Prepared(prep.scenario, SEARCH_METHOD, {c.cable: plan}, prep.pair_models)
     ev.solved = True
     try:
-        res = solve_cable(one, c.cable, method=SEARCH_METHOD)
+        res = solve_cable(one, c.cable, method=SEARCH_METHOD, six_dls=False)
     except SolveError as exc:
         ev.reason = exc.one_line()
         return ev

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from solver.frames import Pose
+from solver.frames import Pose, skew
 
 _E3 = np.array([0.0, 0.0, 1.0])
 ROT_X_PI = Pose.rot_x(math.pi)
@@ -42,14 +42,6 @@ class CableGeometry:
     cci_b: Pose = Pose.identity()
 
 
-def _hat(v: np.ndarray) -> np.ndarray:
-    """Skew matrices of (n, 3) vectors, (n, 3, 3)."""
-    z = np.zeros(len(v))
-    return np.stack([np.stack([z, -v[:, 2], v[:, 1]], -1),
-                     np.stack([v[:, 2], z, -v[:, 0]], -1),
-                     np.stack([-v[:, 1], v[:, 0], z], -1)], 1)
-
-
 def force_free_offset(phi: np.ndarray, length: float) -> np.ndarray:
     """Position (m) of end B's clamp in C_A components on the uniform-strain shape.
 
@@ -62,7 +54,7 @@ def force_free_offset(phi: np.ndarray, length: float) -> np.ndarray:
     ts = np.where(small, 1.0, th)
     a = np.where(small, 0.5 - th ** 2 / 24.0, (1.0 - np.cos(ts)) / ts ** 2)
     b = np.where(small, 1.0 / 6.0 - th ** 2 / 120.0, (ts - np.sin(ts)) / ts ** 3)
-    H = _hat(p)
+    H = skew(p)
     V = np.eye(3) + a[:, None, None] * H + b[:, None, None] * (H @ H)
     out = length * (V @ _E3)
     return out[0] if np.ndim(phi) == 1 else out
