@@ -33,3 +33,10 @@ def test_compiled_hessians_equal_numpy(n, spread):
     fast = en.element_hessians_analytic(disc, r, et)
     ref = en.element_hessians_numpy(disc, r, et)
     assert np.abs(fast - ref).max() <= 1e-12 * np.abs(ref).max()
+    # chord data (relative rotations, J_l, compliances) against the numpy path
+    got = en.chord_terms(disc, r, loads)
+    want = en._chord_terms(disc, r, loads)
+    for g, w in zip(got[:5], want[:5], strict=True):
+        assert np.abs(g - w).max() <= 1e-13 * max(np.abs(w).max(), 1e-300)
+    for key in ("pp", "pp2"):
+        assert np.abs(got[5][key] - want[5][key]).max() <= 1e-13 * np.abs(want[5][key]).max()

@@ -25,6 +25,7 @@ from .model import Discretization
 
 E3 = np.array([0.0, 0.0, 1.0])
 BAND = 12  # rows of the lower band storage (half-bandwidth 11)
+MAX_ELEMENT_ROTATION = 2.5  # rad: larger relative rotations across an element are refused
 
 # node-local dofs (x_e, w_e, x_e+1, w_e+1) -> element variables (w_a, w_b, dx), with sign
 _P = np.array([6, 7, 8, 0, 1, 2, 6, 7, 8, 3, 4, 5])
@@ -138,7 +139,7 @@ def element_terms(a: np.ndarray, b: np.ndarray, dx: np.ndarray, disc: Discretiza
     return ElementTerms(energy, g_wa, g_wb, g_dx, jli, phi, u, sig, d, g_phi, th2, bt, dbt, uu)
 
 
-def _relative(r: np.ndarray, limit: float = 2.5) -> np.ndarray:
+def _relative(r: np.ndarray, limit: float = MAX_ELEMENT_ROTATION) -> np.ndarray:
     """``R_e^T R_{e+1}`` of adjacent node frames; raises :class:`GeometryError` if they
     differ by more than ``limit`` rad."""
     q = transpose(r[:-1]) @ r[1:]
@@ -149,9 +150,15 @@ def _relative(r: np.ndarray, limit: float = 2.5) -> np.ndarray:
     return q
 
 
-def check_geometry(r: np.ndarray, limit: float = 2.5) -> None:
+def check_geometry(r: np.ndarray, limit: float = MAX_ELEMENT_ROTATION) -> None:
     """Raise :class:`GeometryError` if adjacent node frames differ by more than ``limit`` rad."""
     _relative(r, limit)
+
+
+def _load_sums(disc: Discretization, loads: np.ndarray) -> np.ndarray:
+    cum = np.zeros((disc.n, 3))
+    np.cumsum(loads[1:disc.n], axis=0, out=cum[1:])
+    return cum
 
 
 def _chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray,
@@ -199,6 +206,15 @@ def chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray,
     """Frame-dependent chord data, shared by :func:`eliminate_from_chords`,
     :func:`positions_from_chords` and :func:`reduced_energy`. ``check``: first apply
     :func:`check_geometry` (same relative rotations, computed once)."""
+    if kernels.COMPILED:
+        out = kernels.chords(r, disc.h, disc.axial)
+        if out is not None:
+            p, chord0, s, phi, pp, pp2, cosines = out
+            bad = not np.isfinite(cosines).all() or (
+                cosines < np.cos(MAX_ELEMENT_ROTATION)).any()
+            if check and bad:
+                raise GeometryError("relative rotation across an element too large")
+            return p, chord0, s, _load_sums(disc, loads), phi, {"pp": pp, "pp2": pp2}
     return _chord_terms(disc, r, loads, _relative(r) if check else None)
 
 

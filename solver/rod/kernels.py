@@ -168,9 +168,83 @@ def _hessians(a, phi, u, sig, d, jli, th2, bt, dbt, g_phi, axial, bend, h, out):
     return out
 
 
+def _chords(r, h, axial, p, chord0, s, phi, pp, pp2, cosines):
+    """Per element ``e`` with ``q = R_e^T R_{e+1}``: ``phi = log q`` (as
+    :func:`geometry.log_jl_parts`), ``hat(phi)``, ``hat(phi)^2``, ``P = R_e J_l(phi)``,
+    ``chord0 = h P e3``, ``S = P diag(h / axial) P^T`` and ``cos`` of the rotation angle
+    (for the geometry check). Returns False if some angle is within ~25 deg of pi (then
+    the caller uses the numpy path, which resolves the axis there)."""
+    n = r.shape[0] - 1
+    q = np.empty((3, 3))
+    jl = np.empty((3, 3))
+    ok = True
+    for e in range(n):
+        for i in range(3):
+            for j in range(3):
+                q[i, j] = r[e, 0, i] * r[e + 1, 0, j] + r[e, 1, i] * r[e + 1, 1, j] \
+                    + r[e, 2, i] * r[e + 1, 2, j]
+        s0 = 0.5 * (q[2, 1] - q[1, 2])
+        s1 = 0.5 * (q[0, 2] - q[2, 0])
+        s2 = 0.5 * (q[1, 0] - q[0, 1])
+        sn = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        c = 0.5 * (q[0, 0] + q[1, 1] + q[2, 2] - 1.0)
+        cosines[e] = c
+        c = min(max(c, -1.0), 1.0)
+        if c < -0.9:
+            ok = False
+        th = np.arctan2(sn, c)
+        if th < 1e-4:
+            fac = 1.0 + th * th / 6.0
+        else:
+            fac = th / (sn if sn > 1e-300 else 1.0)
+        f0, f1, f2 = fac * s0, fac * s1, fac * s2
+        phi[e, 0] = f0
+        phi[e, 1] = f1
+        phi[e, 2] = f2
+        th2 = th * th
+        if th < 0.1:
+            b = 0.5 - th2 * (1.0 / 24.0 - th2 * (1.0 / 720.0 - th2 * (1.0 / 40320.0)))
+            cc = 1.0 / 6.0 - th2 * (1.0 / 120.0 - th2 * (1.0 / 5040.0 - th2 * (1.0 / 362880.0)))
+        else:
+            b = (1.0 - c) / th2
+            cc = (th - sn) / (th2 * th)
+        pp[e, 0, 0] = 0.0
+        pp[e, 1, 1] = 0.0
+        pp[e, 2, 2] = 0.0
+        pp[e, 0, 1] = -f2
+        pp[e, 1, 0] = f2
+        pp[e, 0, 2] = f1
+        pp[e, 2, 0] = -f1
+        pp[e, 1, 2] = -f0
+        pp[e, 2, 1] = f0
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += pp[e, i, k] * pp[e, k, j]
+                pp2[e, i, j] = acc
+                jl[i, j] = b * pp[e, i, j] + cc * acc
+            jl[i, i] += 1.0
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += r[e, i, k] * jl[k, j]
+                p[e, i, j] = acc
+            chord0[e, i] = h * p[e, i, 2]
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += p[e, i, k] * (h / axial[k]) * p[e, j, k]
+                s[e, i, j] = acc
+    return ok
+
+
 if numba is not None:
     _delta_scalar = numba.njit(cache=True, error_model="numpy")(_delta_scalar)
     _hessians = numba.njit(cache=True, error_model="numpy")(_hessians)
+    _chords = numba.njit(cache=True, error_model="numpy")(_chords)
 
 #: True when the compiled kernels are used
 COMPILED = numba is not None
@@ -185,3 +259,20 @@ def element_hessians(a: np.ndarray, phi: np.ndarray, u: np.ndarray, sig: np.ndar
     out = np.empty((phi.shape[0], 9, 9))
     return _hessians(np.ascontiguousarray(a), phi, u, sig, d, jli, th2, bt, dbt, g_phi,
                      axial, bend, float(h), out)
+
+
+def chords(r: np.ndarray, h: float, axial: np.ndarray) -> tuple | None:
+    """``(P, chord0, S, phi, hat(phi), hat(phi)^2, cos angle)`` of the elements of the
+    frames ``r`` (see :func:`_chords`), None where an angle is near pi."""
+    n = r.shape[0] - 1
+    p = np.empty((n, 3, 3))
+    chord0 = np.empty((n, 3))
+    s = np.empty((n, 3, 3))
+    phi = np.empty((n, 3))
+    pp = np.empty((n, 3, 3))
+    pp2 = np.empty((n, 3, 3))
+    cosines = np.empty(n)
+    if not _chords(np.ascontiguousarray(r), float(h), axial, p, chord0, s, phi, pp, pp2,
+                   cosines):
+        return None
+    return p, chord0, s, phi, pp, pp2, cosines

@@ -39,10 +39,11 @@ def solve_static(props: RodProperties, n_elements: int,
     state = initial_state or straight_state(disc, p_a, r_a)
     opt = options or SolverOptions()
     res = newton(disc, clamps, loads, state.frames, opt)
-    if not res.converged and res.iterations >= opt.max_iterations:
+    if options is None and not res.converged and res.iterations >= opt.max_iterations:
         # no continuation to shorten the way: just past a buckling load (e.g. 1.01 x the
         # lateral-torsional one) leaving the unstable state takes ~100 Newton steps, the
-        # energy gained per step being tiny; continue from where the budget ran out
+        # energy gained per step being tiny; continue from where the budget ran out (only
+        # with the default options: a caller's budget is kept)
         more = replace(opt, max_iterations=PATIENCE * opt.max_iterations)
         again = newton(disc, clamps, loads, res.state.frames, more)
         again.iterations += res.iterations
