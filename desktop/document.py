@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
 import time
 from pathlib import Path
 
@@ -19,10 +20,14 @@ from solver.scenario import Scenario, atomic_write, dumps_scenario, load_scenari
 from solver.validation import resolve_mesh_defaults
 
 AUTOSAVE_INTERVAL_MS = 60_000
+AUTOSAVE_ENV = "CABLEGRASP_AUTOSAVE_DIR"  # overrides the autosave folder (tests, kiosks)
 
 
 def autosave_dir() -> Path:
-    """Folder of autosave files (QStandardPaths AppDataLocation / autosave)."""
+    """Folder of autosave files: $CABLEGRASP_AUTOSAVE_DIR, else QStandardPaths
+    AppDataLocation / autosave."""
+    if os.environ.get(AUTOSAVE_ENV):
+        return Path(os.environ[AUTOSAVE_ENV])
     base = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.AppDataLocation)
     if not base:
         base = str(Path.home() / ".local" / "share" / "cablegrasp")

@@ -25,6 +25,7 @@ from desktop.document import ScenarioDocument
 from desktop.plug_view import PlugView
 from desktop.results_view import ResultsView
 from desktop.scene_view import SceneView
+from desktop.selection_panel import SelectionPanel
 from desktop.trajectory_editor import TrajectoryEditor
 from desktop.worker import StudyWorker
 from solver.errors import InputError
@@ -35,6 +36,16 @@ MAX_RECENT = 8
 SOLVED_SCENARIO = "solved_scenario.toml"  # exported beside a result of unsaved edits
 PLUG_VIEW_SHARE = 0.40  # of the window width for the 3-D plug view on the plug tab
 SCENARIO_FILTER = "CableGrasp scenarios (*.toml)"
+
+
+def export_folder(chosen: Path, stem: str) -> Path:
+    """Where an export goes: the chosen folder when it is empty or holds a result,
+    else a new "<stem> results" folder inside it (the user's files are never swapped)."""
+    from solver.outputs.folder import MARKER
+
+    if not chosen.exists() or (chosen / MARKER).exists() or not any(chosen.iterdir()):
+        return chosen
+    return chosen / f"{stem} results"
 
 
 def same_physics(a: Scenario | None, b: Scenario | None) -> bool:
@@ -75,6 +86,9 @@ class MainWindow(QMainWindow):
         self.trajectory = TrajectoryEditor(self.doc)
         self.scene = SceneView()
         self.results = ResultsView()
+        self.selection = SelectionPanel()
+        self.results.tabs.addTab(self.selection, "Gripper selection")
+        self.selection.selection_done.connect(self._selection_done)
         self.editors = QTabWidget()
         self.editors.addTab(self.plug_view, "Plug && surface pairs")
         self.editors.addTab(self.cable_table, "Cables")
@@ -129,6 +143,7 @@ class MainWindow(QMainWindow):
         m.addSeparator()
         self.act_export = self._action(m, "&Export report and plots…", self.export_dialog,
                                        "Ctrl+E")
+        self._action(m, "Open s&weep results…", self.open_sweep_dialog)
         m.addSeparator()
         self._action(m, "&Quit", self.close, QKeySequence.StandardKey.Quit)
         e = self.menuBar().addMenu("&Edit")
@@ -143,6 +158,9 @@ class MainWindow(QMainWindow):
         self.act_run = self._action(s, "&Run", self.run_study, "F5")
         self.act_cancel = self._action(s, "&Cancel", self.cancel_study, "Esc")
         self.act_cancel.setEnabled(False)
+        s.addSeparator()
+        self._action(s, "S&weep…", self.sweep_dialog)
+        self._action(s, "&Optimise trajectories…", self.optimize_dialog)
         v = self.menuBar().addMenu("&View")
         self._action(v, "Reset 3-D camera", self.scene.reset_camera)
 
@@ -191,6 +209,46 @@ class MainWindow(QMainWindow):
         self.status.setStyleSheet("color: #b00000;" if error else "")
         if error and self.ask:
             QMessageBox.warning(self, "CableGrasp", text)
+
+    # ------------------------------------------------------------------ other tools
+    def sweep_dialog(self) -> None:
+        """Study ▸ Sweep…: a grid of variants of the open scenario (solver.sweep)."""
+        if self.doc.scenario is None:
+            return
+        from desktop.sweep_dialog import SweepDialog
+
+        dlg = SweepDialog(self.doc.scenario, self)
+        dlg.finished.connect(self.results.set_sweep)
+        dlg.show()
+        self._dialogs = [d for d in getattr(self, "_dialogs", []) if d.isVisible()] + [dlg]
+
+    def open_sweep_dialog(self) -> None:
+        folder = QFileDialog.getExistingDirectory(self, "Sweep results folder")
+        if folder:
+            self.results.set_sweep(folder)
+
+    def optimize_dialog(self) -> None:
+        """Study ▸ Optimise trajectories…: accepting applies the optimised trajectory
+        plans and delays of every cable as one undoable edit."""
+        if self.doc.scenario is None:
+            return
+        from desktop.optimize_dialog import OptimizeDialog
+
+        dlg = OptimizeDialog(self.doc.scenario, self)
+        dlg.accepted_scenario.connect(self.apply_optimized)
+        dlg.open()
+        self._dialogs = [d for d in getattr(self, "_dialogs", []) if d.isVisible()] + [dlg]
+
+    def apply_optimized(self, optimized: Scenario) -> None:
+        sc = self.doc.scenario
+        new = {c.name: c for c in optimized.cables}
+        cables = tuple(dataclasses.replace(c, trajectory=new[c.name].trajectory,
+                                           delays=new[c.name].delays)
+                       if c.name in new else c for c in sc.cables)
+        self.doc.apply(dataclasses.replace(sc, cables=cables), "optimised trajectories")
+
+    def _selection_done(self, sel) -> None:
+        self.results.summary.set_recommendation("; ".join(sel.lines()))
 
     def _feedback(self, text: str, error: bool) -> None:
         """Input feedback in the status bar (no dialog: the field stays red)."""
@@ -299,6 +357,7 @@ class MainWindow(QMainWindow):
         folder = QFileDialog.getExistingDirectory(self, "Export results into folder", start)
         if not folder:
             return
+        folder = export_folder(Path(folder), self.doc.path.stem if self.doc.path else "study")
         from solver.runner import lock_files
 
         force = False
@@ -322,7 +381,7 @@ class MainWindow(QMainWindow):
         import tempfile
 
         from solver.runner import check_not_open, write_outputs
-        from solver.scenario import atomic_write, dumps_scenario
+        from solver.scenario import dumps_scenario
 
         res = self.result
         unsaved = not self.result_saved
@@ -336,9 +395,10 @@ class MainWindow(QMainWindow):
                 with tempfile.TemporaryDirectory() as tmp:
                     solved = Path(tmp) / SOLVED_SCENARIO
                     solved.write_bytes(text)
-                    written = write_outputs(dataclasses.replace(
-                        res, scenario=dataclasses.replace(res.scenario, path=solved)), folder)
-                atomic_write(Path(folder) / SOLVED_SCENARIO, text)
+                    written = write_outputs(
+                        dataclasses.replace(res, scenario=dataclasses.replace(
+                            res.scenario, path=solved)), folder,
+                        extra=lambda new: (new / SOLVED_SCENARIO).write_bytes(text))
                 written.append(Path(folder) / SOLVED_SCENARIO)
         except (OSError, InputError) as exc:
             self.show_message(f"export failed: {exc}", error=True)
@@ -398,6 +458,8 @@ class MainWindow(QMainWindow):
         self.results.set_result(res)
         self.results.mark_stale(self.doc.scenario != res.scenario)
         self.results.set_waypoint(self.scene.waypoint())
+        self.results.summary.set_recommendation("")
+        self.selection.set_result(res)
         reused = self.worker.reused if self.worker is not None else []
         note = f" ({len(reused)} unchanged cable{'s' if len(reused) != 1 else ''} reused)" \
             if reused else ""
@@ -456,6 +518,8 @@ class MainWindow(QMainWindow):
             self.cancel_study()
         for w in list(self._draining):
             w.wait(30_000)
+        if getattr(self.selection, "worker", None) is not None:
+            self.selection.worker.wait(30_000)
         self.doc.discard_autosave()
         self.scene.close_view()
         self.plug_view.close_view()

@@ -60,6 +60,7 @@ class ResultsView(QWidget):
         self.summary = SummaryStrip()
         self.summary.safety_factor_edited.connect(self._sf_edited)
         self.summaries = []  # solver.governing.PairSummary of the result
+        self.envelope = []  # solver.sweep.envelope.EnvelopeRow of a sweep, if shown
         self.figure = Figure(figsize=(8, 3.2), layout="constrained")
         self.canvas = FigureCanvasQTAgg(self.figure)
         self.canvas.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
@@ -181,6 +182,7 @@ class ResultsView(QWidget):
             ax = fig.add_subplot(1, len(grs), i + 1)
             plot_gripper(ax, cab, gr)
             ax.xaxis.label.set_fontsize(8)
+            self._draw_envelope(ax, cab, gr.gripper)
             self._mark_governing(ax, cab, gr.gripper)
         self.canvas.draw_idle()
 
@@ -213,6 +215,23 @@ class ResultsView(QWidget):
     def marker_x(self) -> list[int]:
         """Widget x of each visible marker (for tests)."""
         return [m.x() for m in self._markers if m.isVisible()]
+
+    def set_sweep(self, folder) -> None:
+        """Show a sweep's envelope (``folder/envelope.csv``) around the curves."""
+        from pathlib import Path
+
+        from solver.sweep.envelope import read_envelope
+
+        self.envelope = read_envelope(Path(folder) / "envelope.csv")
+        self.draw_curves()
+
+    def _draw_envelope(self, ax, cab: CableResult, gripper: str) -> None:
+        rows = [r for r in self.envelope if r.cable == cab.name and r.gripper == gripper]
+        if not rows:
+            return
+        from solver.sweep.plots import draw_bands
+
+        draw_bands(ax, rows, colors={ln.get_label(): ln.get_color() for ln in ax.get_lines()})
 
     def _mark_governing(self, ax, cab: CableResult, gripper: str) -> None:
         """Circle the governing maximum; draw the force with the safety factor."""

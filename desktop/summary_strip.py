@@ -57,6 +57,7 @@ class SummaryStrip(QWidget):
         super().__init__(parent)
         self.summaries: list[PairSummary] = []
         self.cable = ""
+        self.recommendation = ""  # the gripper selection's recommendation, when run
         self.label = QLabel("")
         self.label.setWordWrap(True)
         self.label.setToolTip("governing required grasp force per jaw of each gripper end: "
@@ -94,8 +95,16 @@ class SummaryStrip(QWidget):
                                "</span>")
             return
         parts = [end_text(self.summaries, self.cable, g, self.sf.value()) for g in "ab"]
-        self.label.setText("required grasp force per jaw, gripper " + " &nbsp;·&nbsp; ".join(
-            p for p in parts if p))
+        text = "required grasp force per jaw, gripper " + " &nbsp;·&nbsp; ".join(
+            p for p in parts if p)
+        if self.recommendation:
+            text += f"<br>gripper: {self.recommendation}"
+        self.label.setText(text)
+
+    def set_recommendation(self, text: str) -> None:
+        """The gripper selection's recommendation (solver.selection), "" for none."""
+        self.recommendation = text
+        self.refresh()
 
     def _sf_changed(self, v: float) -> None:
         self.refresh()

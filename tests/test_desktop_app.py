@@ -23,6 +23,7 @@ RUN_TIMEOUT_MS = 60_000
 @pytest.fixture(autouse=True)
 def _isolated_paths(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg-data"))
+    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "xdg-config"))
     QStandardPaths.setTestModeEnabled(True)
     yield

@@ -27,6 +27,7 @@ def window(qtbot, tmp_path, monkeypatch):
     from solver.study import clear_model_cache
 
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
     QStandardPaths.setTestModeEnabled(True)
     clear_model_cache()
     w = MainWindow(ScenarioDocument(), ask=False)

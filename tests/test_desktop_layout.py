@@ -22,6 +22,7 @@ def window(qtbot, tmp_path, monkeypatch):
     from desktop.main_window import MainWindow
 
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
     QStandardPaths.setTestModeEnabled(True)
     w = MainWindow(ScenarioDocument(), ask=False)
     qtbot.addWidget(w)
