@@ -1,11 +1,13 @@
 """Issue 14's goals on the reference study (slow: about 2 min on 2 free cores).
 
-Run: ``python3 -m pytest -q -m slow tests/test_optimize_reference.py``.
+Skipped unless ``CABLEGRASP_SLOW=1``:
+``CABLEGRASP_SLOW=1 python3 -m pytest -q tests/test_optimize_reference.py``.
 """
 
 from __future__ import annotations
 
 import csv
+import os
 import subprocess
 import sys
 from collections import defaultdict
@@ -32,6 +34,7 @@ def _peak(curve: dict) -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("CABLEGRASP_SLOW") != "1", reason="set CABLEGRASP_SLOW=1")
 def test_reference_goals(tmp_path):
     run = [sys.executable, "-m", "solver"]
     for name, out in (("battery_modules_cu.toml", "straight"),
