@@ -40,3 +40,15 @@ def test_compiled_hessians_equal_numpy(n, spread):
         assert np.abs(g - w).max() <= 1e-13 * max(np.abs(w).max(), 1e-300)
     for key in ("pp", "pp2"):
         assert np.abs(got[5][key] - want[5][key]).max() <= 1e-13 * np.abs(want[5][key]).max()
+    # element energy and gradient terms (compiled with the chord data's frame cache, numpy
+    # without it)
+    sig = rng.normal(scale=50.0, size=(n, 3))
+    dx = np.diff(x, axis=0)
+    fast_t = en.element_terms(r[:-1], r[1:], dx, disc, sig=sig, phi=got[4], frame=got[5])
+    ref_t = en.element_terms(r[:-1], r[1:], dx, disc, sig=sig, phi=got[4], frame=None)
+    for name in ("energy", "g_wa", "g_wb", "g_dx", "jli", "u", "dmat", "g_phi", "th2", "bt",
+                 "dbt", "uu"):
+        g, w = getattr(fast_t, name), getattr(ref_t, name)
+        # beta'/th in closed form (th >= 0.1) cancels ~6 digits: its round-off differs
+        tol = 1e-9 if name == "dbt" else 1e-12
+        assert np.abs(g - w).max() <= tol * max(np.abs(w).max(), 1e-300), name

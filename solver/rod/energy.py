@@ -111,6 +111,13 @@ def element_terms(a: np.ndarray, b: np.ndarray, dx: np.ndarray, disc: Discretiza
     """
     h = disc.h
     cc = disc.axial
+    if (kernels.COMPILED and not energy_only and sig is not None and phi is not None
+            and frame is not None and "pp2" in frame and a.ndim == 3):
+        (energy, g_wa, g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt,
+         uu) = kernels.element_terms(a, dx, phi, frame["pp"], frame["pp2"], sig, h, cc,
+                                     disc.bend)
+        return ElementTerms(energy, g_wa, g_wb, g_dx, jli, phi, u, sig, d, g_phi, th2, bt,
+                            dbt, uu)
     if phi is None:
         phi = logm(transpose(a) @ b)
         frame = None

@@ -241,10 +241,98 @@ def _chords(r, h, axial, p, chord0, s, phi, pp, pp2, cosines):
     return ok
 
 
+def _beta_scalar(th: float) -> tuple:
+    """``(beta, beta'(th)/th)`` as :func:`geometry.beta`."""
+    th2 = th * th
+    if th < 0.1:
+        b = 1.0 / 12.0 + th2 * (1.0 / 720.0 + th2 * (1.0 / 30240.0 + th2 * (1.0 / 1209600.0)))
+        db = 1.0 / 360.0 + th2 * (1.0 / 7560.0 + th2 * (1.0 / 201600.0
+                                                         + th2 * (1.0 / 5987520.0)))
+        return b, db
+    half = 0.5 * th
+    cot = np.cos(half) / np.sin(half)
+    b = 1.0 / th2 - cot / (2.0 * th)
+    db = (-2.0 / (th2 * th) + (th / np.sin(half) ** 2 + 2.0 * cot) / (4.0 * th2)) / th
+    return b, db
+
+
+def _terms(a, dx, phi, pp, pp2, sig, h, axial, bend, energy, g_wa, g_wb, g_dx, jli, u, d,
+           g_phi, th2, bt, dbt, uu):
+    """:func:`energy.element_terms` (given ``phi``, its hat and square, and ``sig``)
+    element by element into the output arrays."""
+    n = phi.shape[0]
+    for e in range(n):
+        p0, p1, p2 = phi[e, 0], phi[e, 1], phi[e, 2]
+        t2 = p0 * p0 + p1 * p1 + p2 * p2
+        b, db = _beta_scalar(np.sqrt(t2))
+        th2[e] = t2
+        bt[e] = b
+        dbt[e] = db
+        for i in range(3):
+            for j in range(3):
+                jli[e, i, j] = -0.5 * pp[e, i, j] + b * pp2[e, i, j]
+            jli[e, i, i] += 1.0
+        for i in range(3):
+            u[e, i] = (a[e, 0, i] * dx[e, 0] + a[e, 1, i] * dx[e, 1] + a[e, 2, i] * dx[e, 2]) / h
+        u0, u1, u2 = u[e, 0], u[e, 1], u[e, 2]
+        pu = p0 * u0 + p1 * u1 + p2 * u2
+        pv = (p0, p1, p2)
+        uv = (u0, u1, u2)
+        e_str = 0.0
+        e_bend = 0.0
+        for i in range(3):
+            p2u_i = pv[i] * pu - t2 * uv[i]
+            gam = uv[i] - 0.5 * (pp[e, i, 0] * u0 + pp[e, i, 1] * u1 + pp[e, i, 2] * u2) \
+                + b * p2u_i
+            if i == 2:
+                gam -= 1.0
+            e_str += gam * sig[e, i]
+            e_bend += pv[i] * bend[i] * pv[i] / h
+        energy[e] = 0.5 * h * e_str + 0.5 * e_bend
+        uu[e, 0, 0] = 0.0
+        uu[e, 1, 1] = 0.0
+        uu[e, 2, 2] = 0.0
+        uu[e, 0, 1] = -u2
+        uu[e, 1, 0] = u2
+        uu[e, 0, 2] = u1
+        uu[e, 2, 0] = -u1
+        uu[e, 1, 2] = -u0
+        uu[e, 2, 1] = u0
+        for i in range(3):
+            p2u_i = pv[i] * pu - t2 * uv[i]
+            for j in range(3):
+                v = 0.5 * uu[e, i, j] + db * p2u_i * pv[j] + b * (pv[i] * uv[j]
+                                                                  - 2.0 * uv[i] * pv[j])
+                if i == j:
+                    v += b * pu
+                d[e, i, j] = v
+        for j in range(3):
+            g_phi[e, j] = h * (d[e, 0, j] * sig[e, 0] + d[e, 1, j] * sig[e, 1]
+                               + d[e, 2, j] * sig[e, 2]) + bend[j] * pv[j] / h
+        # jg = J_l^{-T} g_phi, js = J_l^{-T} sig (rows of [g_phi, sig] @ jli)
+        jg0 = g_phi[e, 0] * jli[e, 0, 0] + g_phi[e, 1] * jli[e, 1, 0] + g_phi[e, 2] * jli[e, 2, 0]
+        jg1 = g_phi[e, 0] * jli[e, 0, 1] + g_phi[e, 1] * jli[e, 1, 1] + g_phi[e, 2] * jli[e, 2, 1]
+        jg2 = g_phi[e, 0] * jli[e, 0, 2] + g_phi[e, 1] * jli[e, 1, 2] + g_phi[e, 2] * jli[e, 2, 2]
+        js0 = sig[e, 0] * jli[e, 0, 0] + sig[e, 1] * jli[e, 1, 0] + sig[e, 2] * jli[e, 2, 0]
+        js1 = sig[e, 0] * jli[e, 0, 1] + sig[e, 1] * jli[e, 1, 1] + sig[e, 2] * jli[e, 2, 1]
+        js2 = sig[e, 0] * jli[e, 0, 2] + sig[e, 1] * jli[e, 1, 2] + sig[e, 2] * jli[e, 2, 2]
+        # g_wa = -jg - h u x js
+        g_wa[e, 0] = -jg0 - h * (u1 * js2 - u2 * js1)
+        g_wa[e, 1] = -jg1 - h * (u2 * js0 - u0 * js2)
+        g_wa[e, 2] = -jg2 - h * (u0 * js1 - u1 * js0)
+        for i in range(3):
+            g_wb[e, i] = jli[e, i, 0] * g_phi[e, 0] + jli[e, i, 1] * g_phi[e, 1] \
+                + jli[e, i, 2] * g_phi[e, 2]
+            g_dx[e, i] = a[e, i, 0] * js0 + a[e, i, 1] * js1 + a[e, i, 2] * js2
+    return energy
+
+
 if numba is not None:
     _delta_scalar = numba.njit(cache=True, error_model="numpy")(_delta_scalar)
     _hessians = numba.njit(cache=True, error_model="numpy")(_hessians)
     _chords = numba.njit(cache=True, error_model="numpy")(_chords)
+    _beta_scalar = numba.njit(cache=True, error_model="numpy")(_beta_scalar)
+    _terms = numba.njit(cache=True, error_model="numpy")(_terms)
 
 #: True when the compiled kernels are used
 COMPILED = numba is not None
@@ -276,3 +364,19 @@ def chords(r: np.ndarray, h: float, axial: np.ndarray) -> tuple | None:
                    cosines):
         return None
     return p, chord0, s, phi, pp, pp2, cosines
+
+
+def element_terms(a: np.ndarray, dx: np.ndarray, phi: np.ndarray, pp: np.ndarray,
+                  pp2: np.ndarray, sig: np.ndarray, h: float, axial: np.ndarray,
+                  bend: np.ndarray) -> tuple:
+    """``(energy, g_wa, g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt, uu)`` of
+    :func:`energy.element_terms` for known ``phi`` (with ``hat(phi)``, its square) and
+    stress resultants ``sig``."""
+    n = phi.shape[0]
+    out = (np.empty(n), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+           np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
+           np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3, 3)))
+    _terms(np.ascontiguousarray(a), np.ascontiguousarray(dx), np.ascontiguousarray(phi),
+           np.ascontiguousarray(pp), np.ascontiguousarray(pp2), np.ascontiguousarray(sig),
+           float(h), axial, bend, *out)
+    return out
