@@ -147,11 +147,17 @@ def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, with_hull: 
     f_k = np.array([s.force for s in sols_k])
     # warm: a smooth trajectory in one batch call (compiled) / a start chain (numpy)
     traj = _trajectory(len(wrenches))
-    t_w, warm = _best(lambda: dual.solve_batch(-traj), 3 * repeats)
-    t_w /= len(traj)
+    # warm per evaluation: each waypoint alone, started from the previous one's optimum
+    # (what a batch does), so that the best of a few repeats filters other processes
+    warm = dual.solve_batch(-traj)
+    starts = [np.concatenate([s.dual, s.jaw_forces / s.force]) for s in warm[:-1]]
+    t_w, _ = _per_eval(lambda k: dual.solve_batch(-traj[k:k + 1], start=starts[k - 1]),
+                       np.arange(1, len(traj)), repeats)
     c0 = time.process_time()
     dual.solve_batch(-traj)
     cpu_w = (time.process_time() - c0) / len(traj)
+    t_wb, _ = _best(lambda: dual.solve_batch(-traj), repeats)
+    t_wb /= len(traj)
 
     def numpy_chain():
         out, start = [], None
@@ -174,6 +180,7 @@ def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, with_hull: 
         "eval_exact_median_s": t_c, "eval_exact_numpy_median_s": t_n,
         "eval_exact_conic_median_s": t_k,
         "eval_exact_warm_s": t_w, "eval_exact_warm_cpu_s": cpu_w,
+        "eval_exact_warm_batch_s": t_wb,
         "eval_exact_numpy_warm_s": t_nw,
         "numpy_over_compiled_cold": t_n / t_c, "conic_over_compiled_cold": t_k / t_c,
         "numpy_over_compiled_warm": t_nw / t_w,
@@ -198,7 +205,7 @@ def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, with_hull: 
            f"({t_k / t_c:.0f}x); Newton iterations {row['iterations_cold_median']:.0f} "
            f"(numpy {row['iterations_numpy_cold_median']:.0f})")
     report(f"  exact, warm along {len(traj)} waypoints: compiled {t_w * 1e3:.3f} ms/eval "
-           f"(CPU {cpu_w * 1e3:.3f} ms), "
+           f"(whole batch {t_wb * 1e3:.3f} ms/eval, CPU {cpu_w * 1e3:.3f} ms), "
            f"numpy {t_nw * 1e3:.2f} ms ({t_nw / t_w:.1f}x); iterations "
            f"{row['iterations_warm_median']:.0f} (numpy {row['iterations_numpy_warm_median']:.0f});"
            f" conic fallbacks {fallbacks}/{row['evaluations']}")
@@ -257,6 +264,10 @@ def per_row_cost(report=print, elements: int = 1600, rows: int = 400,
     model.required_forces(traj[:2], "lp")
     t_exact, res = _best(lambda: model.required_force_results(traj), 2 * repeats)
     t_lp, lp = _best(lambda: model.required_forces(traj, "lp"), 2 * repeats)
+    c0 = time.process_time()
+    model.required_force_results(traj)
+    model.required_forces(traj, "lp")
+    cpu = (time.process_time() - c0) / rows
 
     def output():
         return [",".join(fmt(v) for v in (*w, r.force, f)) for w, r, f in zip(traj, res, lp,
@@ -267,12 +278,14 @@ def per_row_cost(report=print, elements: int = 1600, rows: int = 400,
     out = {"elements_per_surface": model.jaws[0].m, "rows": rows,
            "exact_s_per_row": t_exact / rows, "lp728_s_per_row": t_lp / rows,
            "output_s_per_row": t_out / rows, "total_s_per_row": per,
+           "cpu_exact_lp_s_per_row": cpu,
            "fallbacks": int(sum(r.solver == "clarabel" for r in res)),
            "lp_below_exact_rows": int(np.sum(lp < np.array([r.force for r in res])))}
     report(f"per-row marginal cost ({rows} rows, {model.jaws[0].m} elements/jaw, best of "
            f"{repeats}): {per * 1e3:.3f} ms = exact {t_exact / rows * 1e3:.3f} + 6DLS LP "
            f"({PAPER_VERTICES} vertices) {t_lp / rows * 1e3:.3f} + output "
-           f"{t_out / rows * 1e3:.4f} ms; conic fallbacks {out['fallbacks']}, 6DLS below "
+           f"{t_out / rows * 1e3:.4f} ms (CPU exact + LP {cpu * 1e3:.3f} ms); conic "
+           f"fallbacks {out['fallbacks']}, 6DLS below "
            f"exact on {out['lp_below_exact_rows']} rows")
     return out
 
