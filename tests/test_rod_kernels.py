@@ -52,3 +52,22 @@ def test_compiled_hessians_equal_numpy(n, spread):
         # beta'/th in closed form (th >= 0.1) cancels ~6 digits: its round-off differs
         tol = 1e-9 if name == "dbt" else 1e-12
         assert np.abs(g - w).max() <= tol * max(np.abs(w).max(), 1e-300), name
+
+
+def test_compiled_frame_update_and_band_scaling():
+    from solver.rod.banded import shift_index
+    from solver.rod.geometry import expm
+
+    rng = np.random.default_rng(3)
+    r = Rotation.random(11, random_state=1).as_matrix()
+    dw = rng.normal(size=(9, 3)) * 0.7
+    dw[0] = 1e-6                                             # the small-angle branch
+    want = r.copy()
+    want[1:-1] = r[1:-1] @ expm(0.8 * dw)
+    assert np.abs(kernels.rotate(r, slice(1, -1), dw, 0.8) - want).max() < 1e-14
+    band = rng.normal(size=(12, 60))
+    dsc = rng.uniform(0.5, 2.0, 60)
+    idx, outside = shift_index(12, 60)
+    ref = band * (np.append(dsc, 0.0)[idx] * dsc)
+    ref[outside] = band[outside]
+    assert np.abs(kernels.scale_band(band, dsc) - ref).max() < 1e-14

@@ -13,6 +13,8 @@ import numpy as np
 from scipy.linalg import LinAlgError
 from scipy.linalg.lapack import dpbtrf, dpbtrs
 
+from . import kernels
+
 
 @lru_cache(maxsize=16)
 def shift_index(rows: int, m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -92,9 +94,12 @@ class ScaledHessian:
         self.band = band
         diag = np.abs(band[0])
         self.dsc = 1.0 / np.sqrt(np.where(diag > 0.0, diag, 1.0))
-        idx, outside = shift_index(band.shape[0], band.shape[1])
-        self.scaled = band * (np.append(self.dsc, 0.0)[idx] * self.dsc)
-        self.scaled[outside] = band[outside]
+        if kernels.COMPILED:
+            self.scaled = kernels.scale_band(band, self.dsc)
+        else:
+            idx, outside = shift_index(band.shape[0], band.shape[1])
+            self.scaled = band * (np.append(self.dsc, 0.0)[idx] * self.dsc)
+            self.scaled[outside] = band[outside]
         self._factors: dict[float, np.ndarray | None] = {}
 
     def factor(self, shift: float) -> np.ndarray | None:

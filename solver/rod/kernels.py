@@ -327,12 +327,57 @@ def _terms(a, dx, phi, pp, pp2, sig, h, axial, bend, energy, g_wa, g_wb, g_dx, j
     return energy
 
 
+def _rotate(r, lo, hi, dw, alpha, out):
+    """``out[lo+i] = r[lo+i] expm(alpha dw[i])`` (Rodrigues, as :func:`geometry.expm`);
+    the other frames copied."""
+    out[:] = r
+    ex = np.empty((3, 3))
+    for i in range(hi - lo):
+        v0, v1, v2 = alpha * dw[i, 0], alpha * dw[i, 1], alpha * dw[i, 2]
+        th = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        if th < 1e-4:
+            a = 1.0 - th * th / 6.0
+            b = 0.5 - th * th / 24.0
+        else:
+            a = np.sin(th) / th
+            b = (1.0 - np.cos(th)) / (th * th)
+        ex[0, 0] = 1.0 - b * (v1 * v1 + v2 * v2)
+        ex[1, 1] = 1.0 - b * (v0 * v0 + v2 * v2)
+        ex[2, 2] = 1.0 - b * (v0 * v0 + v1 * v1)
+        ex[0, 1] = -a * v2 + b * v0 * v1
+        ex[1, 0] = a * v2 + b * v0 * v1
+        ex[0, 2] = a * v1 + b * v0 * v2
+        ex[2, 0] = -a * v1 + b * v0 * v2
+        ex[1, 2] = -a * v0 + b * v1 * v2
+        ex[2, 1] = a * v0 + b * v1 * v2
+        k = lo + i
+        for p in range(3):
+            for q in range(3):
+                out[k, p, q] = r[k, p, 0] * ex[0, q] + r[k, p, 1] * ex[1, q] \
+                    + r[k, p, 2] * ex[2, q]
+    return out
+
+
+def _scale_band(band, dsc, out):
+    """``out[k, j] = band[k, j] dsc[j] dsc[j + k]`` inside the matrix, ``band`` outside."""
+    rows, m = band.shape
+    for k in range(rows):
+        for j in range(m):
+            if j + k < m:
+                out[k, j] = band[k, j] * dsc[j] * dsc[j + k]
+            else:
+                out[k, j] = band[k, j]
+    return out
+
+
 if numba is not None:
     _delta_scalar = numba.njit(cache=True, error_model="numpy")(_delta_scalar)
     _hessians = numba.njit(cache=True, error_model="numpy")(_hessians)
     _chords = numba.njit(cache=True, error_model="numpy")(_chords)
     _beta_scalar = numba.njit(cache=True, error_model="numpy")(_beta_scalar)
     _terms = numba.njit(cache=True, error_model="numpy")(_terms)
+    _rotate = numba.njit(cache=True, error_model="numpy")(_rotate)
+    _scale_band = numba.njit(cache=True, error_model="numpy")(_scale_band)
 
 #: True when the compiled kernels are used
 COMPILED = numba is not None
@@ -380,3 +425,15 @@ def element_terms(a: np.ndarray, dx: np.ndarray, phi: np.ndarray, pp: np.ndarray
            np.ascontiguousarray(pp), np.ascontiguousarray(pp2), np.ascontiguousarray(sig),
            float(h), axial, bend, *out)
     return out
+
+
+def rotate(r: np.ndarray, free: slice, dw: np.ndarray, alpha: float) -> np.ndarray:
+    """Frames ``r`` with ``r[free] @ expm(alpha * dw)`` (body increments, rad)."""
+    lo, hi, _ = free.indices(r.shape[0])
+    return _rotate(np.ascontiguousarray(r), lo, hi, np.ascontiguousarray(dw, dtype=float),
+                   float(alpha), np.empty_like(r))
+
+
+def scale_band(band: np.ndarray, dsc: np.ndarray) -> np.ndarray:
+    """Symmetric Jacobi scaling of a lower band (padding kept)."""
+    return _scale_band(np.ascontiguousarray(band), dsc, np.empty_like(band))

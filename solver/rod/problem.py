@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import energy as en
+from . import kernels
 from .banded import band_matvec, sparse_band_matvec
 from .geometry import expm
 from .model import Discretization
@@ -135,6 +136,8 @@ class Problem:
 
     def update(self, r: np.ndarray, dw: np.ndarray, alpha: float) -> np.ndarray:
         """Frames after the body increment ``alpha * dw`` on the free nodes."""
+        if kernels.COMPILED:
+            return kernels.rotate(r, self.free, dw, alpha)
         out = r.copy()
         out[self.free] = r[self.free] @ expm(alpha * dw)
         return out
