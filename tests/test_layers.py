@@ -45,6 +45,7 @@ def test_a_forbidden_import_is_reported(tmp_path):
     keep = configparser.ConfigParser()
     for section in ("importlinter", "importlinter:contract:rod-contact"):
         keep[section] = dict(parser[section])
+        keep[section].pop("ignore_imports", None)  # those modules are not in the toy tree
     cfg = tmp_path / "contracts.ini"
     with open(cfg, "w") as fh:
         keep.write(fh)
