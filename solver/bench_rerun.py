@@ -30,13 +30,16 @@ def edited(sc, factor: float):
     return dataclasses.replace(sc, cables=tuple(cables))
 
 
-def _median_time(fn, repeats: int) -> tuple[float, list[float]]:
-    times = []
+def _median_time(fn, repeats: int) -> tuple[float, list[float], float]:
+    """Median wall time, the runs, and the median CPU time of this process (on a busy
+    machine the CPU time is what an idle core would take for single-threaded work)."""
+    times, cpu = [], []
     for k in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn(k)
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), times
+        cpu.append(time.process_time() - c0)
+    return statistics.median(times), times, statistics.median(cpu)
 
 
 def run(report=print, repeats: int = 5) -> dict:
@@ -53,10 +56,12 @@ def run(report=print, repeats: int = 5) -> dict:
     def whole(k: int) -> None:
         run_study(variants[k])
 
-    one, one_runs = _median_time(staged, repeats)
-    full, full_runs = _median_time(whole, min(repeats, 3))
+    one, one_runs, one_cpu = _median_time(staged, repeats)
+    full, full_runs, full_cpu = _median_time(whole, min(repeats, 3))
     report(f"GUI re-run ({REFERENCE.name}, EI1 of {CABLE} changed): re-solve that cable "
-           f"{one:.3f} s (median of {repeats}; goal <= 0.5 s); whole study again {full:.2f} s "
-           f"(median of {len(full_runs)}); ratio {full / one:.1f}x")
-    return {"rerun_one_cable_s": one, "rerun_runs_s": one_runs, "whole_study_s": full,
-            "whole_study_runs_s": full_runs, "ratio": full / one}
+           f"{one:.3f} s wall / {one_cpu:.3f} s CPU (median of {repeats}; goal <= 0.5 s); "
+           f"whole study again {full:.2f} s wall / {full_cpu:.2f} s CPU (median of "
+           f"{len(full_runs)}); ratio {full / one:.1f}x")
+    return {"rerun_one_cable_s": one, "rerun_runs_s": one_runs, "rerun_cpu_s": one_cpu,
+            "whole_study_s": full, "whole_study_runs_s": full_runs,
+            "whole_study_cpu_s": full_cpu, "ratio": full / one}
