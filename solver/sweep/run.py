@@ -155,23 +155,18 @@ def _selection_inputs(sc: Scenario) -> tuple | None:
 
 
 def make_task(v: Variant, sc: Scenario, selection: tuple | None = None) -> VariantTask:
-    """The variant's task: its prepared study and the keys of its contact models. A
-    variant that cannot be prepared becomes a task without a study (recorded failed)."""
-    from solver.study import model_key, prepare
+    """The variant's task: its prepared study (contact models from the study's cache:
+    built once per distinct geometry, friction, pressure and sampling). A variant that
+    cannot be prepared becomes a task without a study (recorded as failed)."""
+    from solver.study import prepare
     from solver.validation import resolve_mesh_defaults
 
     try:
         sc = resolve_mesh_defaults(sc)  # here, where the mesh files are
         prepared = prepare(sc)
     except Exception as exc:
-        return VariantTask(v.number, None, {}, failure_reason(exc))
-    keys = {(plug, pair): model_key(sc, sc.plug(plug), _pair(sc, plug, pair))
-            for plug, pair in prepared.pair_models}
-    return VariantTask(v.number, prepared, keys, selection=selection)
-
-
-def _pair(sc: Scenario, plug: str, pair: str):
-    return next(sp for sp in sc.plug(plug).surface_pairs if sp.name == pair)
+        return VariantTask(v.number, None, failure_reason(exc))
+    return VariantTask(v.number, prepared, selection=selection)
 
 
 def _scenario_text(sc: Scenario, folder: Path) -> str | None:

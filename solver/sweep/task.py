@@ -2,13 +2,10 @@
 
 The parent process turns each variant into a :class:`VariantTask` — the variant's
 :class:`~solver.study.Prepared` (its scenario, trajectories, clamp poses and contact
-models) plus the key of each contact model — and :func:`solve_variant` returns a small
+models; variants with the same contact inputs share the models the parent built once,
+through the study's model cache) — and :func:`solve_variant` returns a small
 :class:`VariantOutcome`: the variant's ``grasp_forces.csv`` text, the governing force of
 each (cable, gripper, surface pair) and the force curves the envelope needs.
-
-Contact models are shared: the parent builds one per distinct key (geometry, friction,
-pressure, sampling) and a worker keeps the models it has used, so a model's solver
-objects are set up once per worker, not once per variant.
 """
 
 from __future__ import annotations
@@ -16,22 +13,16 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 from solver.errors import Cancelled
 from solver.study import Prepared, StudyResult, solve_cable
-
-#: Contact models a worker keeps between tasks.
-WORKER_MODEL_CACHE = 64
-_WORKER_MODELS: OrderedDict[tuple, object] = OrderedDict()
 
 
 @dataclass
 class VariantTask:
     number: int
     prepared: Prepared | None  # None when the variant could not be prepared (``error``)
-    model_keys: dict[tuple[str, str], tuple] = field(default_factory=dict)
     error: str | None = None
     selection: tuple | None = None  # (SelectionSettings, Catalogue) of a [selection] block
 
@@ -83,7 +74,7 @@ def solve_variant(task: VariantTask) -> VariantOutcome:
     if task.error is not None:
         return VariantOutcome(task.number, task.error)
     try:
-        prepared = _with_worker_models(task)
+        prepared = task.prepared
         sc = prepared.scenario
         # the sweep writes the default method's forces only: skip the 6DLS companion route
         cables = [solve_cable(prepared, c.name, six_dls=False) for c in sc.cables]
@@ -111,22 +102,6 @@ def failure_reason(exc: BaseException) -> str:
     where = traceback.extract_tb(exc.__traceback__)
     at = f" at {where[-1].filename.rsplit('/', 1)[-1]}:{where[-1].lineno}" if where else ""
     return " ".join(f"internal error {type(exc).__name__}: {exc}{at}".split())
-
-
-def _with_worker_models(task: VariantTask) -> Prepared:
-    """The task's Prepared, its contact models swapped for this worker's warm copies."""
-    prepared = task.prepared
-    models = dict(prepared.pair_models)
-    for pair, key in task.model_keys.items():
-        if key in _WORKER_MODELS:
-            _WORKER_MODELS.move_to_end(key)
-            models[pair] = _WORKER_MODELS[key]
-        elif pair in models:
-            _WORKER_MODELS[key] = models[pair]
-            while len(_WORKER_MODELS) > WORKER_MODEL_CACHE:
-                _WORKER_MODELS.popitem(last=False)
-    prepared.pair_models = models
-    return prepared
 
 
 def outcome_of(number: int, res: StudyResult) -> VariantOutcome:
