@@ -138,16 +138,19 @@ def main(argv: list[str] | None = None) -> int:
     _wait(app, lambda: False, 2.0)
     rows.append(("renders while idle for 2 s", f"{scene_r.take() + plug_r.take()}"))
 
-    # re-run after one cable parameter changed
+    # re-run after one cable parameter changed (its mass per length +10 %)
     sc = w.doc.scenario
-    cable = sc.cables[-1]
-    changed = dataclasses.replace(cable, length=cable.length * 1.01)
-    w.doc.apply(dataclasses.replace(sc, cables=sc.cables[:-1] + (changed,)), "bench edit")
+    cable = sc.cables[0]
+    rho = cable.parameters["rho_L"] * 1.1
+    changed = dataclasses.replace(
+        cable, parameters={**cable.parameters, "rho_L": rho},
+        overrides=tuple((k, v) for k, v in cable.overrides if k != "rho_L") + (("rho_L", rho),))
+    w.doc.apply(dataclasses.replace(sc, cables=(changed,) + sc.cables[1:]), "bench edit")
     finished.clear()
     t0 = time.perf_counter()
     w.run_study()
     _wait(app, lambda: finished and w.worker is None, 600)
-    rows.append((f"re-run after changing {cable.name}'s length",
+    rows.append((f"re-run after changing {cable.name}'s mass per length",
                  f"{time.perf_counter() - t0:.2f} s ({w.status.text()})"))
 
     # a 5 000-triangle plug mesh

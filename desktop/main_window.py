@@ -15,6 +15,7 @@ from PySide6.QtWidgets import (
     QMessageBox,
     QProgressBar,
     QPushButton,
+    QScrollArea,
     QSplitter,
     QTabWidget,
     QWidget,
@@ -87,7 +88,10 @@ class MainWindow(QMainWindow):
         self.scene = SceneView()
         self.results = ResultsView()
         self.selection = SelectionPanel()
-        self.results.tabs.addTab(self.selection, "Gripper selection")
+        area = QScrollArea()  # narrow windows scroll the panel instead of growing
+        area.setWidget(self.selection)
+        area.setWidgetResizable(True)
+        self.results.tabs.addTab(area, "Gripper selection")
         self.selection.selection_done.connect(self._selection_done)
         self.editors = QTabWidget()
         self.editors.addTab(self.plug_view, "Plug && surface pairs")

@@ -122,6 +122,7 @@ class PlugView(QWidget):
         self._mesh_key: tuple[str, float] | None = None
         self._colour_slots: dict[tuple[str, str], int] = {}
         self._geometry: dict[tuple, dict] = {}
+        self._patches: dict[tuple[str, float], pv.PolyData | None] = {}
         self._axis_actor = None
         self._measure_actors: list = []
         self.measure_points: list[np.ndarray] = []
@@ -542,15 +543,24 @@ class PlugView(QWidget):
         for sp in plug.surface_pairs if plug else ():
             for f, color in zip((sp.jaw_a, sp.jaw_b), self.pair_colors(sp.name), strict=True):
                 if f is not None:
-                    try:
-                        patch = to_polydata(load_metric_mesh(f, plug.mesh_scale))
-                    except InputError:
+                    patch = self._patch_polydata(f, plug.mesh_scale)
+                    if patch is None:
                         continue
                     actor = self.plotter.add_mesh(patch, color=color, pickable=False,
                                                   reset_camera=False)
                     # drawn over the coplanar plug faces instead of fighting them
                     actor.mapper.SetResolveCoincidentTopologyToPolygonOffset()
                     actor.mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(-2, -2)
+
+    def _patch_polydata(self, path: Path, scale: float) -> pv.PolyData | None:
+        """A jaw patch file as drawn (read once per file and unit)."""
+        key = (str(path), scale)
+        if key not in self._patches:
+            try:
+                self._patches[key] = to_polydata(load_metric_mesh(path, scale))
+            except InputError:
+                self._patches[key] = None
+        return self._patches[key]
 
     def _draw_grid(self) -> None:
         b = np.asarray(self.mesh.bounds, float)  # metres

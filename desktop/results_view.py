@@ -64,7 +64,10 @@ class ResultsView(QWidget):
         self.figure = Figure(figsize=(8, 3.2), layout="constrained")
         self.canvas = FigureCanvasQTAgg(self.figure)
         self.canvas.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
-        self.canvas.setToolTip("click a waypoint to show it; ←/→ step through the waypoints")
+        self.canvas.setToolTip("required grasp force per jaw over the waypoints; N+1* = the "
+                               "plug mounted plus the mating wrench, dashed: mating only; "
+                               "dash-dot: the governing maximum times the safety factor. "
+                               "Click a waypoint to show it; ←/→ step through them")
         self.canvas.mpl_connect("key_press_event", self._on_key)
         self.canvas.mpl_connect("button_press_event", self._on_click)
         self.canvas.mpl_connect("draw_event", self._after_draw)
@@ -181,7 +184,7 @@ class ResultsView(QWidget):
         for i, gr in enumerate(grs):
             ax = fig.add_subplot(1, len(grs), i + 1)
             plot_gripper(ax, cab, gr)
-            ax.xaxis.label.set_fontsize(8)
+            ax.set_xlabel(f"waypoint ({cab.labels()[-1]}: mounted + mating)", fontsize=8)
             self._draw_envelope(ax, cab, gr.gripper)
             self._mark_governing(ax, cab, gr.gripper)
         self.canvas.draw_idle()

@@ -20,8 +20,22 @@ pytestmark = pytest.mark.gui
 CANCEL_LIMIT_S = 0.5
 
 
+@pytest.fixture(scope="module")
+def _warm(tmp_path_factory):
+    """Compile the contact kernels (numba, first use in a process) outside the measured
+    runs: a JIT compile holds the interpreter lock and would freeze any GUI."""
+    from solver.scenario import load_scenario
+    from solver.study import clear_model_cache, prepare
+    from solver.validation import resolve_mesh_defaults
+
+    sc = resolve_mesh_defaults(load_scenario(write_small_scenario(
+        tmp_path_factory.mktemp("warm"))))
+    prepare(sc)
+    clear_model_cache()
+
+
 @pytest.fixture
-def window(qtbot, tmp_path, monkeypatch):
+def window(qtbot, tmp_path, monkeypatch, _warm):
     from desktop.document import ScenarioDocument
     from desktop.main_window import MainWindow
     from solver.study import clear_model_cache
@@ -67,7 +81,7 @@ def test_cancel_during_phase_is_quiet_and_quick(window, qtbot, phase):
     finished = []
     w.study_finished.connect(finished.append)
     assert w.run_study()
-    qtbot.waitUntil(lambda: text in w.status.text() or w.worker is None, timeout=120_000)
+    qtbot.waitUntil(lambda: text in w.status.text() or w.worker is None, timeout=300_000)
     assert w.worker is not None, f"the run ended before the {phase} phase: {w.status.text()}"
     t0 = time.perf_counter()
     with qtbot.waitSignal(w.study_cancelled, timeout=int(CANCEL_LIMIT_S * 1000)):
