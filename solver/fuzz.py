@@ -8,7 +8,9 @@ stray byte). Each one is
 written to a file and checked in this process exactly as ``python -m solver check``
 does. An input passes when check exits 0 (accepted) or 2 (refused on one line); it
 fails on exit 1 (an uncaught exception), on more than one stderr line for a refusal, or
-when it runs longer than the hang limit (5 s).
+when it runs longer than the hang limit: 5 s of CPU time (wall time on a shared,
+loaded machine says more about the other processes than about the input), with a 60 s
+wall-clock backstop for an input that would block without computing.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ from pathlib import Path
 
 import tomli_w
 
-HANG_S = 5.0
+HANG_S = 5.0  # s of CPU time: a hang computes (or spins); a loaded machine only waits
+WALL_LIMIT_S = 60.0  # s of wall time: the backstop for a hang that blocks without CPU
 
 
 class _Hang(BaseException):
@@ -222,27 +225,39 @@ class FuzzReport:
     def summary(self) -> str:
         return (f"{self.inputs} inputs in {self.seconds:.0f} s: {self.accepted} accepted, "
                 f"{self.refused} refused (exit 2), {len(self.failures)} uncaught/bad "
-                f"messages, {len(self.hangs)} hangs over {HANG_S:g} s; slowest "
-                f"{self.slowest_s:.2f} s")
+                f"messages, {len(self.hangs)} hangs over {HANG_S:g} s CPU; slowest "
+                f"{self.slowest_s:.2f} s CPU")
 
 
 def check_in_process(path: Path) -> tuple[int, str, float]:
-    """``python -m solver check path`` in this process: (exit code, stderr, seconds)."""
+    """``python -m solver check path`` in this process: (exit code, stderr, CPU seconds);
+    exit code -1 for a hang."""
     from solver.cli import main
 
     err = io.StringIO()
-    t0 = time.perf_counter()
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, HANG_S)
+    t0 = time.process_time()
     try:
-        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        with _time_limit(), contextlib.redirect_stdout(io.StringIO()), \
+                contextlib.redirect_stderr(err):
             code = main(["check", str(path)])
     except _Hang:
         code = -1
+    return code, err.getvalue(), time.process_time() - t0
+
+
+@contextlib.contextmanager
+def _time_limit():
+    """Raise _Hang after HANG_S of this process's CPU time or WALL_LIMIT_S of wall time."""
+    old = {sig: signal.signal(sig, _alarm) for sig in (signal.SIGPROF, signal.SIGALRM)}
+    signal.setitimer(signal.ITIMER_PROF, HANG_S)
+    signal.setitimer(signal.ITIMER_REAL, WALL_LIMIT_S)
+    try:
+        yield
     finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
-    return code, err.getvalue(), time.perf_counter() - t0
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
 
 
 def parse_in_process(path: Path) -> tuple[int, str, float]:
@@ -254,11 +269,10 @@ def parse_in_process(path: Path) -> tuple[int, str, float]:
     from solver.scenario import load_scenario
     from solver.summary import scenario_summary
 
-    t0 = time.perf_counter()
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, HANG_S)
+    t0 = time.process_time()
     try:
-        scenario_summary(load_scenario(path))
+        with _time_limit():
+            scenario_summary(load_scenario(path))
         code, err = 0, ""
     except InputError as exc:
         code, err = 2, f"error: {exc.one_line()}\n"
@@ -266,10 +280,7 @@ def parse_in_process(path: Path) -> tuple[int, str, float]:
         code, err = -1, ""
     except Exception:  # noqa: BLE001 - exactly what the fuzzer looks for
         code, err = 1, traceback.format_exc()
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
-    return code, err, time.perf_counter() - t0
+    return code, err, time.process_time() - t0
 
 
 def _alarm(signum, frame):

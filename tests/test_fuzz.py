@@ -29,12 +29,22 @@ def test_mutation_is_seeded_and_changes_the_document():
 
 
 def test_a_hang_is_caught_and_reported(tmp_path, monkeypatch):
-    """The alarm ends a check that runs too long and counts it as a hang."""
+    """The CPU-time limit ends a check that computes too long, the wall-clock backstop
+    one that blocks; both count as hangs."""
     import time
 
     import solver.cli
 
+    def spin(args):
+        while True:
+            pass
+
     monkeypatch.setattr(fuzz, "HANG_S", 0.2)
+    monkeypatch.setattr(solver.cli, "_check", spin)
+    code, _, cpu = fuzz.check_in_process(tmp_path / "x.toml")
+    assert code == -1 and cpu < 2
+    monkeypatch.setattr(fuzz, "WALL_LIMIT_S", 0.3)
     monkeypatch.setattr(solver.cli, "_check", lambda args: time.sleep(5) or 0)
-    code, _, dt = fuzz.check_in_process(tmp_path / "x.toml")
-    assert code == -1 and dt < 2
+    t0 = time.perf_counter()
+    code, _, _ = fuzz.check_in_process(tmp_path / "x.toml")
+    assert code == -1 and time.perf_counter() - t0 < 3
