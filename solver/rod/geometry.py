@@ -9,21 +9,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from solver.frames import skew
+
 EYE3 = np.eye(3)
 
 
-# hat(v).ravel() == v @ _HAT_BASIS (entries are +-v_k exactly): one product for a batch
-_HAT_BASIS = np.zeros((3, 9))
-_HAT_BASIS[2, 1] = _HAT_BASIS[0, 5] = _HAT_BASIS[1, 6] = -1.0
-_HAT_BASIS[1, 2] = _HAT_BASIS[2, 3] = _HAT_BASIS[0, 7] = 1.0
 _AX_P = np.array([7, 2, 3])   # flat indices of m[2,1], m[0,2], m[1,0]
 _AX_M = np.array([5, 6, 1])   # flat indices of m[1,2], m[2,0], m[0,1]
 
-
-def hat(v: np.ndarray) -> np.ndarray:
-    """Skew matrix ``hat(v) @ a == cross(v, a)``."""
-    v = np.asarray(v, dtype=float)
-    return (v @ _HAT_BASIS).reshape(v.shape[:-1] + (3, 3))
+#: skew matrix ``hat(v) @ a == cross(v, a)``, batched: the one helper in solver.frames
+hat = skew
 
 
 def axial(m: np.ndarray) -> np.ndarray:
