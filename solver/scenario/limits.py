@@ -66,6 +66,8 @@ MESH_SCALE = Limit(1e-9, 1e3, "m")  # what one mesh unit is
 APPROACH_DISTANCE = Limit(0.0, 10.0, "mm")  # removal height, pre-pose distance
 QUAT_NORM_TOLERANCE = 1e-6  # |q| − 1 beyond this is warned about (then normalised)
 
+MAX_FACE_INDEX = 10**9  # jaw_*_faces entries; the mesh itself bounds them further
+
 # Cables
 CABLE_LENGTH = Limit(1e-3, 100.0, "m")
 AXIAL_STIFFNESS = Limit(0.0, 1e10, "N", lo_open=True)  # EA

@@ -253,6 +253,9 @@ def _read_pair(r: TableReader, data: dict, p: str) -> SurfacePair:
                                for f in faces)):
                 raise r.err(f"{p}.{jaw}_faces", "expected a non-empty list of face indices "
                             "(integers ≥ 0)")
+            if max(faces) > limits.MAX_FACE_INDEX:
+                raise r.err(f"{p}.{jaw}_faces", f"face index {max(faces)} is beyond any mesh "
+                            f"(at most {limits.MAX_FACE_INDEX})")
             jaws[f"{jaw}_faces"] = tuple(faces)
         else:
             jaws[jaw] = r.file_path(d, jaw, p, MESH_SUFFIXES)

@@ -350,6 +350,8 @@ def _plug_cases() -> None:
            "integers ≥ 0")
     mutate("pair_faces_empty", f"{sp2}.jaw_a_faces", [], f"{sp2}.jaw_a_faces", "non-empty")
     mutate("pair_faces_out_of_range", f"{sp2}.jaw_a_faces", [10_000], sp2, "")
+    mutate("pair_faces_1e30", f"{sp2}.jaw_a_faces", [8, 10**30], f"{sp2}.jaw_a_faces",
+           "beyond any mesh")
     mutate("pair_faces_string", f"{sp2}.jaw_b_faces", "8, 9", f"{sp2}.jaw_b_faces",
            "face indices")
     mutate("pair_axis_zero", f"{sp}.grasp_axis", [0, 0, 0], f"{sp}.grasp_axis", "zero length")
