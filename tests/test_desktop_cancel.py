@@ -64,7 +64,7 @@ def _settings(w, **kw) -> None:
 
 # phase → (message shown while in it, settings that make it last a while)
 PHASES = {
-    "contact": ("contact model", {"ls_vertices": 600, "twists": 3000}),
+    "contact": ("contact model", {"ls_vertices": 300}),  # + a slow model build (below)
     "rod": ("cable mechanics", {"waypoints": 40, "elements": 60}),
     # the rod's last waypoint is reported, then the grasp forces start
     "grasp forces": ("waypoint 12/12", {"waypoints": 12, "elements": 12, "ls_vertices": 400}),
@@ -72,10 +72,22 @@ PHASES = {
 
 
 @pytest.mark.parametrize("phase", list(PHASES))
-def test_cancel_during_phase_is_quiet_and_quick(window, qtbot, phase):
+def test_cancel_during_phase_is_quiet_and_quick(window, qtbot, phase, monkeypatch):
     w = window
     text, settings = PHASES[phase]
     _settings(w, **settings)
+    if phase == "contact":
+        # a model build that lasts 3 s whatever the machine's load (one work unit the
+        # solver cannot interrupt): the window must end the run without waiting for it
+        from solver.contact import SurfacePairModel
+
+        build = SurfacePairModel.build
+
+        def slow_build(*args, **kwargs):
+            time.sleep(3.0)
+            return build(*args, **kwargs)
+
+        monkeypatch.setattr(SurfacePairModel, "build", staticmethod(slow_build))
     failed = []
     w.study_failed.connect(failed.append)
     finished = []
