@@ -191,6 +191,10 @@ class SweepDialog(QDialog):
         self.status.setText(f"{done} of {total} variants")
 
     def _idle(self) -> None:
+        # The worker emits its last signal just before run() returns: join it here, so no
+        # QThread is ever destroyed (dialog closed, next Run) while it is still running.
+        if self.worker is not None:
+            self.worker.wait()
         self.run_button.setEnabled(True)
         self.cancel_button.setEnabled(False)
 
