@@ -225,14 +225,14 @@ def lean(analysis) -> None:
     analysis.datas = [e for e in analysis.datas if keep(e)]
 
 
-# The compiled contact kernels (numba, cache=True) need their source FILE: numba's cache
+# The compiled kernels (numba, cache=True; contact and rod) need their source FILE: numba's cache
 # is keyed on it and refuses to cache (the solver then compiles them in every process,
 # tens of seconds) for a module that exists only inside the archive. Collected as .py
 # files, they import from _internal/solver/contact/ and cache next to themselves (or in
-# the user's cache folder when the bundle is read-only, solver/contact/_jit.py), so the
+# the user's cache folder when the bundle is read-only, solver/jit.py), so the
 # compile time is paid once per installation.
 KERNELS = {"solver.contact._exact_kernel": "py", "solver.contact._lp_kernel": "py",
-           "solver.contact._jit": "py"}
+           "solver.rod.kernels": "py", "solver.jit": "py"}
 
 COMMON = dict(
     pathex=[str(ROOT)],

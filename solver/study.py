@@ -39,7 +39,14 @@ import numpy as np
 
 from solver.errors import CableGraspError, Cancelled, InputError, SolveError
 from solver.frames import Pose, transport_wrench
-from solver.scenario import Cable, Plug, Scenario, SurfacePair, read_wrench_table
+from solver.scenario import (
+    Cable,
+    Plug,
+    Scenario,
+    SurfacePair,
+    default_cci,
+    read_wrench_table,
+)
 from solver.trajectory import CableGeometry, Trajectory, automatic_trajectory
 
 __all__ = ["GRIPPERS", "OK", "Cancelled", "CablePlan", "CableResult", "GripperResult",
@@ -435,8 +442,30 @@ def prepare(sc: Scenario, *, progress: ProgressFn | None = None,
     :func:`solve_cable` uses (default the scenario's).
     """
     t0 = time.perf_counter()
+    sc = resolve_mesh_defaults(sc)
     plans = _plans(sc, cancel)
     return _prepare(sc, plans, time.perf_counter() - t0, _clamped(progress), cancel, method)
+
+
+def resolve_mesh_defaults(sc: Scenario) -> Scenario:
+    """``sc`` with what parsing leaves to the meshes filled in: each plug's default CCI
+    (SPEC section 3: on the plug axis at the back face, z = the mesh's lowest z). Reads
+    only the meshes of plugs that need it; returns ``sc`` itself when none does."""
+    from solver.contact import load_mesh
+
+    plugs = []
+    for i, plug in enumerate(sc.plugs):
+        if plug.cci is None:
+            field_ = f"plugs[{i}].mesh"
+            try:
+                zmin = float(load_mesh(plug.mesh, plug.mesh_scale, field=field_).bounds[0][2])
+            except InputError as exc:
+                raise exc.with_context(file=sc.path, field=field_) from None
+            plug = dataclasses.replace(plug, cci=default_cci(zmin))
+        plugs.append(plug)
+    if all(a is b for a, b in zip(plugs, sc.plugs, strict=True)):
+        return sc
+    return dataclasses.replace(sc, plugs=tuple(plugs))
 
 
 def _plans(sc: Scenario, cancel: CancelFn | None) -> dict[str, CablePlan]:
@@ -612,6 +641,7 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     """
     progress = _clamped(progress)
     t0 = time.perf_counter()
+    sc = resolve_mesh_defaults(sc)
     plans = _plans(sc, cancel)
     t_plans = time.perf_counter() - t0
     to_build = sum(model_key(sc, p, sp) not in _MODELS for p, sp in _used_pairs(sc))

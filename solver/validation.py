@@ -10,7 +10,6 @@ nothing needs them: a binary STL's triangle count and bounds are read directly.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import os
 import re
 import sys
@@ -21,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from solver.errors import InputError
-from solver.scenario import Scenario, default_cci
+from solver.scenario import Scenario
 
 LARGE_MESH_TRIANGLES = 250_000
 #: A connector plug is larger than this and smaller than PLUG_SIZE_MAX (m, largest extent).
@@ -123,26 +122,12 @@ def _plug_info(plug, field_: str, file) -> tuple[MeshInfo, object | None]:
 
 
 def resolve_mesh_defaults(sc: Scenario) -> Scenario:
-    """``sc`` with what it leaves to the meshes filled in: each plug's default CCI (SPEC
-    section 3: on the plug axis at the back face). Reads only the meshes of plugs that
-    need it; returns ``sc`` itself when none does."""
-    from solver.contact import load_mesh
+    """:func:`solver.study.resolve_mesh_defaults` with what a native mesh reader prints
+    folded into the one-line error (STEP files)."""
+    from solver.study import resolve_mesh_defaults as resolve
 
-    plugs = []
-    for i, plug in enumerate(sc.plugs):
-        if plug.cci is None:
-            field_ = f"plugs[{i}].mesh"
-            try:
-                with native_output_captured():
-                    mesh = load_mesh(plug.mesh, plug.mesh_scale, field=field_)
-                zmin = float(mesh.bounds[0][2])
-            except InputError as exc:
-                raise exc.with_context(file=sc.path, field=field_) from None
-            plug = dataclasses.replace(plug, cci=default_cci(zmin))
-        plugs.append(plug)
-    if all(a is b for a, b in zip(plugs, sc.plugs, strict=True)):
-        return sc
-    return dataclasses.replace(sc, plugs=tuple(plugs))
+    with native_output_captured():
+        return resolve(sc)
 
 
 @dataclass

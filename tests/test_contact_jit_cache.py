@@ -1,4 +1,4 @@
-"""Where the compiled kernels cache their machine code (solver.contact._jit)."""
+"""Where the compiled kernels cache their machine code (solver.jit)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from solver.contact import _jit
+from solver import jit as _jit
 
 
 @pytest.fixture

@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.contact._jit import cache_enabled
+from solver.jit import cache_enabled
 
 FASTMATH = {"reassoc"}
 

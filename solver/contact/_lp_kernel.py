@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from solver.contact._jit import cache_enabled
+from solver.jit import cache_enabled
 
 OPTIMAL = 0
 INFEASIBLE = 1

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from solver.jit import cache_enabled
+
 try:
     import numba
 except ImportError:   # pragma: no cover - numba is optional
@@ -371,13 +373,14 @@ def _scale_band(band, dsc, out):
 
 
 if numba is not None:
-    _delta_scalar = numba.njit(cache=True, error_model="numpy")(_delta_scalar)
-    _hessians = numba.njit(cache=True, error_model="numpy")(_hessians)
-    _chords = numba.njit(cache=True, error_model="numpy")(_chords)
-    _beta_scalar = numba.njit(cache=True, error_model="numpy")(_beta_scalar)
-    _terms = numba.njit(cache=True, error_model="numpy")(_terms)
-    _rotate = numba.njit(cache=True, error_model="numpy")(_rotate)
-    _scale_band = numba.njit(cache=True, error_model="numpy")(_scale_band)
+    _jit = numba.njit(cache=cache_enabled(__file__), error_model="numpy")
+    _delta_scalar = _jit(_delta_scalar)
+    _hessians = _jit(_hessians)
+    _chords = _jit(_chords)
+    _beta_scalar = _jit(_beta_scalar)
+    _terms = _jit(_terms)
+    _rotate = _jit(_rotate)
+    _scale_band = _jit(_scale_band)
 
 #: True when the compiled kernels are used
 COMPILED = numba is not None

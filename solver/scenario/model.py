@@ -65,7 +65,7 @@ class Settings:
     safety_factor: float = 2.0
     element_size: float | None = None  # m, refine jaw patches to this edge length
     twists: int = 600  # unit twists sampled per jaw for the 6DLS fit
-    ls_vertices: int = 40  # vertices per 6DLS ellipsoid (hull / LP methods)
+    ls_vertices: int = 728  # vertices per 6DLS ellipsoid: the paper's 728 (LP); hull wants ≤ 40
     motion: Motion = field(default_factory=Motion)
 
 
