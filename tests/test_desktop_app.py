@@ -196,14 +196,20 @@ def test_grow_selection_on_box():
 
 
 def test_screenshot_command(tmp_path, qtbot):
-    """`python -m desktop SCENARIO --screenshot FILE` (no run) writes a PNG."""
-    from PySide6.QtGui import QImage
+    """`python -m desktop SCENARIO --screenshot FILE` (no run) writes a PNG.
 
-    from desktop.app import main
+    Run as the user does, in its own process: the command runs and quits its own
+    QApplication, which must not end the event loops of the tests after this one."""
+    import subprocess
+    import sys
+
+    from PySide6.QtGui import QImage
 
     path = write_small_scenario(tmp_path / "s")
     out = tmp_path / "shot.png"
-    assert main([str(path), "--screenshot", str(out), "--size", "900x600"]) == 0
+    r = subprocess.run([sys.executable, "-m", "desktop", str(path), "--screenshot", str(out),
+                        "--size", "900x600"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
     img = QImage(str(out))
     assert img.width() >= 900 and img.height() >= 600
 
