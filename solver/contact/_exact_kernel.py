@@ -278,6 +278,23 @@ def _complement_basis(xh, zb):
 
 
 @njit(**_JIT)
+def _reduce_hessian(h, zb, tmp, out):
+    """``out[:5, :5] = Zᵀ H Z``: the 6x6 Hessian ``h`` on the 5-D subspace spanned by the
+    columns of ``zb`` (6x5); ``tmp`` (6,) is scratch."""
+    for c in range(5):
+        for k in range(6):
+            acc = 0.0
+            for r in range(6):
+                acc += h[k, r] * zb[r, c]
+            tmp[k] = acc
+        for r in range(5):
+            acc = 0.0
+            for k in range(6):
+                acc += zb[k, r] * tmp[k]
+            out[r, c] = acc
+
+
+@njit(**_JIT)
 def _solve5(hy, gy, step):
     """step = −hy⁻¹gy for the symmetric 5×5 hy (Cholesky; more regularisation if needed)."""
     tr = 0.0
@@ -383,16 +400,7 @@ def _continuation(xh, zb, u0, delta, delta_end, warm_dual, params, normals, b, m
             for k in range(6):
                 acc += zb[k, c] * grad[k]
             gy[c] = acc
-            for k in range(6):
-                acc = 0.0
-                for r in range(6):
-                    acc += hess[k, r] * zb[r, c]
-                tmp[k] = acc
-            for r in range(5):
-                acc = 0.0
-                for k in range(6):
-                    acc += zb[k, r] * tmp[k]
-                hy[r, c] = acc
+        _reduce_hessian(hess, zb, tmp, hy)
         _solve5(hy, gy, step)
         dec = 0.0
         for c in range(5):
@@ -643,17 +651,7 @@ def _polish(xh, zb, u0, d0, delta_rel, params, normals, b, muc, ma, wd, out_u, o
             for k in range(6):
                 for c in range(k):
                     hl[k, c] = hl[c, k]
-            for c in range(5):
-                for k in range(6):
-                    acc = 0.0
-                    for r in range(6):
-                        acc += hl[k, r] * zb[r, c]
-                    tmp[k] = acc
-                for r in range(5):
-                    acc = 0.0
-                    for k in range(6):
-                        acc += zb[k, r] * tmp[k]
-                    a[r, c] = acc
+            _reduce_hessian(hl, zb, tmp, a)
             col = 5
             for j in range(2):
                 if state[j] != 1:
