@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import platform
 from datetime import UTC, datetime
 from pathlib import Path
@@ -13,23 +12,13 @@ from pathlib import Path
 import numpy as np
 
 from solver import __version__
+from solver.formats import csv_number as fmt
+from solver.formats import json_number as _num
 from solver.scenario import scenario_to_dict
 from solver.study import CableResult, StudyResult, input_hashes
 
 CSV_HEADER = ["cable", "gripper", "surface_pair", "waypoint", "time_s", "Fx_N", "Fy_N", "Fz_N",
               "Tx_Nm", "Ty_Nm", "Tz_Nm", "required_force_N", "status"]
-
-
-def fmt(x: float | None) -> str:
-    """Numbers as the CSV holds them: 9 significant digits, ``inf``, ``nan``; None → empty."""
-    if x is None:
-        return ""
-    x = float(x)
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    if math.isnan(x):
-        return "nan"
-    return f"{x:.9g}"
 
 
 def force_rows(res: StudyResult) -> list[list[str]]:
@@ -71,14 +60,6 @@ def csv_text(res: StudyResult) -> str:
     w.writerow(CSV_HEADER)
     w.writerows(force_rows(res))
     return buf.getvalue()
-
-
-def _num(x):
-    """JSON-safe number (inf/nan as strings, as in the CSV)."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else fmt(x)
 
 
 def _arr(a, digits: int | None = None):

@@ -254,7 +254,7 @@ def per_row_cost(report=print, elements: int = 1600, rows: int = 400,
                  repeats: int = 3) -> dict:
     """Marginal cost of one wrench-table row in a run: the exact force (warm batch), the
     6DLS companion (LP at 728 vertices) and the CSV row, at ``elements`` per jaw."""
-    from solver.results_io import fmt
+    from solver.formats import csv_number as fmt
 
     n_theta, n_len = _cylinder_grid(elements)
     model = SurfacePairModel.build(*shapes.cylinder_pair(n_theta=n_theta, n_len=n_len), MU,

@@ -4,21 +4,14 @@ from __future__ import annotations
 
 import csv
 import io
-import math
+
+from solver.formats import csv_number as _fmt
+from solver.formats import json_number as _num
 
 SELECTION_CSV_HEADER = ["cable", "gripper", "surface_pair", "model", "part_number",
                         "required_force_N", "design_force_N", "grip_force_N",
                         "permissible_force_N", "Fz_N", "Mx_Nm", "My_Nm", "Mz_Nm", "passes",
                         "limiting", "recommended"]
-
-
-def _fmt(x: float) -> str:
-    x = float(x)
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    if math.isnan(x):
-        return "nan"
-    return f"{x:.9g}"
 
 
 def selection_rows(sel) -> list[list[str]]:
@@ -40,13 +33,6 @@ def selection_csv_text(sel) -> str:
     w.writerow(SELECTION_CSV_HEADER)
     w.writerows(selection_rows(sel))
     return buf.getvalue()
-
-
-def _num(x):
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else _fmt(x)
 
 
 def selection_dict(sel) -> dict:

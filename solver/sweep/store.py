@@ -30,6 +30,7 @@ import tempfile
 from pathlib import Path
 
 from solver.errors import InputError
+from solver.formats import csv_number
 from solver.scenario import atomic_write
 from solver.sweep.spec import SweepSpec, Variant
 from solver.sweep.task import GoverningRow, PairCurve, VariantOutcome
@@ -46,9 +47,7 @@ def sweep_header(spec: SweepSpec) -> list[str]:
 
 
 def _num(x: float | None) -> str:
-    from solver.results_io import fmt
-
-    return fmt(x)
+    return csv_number(x)
 
 
 def value_text(x) -> str:
