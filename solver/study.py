@@ -46,6 +46,7 @@ from solver.scenario import (
     SurfacePair,
     default_cci,
     read_wrench_table,
+    relative_paths,
 )
 from solver.trajectory import CableGeometry, Trajectory, automatic_trajectory
 
@@ -145,6 +146,9 @@ class CableResult(PlainPickle):
     trajectory: Trajectory | None = None
     status: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+    #: settings.verify: the rod re-solved at 2× elements and sub-steps
+    #: (:class:`solver.verify.DiscretisationCheck`), else None
+    discretisation: object | None = None
 
     def labels(self) -> list[str]:
         return [str(i + 1) for i in range(self.n_waypoints)] + [f"{self.n_waypoints + 1}*"]
@@ -159,6 +163,15 @@ class CableResult(PlainPickle):
 
 @dataclass
 class StudyResult(PlainPickle):
+    """The study's results (plain data).
+
+    ``scenario`` is the solved scenario; pickled, it holds its paths relative to the
+    scenario file's folder and ``path`` = the file's name
+    (:func:`solver.scenario.relative_paths`), so a result sent to another process or
+    machine carries no path of this one; :func:`solver.scenario.rebased` makes them
+    absolute again.
+    """
+
     scenario: Scenario
     method: str
     cables: list[CableResult]
@@ -172,6 +185,10 @@ class StudyResult(PlainPickle):
             if c.name == name:
                 return c
         raise KeyError(name)
+
+    def __reduce__(self):
+        fields = dict(self.__dict__, scenario=relative_paths(self.scenario))
+        return _restore, (type(self), canonical_bytes(fields))
 
 
 # ------------------------------------------------------------------------------ prepared
@@ -221,24 +238,30 @@ class Prepared(PlainPickle):
 
 def _same_path(a: Cable, b: Cable) -> bool:
     keys = ("plug_a", "plug_b", "end_a", "end_b", "delays", "trajectory", "waypoints",
-            "wrench_table")
+            "wrench_table", "free_end_b")
     return all(getattr(a, k) == getattr(b, k) for k in keys)
 
 
 # ------------------------------------------------------------------------------ geometry
 def cable_trajectory(sc: Scenario, cable: Cable) -> tuple[Trajectory | None,
                                                          dict[str, list[Pose]] | None]:
-    """World EC poses of both ends per waypoint (None for a wrench table)."""
+    """World EC poses of both ends per waypoint (None for a wrench table); with end B
+    free (``cable.free_end_b``) only end A's, and the trajectory has no plug B."""
     if cable.trajectory_kind == "automatic":
         geometry = CableGeometry(cable.length, cci_in_ec(sc.plug(cable.plug_a)),
                                  cci_in_ec(sc.plug(cable.plug_b)))
-        traj = automatic_trajectory(cable.end_a.motion(), cable.end_b.motion(),
+        # a free end B: plug A's motion, synchronised with itself (its own durations)
+        end_b = cable.end_a if cable.free_end_b else cable.end_b
+        traj = automatic_trajectory(cable.end_a.motion(), end_b.motion(),
                                     sc.settings.waypoints, sc.settings.motion.settings(),
                                     cable.delays, plan=cable.trajectory, geometry=geometry)
+        if cable.free_end_b:
+            traj = dataclasses.replace(traj, poses_b=(), phases_b=(), taus_b=np.zeros(0))
+            return traj, {"a": list(traj.poses_a)}
         return traj, {"a": list(traj.poses_a), "b": list(traj.poses_b)}
     if cable.trajectory_kind == "explicit waypoints":
-        return None, {"a": [w.end_a.pose() for w in cable.waypoints],
-                      "b": [w.end_b.pose() for w in cable.waypoints]}
+        return None, {g: [getattr(w, f"end_{g}").pose() for w in cable.waypoints]
+                      for g in cable.grippers}
     return None, None
 
 
@@ -250,16 +273,20 @@ def cci_in_ec(plug: Plug | None) -> Pose:
 def clamp_poses(sc: Scenario, cable: Cable, poses_ec: dict[str, list[Pose]]
                 ) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[tuple[np.ndarray,
                                                                             np.ndarray]]]:
-    """Rod material frames at s = 0 and s = L (SPEC section 3 clamping convention)."""
+    """Rod material frames at s = 0 and s = L (SPEC section 3 clamping convention); the
+    second list is None when end B is free (no ``"b"`` poses)."""
     ca = cci_in_ec(sc.plug(cable.plug_a))
     cb = cci_in_ec(sc.plug(cable.plug_b))
     out_a, out_b = [], []
-    for pa, pb in zip(poses_ec["a"], poses_ec["b"], strict=True):
+    for k, pa in enumerate(poses_ec["a"]):
         A = pa @ ca
-        B = pb @ cb @ ROT_X_PI
         out_a.append((A.position.copy(), A.rotation.copy()))
-        out_b.append((B.position.copy(), B.rotation.copy()))
-    return out_a, out_b
+        if "b" in poses_ec:
+            B = poses_ec["b"][k] @ cb @ ROT_X_PI
+            out_b.append((B.position.copy(), B.rotation.copy()))
+    if "b" in poses_ec and len(poses_ec["b"]) != len(out_a):
+        raise ValueError("end A and end B have different numbers of poses")
+    return out_a, (out_b if "b" in poses_ec else None)
 
 
 def world_to_cci(w_world: np.ndarray, cci_world: Pose) -> np.ndarray:
@@ -507,7 +534,7 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
     cab = plan.cable
     sc = prepared.scenario
     method = method or prepared.method
-    pairs_of = {g: _pairs(sc, cab, g) for g in GRIPPERS}
+    pairs_of = {g: _pairs(sc, cab, g) for g in cab.grippers}
     n = _plan_size(plan)[0]
     per_wrench = _evaluations(method, six_dls)
     total = max(_plan_units(sc, plan, per_wrench), 1)
@@ -520,11 +547,11 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
 
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    rod = None
+    rod = check = None
     wrench_cci: dict[str, np.ndarray] = {}
     if plan.clamps is not None:
         rod = _solve_rod(sc, cab, plan, step, cancel)
-        for g in GRIPPERS:
+        for g in cab.grippers:
             cci = cci_in_ec(sc.plug(cab.plug_a if g == "a" else cab.plug_b))
             rows = []
             for k, sol in enumerate(rod):
@@ -535,6 +562,13 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
                     rows.append(world_to_cci(w, plan.poses_ec[g][k] @ cci))
             wrench_cci[g] = np.array(rows)
         status = [waypoint_status(s, cab.parameters["EA"]) for s in rod]
+        if sc.settings.verify:
+            from solver.verify import check_discretisation
+
+            t_v = time.perf_counter()
+            check = check_discretisation(sc, cab, plan, rod, step, cancel)
+            status = check.merged_status(status)
+            timings["verify_s"] = time.perf_counter() - t_v
     else:
         for g in GRIPPERS:
             if any(k[1] == g for k in plan.table):
@@ -564,7 +598,8 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
     timings["grasp_force_s"] = time.perf_counter() - t1
     return CableResult(cab.name, n, None if plan.trajectory is None else
                        np.asarray(plan.trajectory.times, float), cab.trajectory_kind,
-                       grippers, plan.poses_ec, rod, plan.trajectory, status, timings)
+                       grippers, plan.poses_ec, rod, plan.trajectory, status, timings,
+                       check)
 
 
 def _fresh(model):
@@ -585,7 +620,10 @@ def _pairs(sc: Scenario, cab: Cable, g: str) -> tuple[SurfacePair, ...]:
     return () if plug is None else plug.surface_pairs
 
 
-def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel) -> list:
+def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel, *,
+               elements: int | None = None, options=None) -> list:
+    """The rod along the plan's clamps; ``elements`` (default settings.elements) and
+    ``options`` (a :class:`solver.rod.PathOptions`) for the discretisation check."""
     from solver.rod import RodProperties, solve_path
 
     p = cab.parameters
@@ -599,8 +637,9 @@ def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel) -> list:
 
     ca, cb = plan.clamps
     try:
-        return solve_path(props, sc.settings.elements, ca, cb, gravity=sc.settings.gravity,
-                          progress=rod_progress, cancel=cancel)
+        return solve_path(props, elements or sc.settings.elements, ca, cb,
+                          gravity=sc.settings.gravity, progress=rod_progress, cancel=cancel,
+                          options=options)
     except CableGraspError:
         raise
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
@@ -678,7 +717,9 @@ def _plan_units(sc: Scenario, plan: CablePlan, per_wrench: int = 2) -> int:
     """Work units of a cable: rod waypoints plus grasp-force evaluations (N + 2 wrenches
     per surface pair)."""
     n, rod = _plan_size(plan)
-    pairs = sum(len(_pairs(sc, plan.cable, g)) for g in GRIPPERS)
+    pairs = sum(len(_pairs(sc, plan.cable, g)) for g in plan.cable.grippers)
+    if sc.settings.verify:
+        rod *= 2  # the discretisation check solves every rod waypoint again
     return rod + pairs * per_wrench * (n + 2)
 
 

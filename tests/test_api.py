@@ -67,6 +67,26 @@ def test_result_pickles_to_the_same_bytes(reference):
         assert_same_numbers(a, b)
 
 
+def test_pickled_result_holds_no_path_of_this_machine(reference, tmp_path):
+    """Pickled, the result's scenario names its files as the TOML does (relative to the
+    scenario's folder); rebased below a copy of the sample folder they resolve there."""
+    from solver.scenario import portable, rebased
+
+    sc, res = reference
+    back = pickle.loads(pickle.dumps(res)).scenario
+    paths: list[Path] = []
+    portable._map_paths(back, lambda p: paths.append(p) or p)
+    assert len(paths) >= 4 and not any(p.is_absolute() for p in paths), paths
+    assert back.path == Path(REFERENCE.name)
+    assert back.plugs[0].mesh == Path("../../resources/plugs/hv50/plug.stl")
+    assert back == dataclasses.replace(back, path=None)  # the rest compares equal ...
+    moved = tmp_path / "samples" / "battery_modules"
+    again = rebased(back, moved)
+    assert again.path == moved / REFERENCE.name
+    assert again.plugs[0].mesh == tmp_path / "resources" / "plugs" / "hv50" / "plug.stl"
+    assert rebased(back, REFERENCE.parent) == sc  # ... to the scenario it came from
+
+
 def test_prepared_pickles_to_the_same_bytes(reference):
     sc, _ = reference
     prep = study.prepare(sc)
