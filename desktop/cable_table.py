@@ -23,6 +23,7 @@ from desktop.document import ScenarioDocument
 from desktop.widgets import INVALID_COLOR, check_quantity, display_text
 from solver.library import DISPLAY_UNITS, PARAMETERS, default_library
 from solver.scenario import Cable
+from solver.scenario.write import unit_of
 from solver.units import LENGTH
 
 INLINE = "(inline values)"
@@ -204,6 +205,7 @@ class CableTable(QWidget):
             self._mark(item, f"{key}: {reason}")
             return
         self._mark(item, "")
+        self.doc.note_units({f"cables[{row}].{key}": unit_of(text)})
         if key == "length":
             if value != cable.length:
                 self._replace(row, dataclasses.replace(cable, length=value),

@@ -67,6 +67,9 @@ class ScenarioDocument(QObject):
         super().__init__(parent)
         self.scenario: Scenario | None = scenario
         self.path: Path | None = scenario.path if scenario is not None else None
+        #: the unit the user typed per TOML key path ("cables[0].length" → "mm"): the
+        #: file spells those values in it (solver.scenario.save_scenario ``units``)
+        self.typed_units: dict[str, str] = {}
         self.undo_stack = QUndoStack(self)
         self.undo_stack.cleanChanged.connect(self._clean_changed)
         self._autosaved_index = 0
@@ -88,6 +91,14 @@ class ScenarioDocument(QObject):
             return
         self.undo_stack.push(ReplaceScenario(self, self.scenario, scenario, text))
 
+    def note_units(self, units: dict[str, str | None]) -> None:
+        """Remember the units typed per key path (None: a bare SI number was typed)."""
+        for key, unit in units.items():
+            if unit:
+                self.typed_units[key] = unit
+            else:
+                self.typed_units.pop(key, None)
+
     def _set(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.changed.emit(scenario)
@@ -106,6 +117,7 @@ class ScenarioDocument(QObject):
     def load(self, scenario: Scenario, path: Path | None) -> None:
         """Make ``scenario`` the document (e.g. a recovered autosave), not undoable."""
         self.undo_stack.clear()
+        self.typed_units = {}
         self.path = path
         self._set(scenario)
         self.undo_stack.setClean()
@@ -119,7 +131,7 @@ class ScenarioDocument(QObject):
         target = Path(path).resolve() if path is not None else self.path
         if target is None:
             raise RuntimeError("no file name: use save as")
-        written = save_scenario(self.scenario, target)
+        written = save_scenario(self.scenario, target, units=self.typed_units)
         self.discard_autosave()  # under the old name: Save As must not leave it behind
         if written != self.path:
             self.path = written
@@ -142,7 +154,7 @@ class ScenarioDocument(QObject):
         if self.undo_stack.index() == self._autosaved_index and self.autosave_path().exists():
             return self.autosave_path()
         target = self.autosave_path()
-        text = dumps_scenario(self.scenario, target.parent)
+        text = dumps_scenario(self.scenario, target.parent, self.typed_units)
         atomic_write(target, text.encode("utf-8"))
         meta = {"original": str(self.path) if self.path else None, "time": time.time(),
                 "name": self.scenario.name}

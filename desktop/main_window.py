@@ -28,6 +28,7 @@ from desktop.results_view import ResultsView
 from desktop.scene_view import SceneView
 from desktop.selection_panel import SelectionPanel
 from desktop.trajectory_editor import TrajectoryEditor
+from desktop.widgets import FieldNote
 from desktop.worker import StudyWorker
 from solver.errors import InputError
 from solver.scenario import Scenario
@@ -132,6 +133,9 @@ class MainWindow(QMainWindow):
         self.plug_view.error.connect(lambda msg: self.show_message(msg, error=True))
         self.cable_table.feedback.connect(self._feedback)
         self.results.safety_factor_edited.connect(self.set_safety_factor)
+        self.results.summary.motion_edited.connect(self.set_motion)
+        for note in self.findChildren(FieldNote):  # a refused field's reason, also here
+            note.feedback.connect(self._feedback)
         if self.doc.scenario is not None:
             self._scenario_changed(self.doc.scenario)
         self._update_title()
@@ -207,6 +211,7 @@ class MainWindow(QMainWindow):
         self.scene.show_study(sc, self.result if fresh else None)
         self.results.mark_stale(self.result is not None and not fresh)
         self.results.set_safety_factor(sc.settings.safety_factor)
+        self.results.summary.set_motion(sc.settings.motion)
 
     def show_message(self, text: str, error: bool = False) -> None:
         self.status.setText(text)
@@ -267,6 +272,18 @@ class MainWindow(QMainWindow):
             return
         self.doc.apply(dataclasses.replace(sc, settings=dataclasses.replace(
             sc.settings, safety_factor=float(sf))), f"safety factor {sf:g}")
+
+    def set_motion(self, motion) -> None:
+        """New motion speeds (settings.motion) as one undoable edit; they change the
+        trajectories' timing, so a result shown is marked stale."""
+        sc = self.doc.scenario
+        if sc is None or motion == sc.settings.motion:
+            return
+        self.doc.note_units({f"settings.motion.{key}": e.typed_unit
+                             for key, e in self.results.summary.speeds.items()
+                             if e.typed_unit is not None})
+        self.doc.apply(dataclasses.replace(sc, settings=dataclasses.replace(
+            sc.settings, motion=motion)), "motion speeds")
 
     # ------------------------------------------------------------------ files
     def recent_files(self) -> list[str]:

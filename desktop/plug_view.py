@@ -45,8 +45,8 @@ from desktop.meshes import (
 from desktop.plug_dialogs import FaceSelectDialog, MeshChangeDialog
 from desktop.render import display_to_qt, make_plotter, one_render, qt_to_display
 from desktop.render import world_to_display as _world_to_display
-from desktop.trajectory_editor import PoseEditor
-from desktop.widgets import INVALID_STYLE, QuantityEdit
+from desktop.trajectory_editor import POSE_PARTS, PoseEditor
+from desktop.widgets import INVALID_STYLE, FieldNote, QuantityEdit
 from solver.errors import InputError
 from solver.scenario import Plug, PoseSpec, SurfacePair
 from solver.scenario import default_cci as scenario_default_cci
@@ -299,7 +299,9 @@ class PlugView(QWidget):
         self.cci_editor = PoseEditor()
         self.cci_editor.committed.connect(self.set_cci)
         cci_box = QGroupBox("CCI pose (in the EC frame)")
-        QVBoxLayout(cci_box).addWidget(self.cci_editor)
+        cl = QVBoxLayout(cci_box)
+        cl.addWidget(self.cci_editor)
+        cl.addWidget(FieldNote("CCI pose", self.cci_editor.edits(), POSE_PARTS))
         self.cci_box = cci_box
 
         self.axis_auto = QCheckBox("from patch normals")
@@ -331,6 +333,7 @@ class PlugView(QWidget):
         axis_head.addWidget(self.axis_auto, 1)
         pl.addLayout(axis_head)
         pl.addLayout(axis_row)
+        pl.addWidget(FieldNote("grasp axis", self.axis_edits, ("x", "y", "z")))
         pl.addWidget(self.pair_info)
         pairs_tab = QWidget()
         pt = QVBoxLayout(pairs_tab)
@@ -711,6 +714,8 @@ class PlugView(QWidget):
         plug = self.plug()
         if plug is None:
             return
+        i = self.doc.scenario.plugs.index(plug)
+        self.doc.note_units(self.cci_editor.typed_units(f"plugs[{i}].cci"))
         self._replace_plug(dataclasses.replace(plug, cci=cci), f"{plug.name}: CCI pose")
 
     def set_grasp_axis(self, axis) -> bool:

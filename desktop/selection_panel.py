@@ -27,9 +27,10 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from desktop.widgets import QuantityEdit
+from desktop.widgets import QuantityEdit, add_row
 from solver.errors import InputError
 from solver.grippers import Catalogue, default_dirs
+from solver.scenario import limits
 from solver.units import ACCELERATION, DIMENSIONLESS
 
 PASS_COLOR = QColor(198, 239, 206)
@@ -105,12 +106,13 @@ class SelectionPanel(QWidget):
                     self.catalogue.addItem(f.name, str(f))
         browse = QPushButton("Other file…")
         browse.clicked.connect(self._browse)
-        self.safety = QuantityEdit(DIMENSIONLESS, "", positive=True)
+        self.safety = QuantityEdit(DIMENSIONLESS, "", limit=limits.SAFETY_FACTOR)
         self.safety.set_value(2.0)
         self.use_friction_min = QCheckBox("select at friction")
-        self.friction_min = QuantityEdit(DIMENSIONLESS, "", nonneg=True)
+        self.friction_min = QuantityEdit(DIMENSIONLESS, "", limit=limits.FRICTION)
         self.friction_min.set_value(0.3)
-        self.acceleration = QuantityEdit(ACCELERATION, "m/s^2", nonneg=True)
+        self.acceleration = QuantityEdit(ACCELERATION, "m/s^2",
+                                         limit=limits.ROBOT_ACCELERATION)
         self.acceleration.set_value(0.0)
         self.run_button = QPushButton("Select gripper")
         self.run_button.clicked.connect(self.run_selection)
@@ -136,9 +138,9 @@ class SelectionPanel(QWidget):
         fric_row.addWidget(self.friction_min)
         form = QFormLayout()
         form.addRow("Catalogue", cat_row)
-        form.addRow("Safety factor S", self.safety)
-        form.addRow("Friction lower bound", fric_row)
-        form.addRow("Robot acceleration (0 = none)", self.acceleration)
+        add_row(form, "Safety factor S", self.safety, [self.safety])
+        add_row(form, "Friction lower bound", fric_row, [self.friction_min])
+        add_row(form, "Robot acceleration (0 = none)", self.acceleration, [self.acceleration])
         top = QVBoxLayout(self)
         top.addLayout(form)
         top.addWidget(self.run_button)

@@ -1,5 +1,6 @@
 """The answer on screen: per gripper end of a cable the governing required grasp force,
-the recommended surface pair and the force with the (editable) safety factor.
+the recommended surface pair and the force with the (editable) safety factor, and the
+(editable) motion speeds of the automatic trajectories.
 
 The numbers come from :func:`solver.governing.pair_summaries` — the same ones the
 report and the command line print; a maximum that rests on a waypoint outside the
@@ -8,15 +9,30 @@ model's validity says so instead of looking like an answer.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from PySide6.QtCore import Signal
-from PySide6.QtWidgets import QDoubleSpinBox, QHBoxLayout, QLabel, QWidget
+from PySide6.QtWidgets import QDoubleSpinBox, QHBoxLayout, QLabel, QVBoxLayout, QWidget
 
 from desktop.formatting import eng
+from desktop.widgets import FieldNote, QuantityEdit
 from solver.governing import PairSummary
+from solver.scenario import Motion, limits
+from solver.units import ANGULAR_VELOCITY, VELOCITY
 
-SAFETY_RANGE = (1.0, 100.0)  # the scenario reader's limits for settings.safety_factor
+SAFETY_RANGE = (limits.SAFETY_FACTOR.lo, limits.SAFETY_FACTOR.hi)  # settings.safety_factor
+#: The editable speeds of settings.motion: field, label, dimension, display unit, range.
+SPEEDS = (
+    ("removal_speed", "removal", VELOCITY, "mm/s", limits.SPEED,
+     "lifting the plug out of its supply and the last approach, 3-D speed"),
+    ("transfer_speed", "transfer", VELOCITY, "mm/s", limits.SPEED,
+     "straight transfer between supply and mating pre-poses"),
+    ("rotation_speed", "rotation", ANGULAR_VELOCITY, "deg/s", limits.ROTATION_SPEED,
+     "turning rate of the plug during the transfer"),
+    ("mating_speed", "mating", VELOCITY, "mm/s", limits.SPEED,
+     "pushing the plug into its mating socket"),
+)
 
 
 def governing(summaries: list[PairSummary], cable: str, gripper: str) -> PairSummary | None:
@@ -48,10 +64,12 @@ def end_text(summaries: list[PairSummary], cable: str, gripper: str, sf: float) 
 
 
 class SummaryStrip(QWidget):
-    """A one-line answer above the curves; ``safety_factor_edited(float)`` when the user
-    changes the safety factor (the main window makes it a scenario edit)."""
+    """The answer above the curves; ``safety_factor_edited(float)`` and
+    ``motion_edited(Motion)`` when the user changes the safety factor or a motion speed
+    (the main window makes each an undoable scenario edit)."""
 
     safety_factor_edited = Signal(float)
+    motion_edited = Signal(object)
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -73,10 +91,49 @@ class SummaryStrip(QWidget):
                            "(settings.safety_factor, 1 … 100)")
         self.sf.setKeyboardTracking(False)
         self.sf.valueChanged.connect(self._sf_changed)
-        lay = QHBoxLayout(self)
+        self.motion = Motion()
+        self.speeds: dict[str, QuantityEdit] = {}
+        row = QHBoxLayout()
+        row.setContentsMargins(0, 0, 0, 0)
+        row.addWidget(self.sf)
+        row.addSpacing(8)
+        speeds = QLabel("speeds")
+        speeds.setToolTip("nominal speeds of the automatic trajectories (settings.motion)")
+        row.addWidget(speeds)
+        for key, name, dim, unit, limit, meaning in SPEEDS:
+            e = QuantityEdit(dim, unit, limit=limit)
+            e.setMinimumWidth(64)
+            e.setMaximumWidth(96)
+            e.setToolTip(f"{name} speed [{unit}]: {meaning} (settings.motion.{key}, "
+                         f"{limit.describe()})")
+            e.committed.connect(lambda v, k=key: self._speed_changed(k, v))
+            label = QLabel(name)
+            label.setBuddy(e)
+            row.addWidget(label)
+            row.addWidget(e)
+            self.speeds[key] = e
+        row.addStretch(1)
+        self.note = FieldNote("speed", list(self.speeds.values()),
+                              tuple(name for _k, name, *_ in SPEEDS))
+        lay = QVBoxLayout(self)
         lay.setContentsMargins(4, 2, 4, 2)
-        lay.addWidget(self.label, 1)
-        lay.addWidget(self.sf)
+        lay.setSpacing(2)
+        lay.addWidget(self.label)
+        lay.addLayout(row)
+        lay.addWidget(self.note)
+        self.set_motion(self.motion)
+
+    def set_motion(self, motion: Motion) -> None:
+        """Show the scenario's motion speeds (no signal)."""
+        self.motion = motion
+        for key, e in self.speeds.items():
+            e.set_value(getattr(motion, key))
+
+    def _speed_changed(self, key: str, value: float) -> None:
+        new = dataclasses.replace(self.motion, **{key: float(value)})
+        if new != self.motion:
+            self.motion = new
+            self.motion_edited.emit(new)
 
     def set_safety_factor(self, sf: float) -> None:
         self.sf.blockSignals(True)

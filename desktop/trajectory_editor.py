@@ -24,8 +24,8 @@ from PySide6.QtWidgets import (
 )
 
 from desktop.document import ScenarioDocument
-from desktop.widgets import INVALID_COLOR, QuantityEdit, check_quantity
-from solver.scenario import CONTACT_METHODS, PRESSURE_MODELS, Cable, EndSpec, PoseSpec
+from desktop.widgets import INVALID_COLOR, QuantityEdit, add_row, check_quantity
+from solver.scenario import CONTACT_METHODS, PRESSURE_MODELS, Cable, EndSpec, PoseSpec, limits
 from solver.trajectory import Delay
 from solver.units import (
     ACCELERATION,
@@ -36,6 +36,9 @@ from solver.units import (
     TIME,
     TORQUE,
 )
+
+POSE_PARTS = ("x", "y", "z", "roll", "pitch", "yaw")  # the fields of a PoseEditor
+VECTOR_PARTS = ("x", "y", "z")
 
 
 class PoseEditor(QWidget):
@@ -57,6 +60,15 @@ class PoseEditor(QWidget):
             grid.addWidget(QLabel(name), 1, 2 * j)
             grid.addWidget(e, 1, 2 * j + 1)
             e.committed.connect(self._emit)
+
+    def edits(self) -> list[QuantityEdit]:
+        """x, y, z, roll, pitch, yaw (the order of POSE_PARTS)."""
+        return self.pos + self.rot
+
+    def typed_units(self, prefix: str) -> dict[str, str | None]:
+        """The units typed in the fields since the last set_pose, by TOML key path."""
+        return typed_units({f"{prefix}.position[{j}]": e for j, e in enumerate(self.pos)}
+                           | {f"{prefix}.rpy[{j}]": e for j, e in enumerate(self.rot)})
 
     def set_pose(self, ps: PoseSpec) -> None:
         rpy = ps.pose().rpy() if ps.rpy is None else ps.rpy
@@ -81,13 +93,13 @@ class EndEditor(QGroupBox):
         super().__init__(title, parent)
         self.supply = PoseEditor()
         self.mating = PoseEditor()
-        self.removal = QuantityEdit(LENGTH, "mm", nonneg=True)
-        self.pre_pose = QuantityEdit(LENGTH, "mm", nonneg=True)
+        self.removal = QuantityEdit(LENGTH, "mm", limit=limits.APPROACH_DISTANCE)
+        self.pre_pose = QuantityEdit(LENGTH, "mm", limit=limits.APPROACH_DISTANCE)
         form = QFormLayout(self)
-        form.addRow("supply pose (EC, world)", self.supply)
-        form.addRow("mating pose (EC, world)", self.mating)
-        form.addRow("removal height", self.removal)
-        form.addRow("pre-pose distance", self.pre_pose)
+        add_row(form, "supply pose (EC, world)", self.supply, self.supply.edits(), POSE_PARTS)
+        add_row(form, "mating pose (EC, world)", self.mating, self.mating.edits(), POSE_PARTS)
+        add_row(form, "removal height", self.removal, [self.removal])
+        add_row(form, "pre-pose distance", self.pre_pose, [self.pre_pose])
         self._end: EndSpec | None = None
         self.supply.committed.connect(lambda p: self._emit(supply=p))
         self.mating.committed.connect(lambda p: self._emit(mating=p))
@@ -103,6 +115,13 @@ class EndEditor(QGroupBox):
         self.mating.set_pose(end.mating)
         self.removal.set_value(end.removal_height)
         self.pre_pose.set_value(end.pre_pose_distance)
+
+    def typed_units(self, prefix: str) -> dict[str, str | None]:
+        """The units typed in this end's fields, by TOML key path under ``prefix``."""
+        return (self.supply.typed_units(f"{prefix}.supply")
+                | self.mating.typed_units(f"{prefix}.mating")
+                | typed_units({f"{prefix}.removal_height": self.removal,
+                               f"{prefix}.pre_pose_distance": self.pre_pose}))
 
     def _emit(self, **changes) -> None:
         if self._end is not None:
@@ -150,7 +169,7 @@ class TrajectoryEditor(QWidget):
         self.elements.setRange(2, 2000)
         self.elements.editingFinished.connect(
             lambda: self._set_settings(elements=self.elements.value()))
-        self.friction = QuantityEdit(DIMENSIONLESS, "", nonneg=True)
+        self.friction = QuantityEdit(DIMENSIONLESS, "", limit=limits.FRICTION)
         self.friction.committed.connect(lambda v: self._set_settings(friction=v))
         self.pressure = QComboBox()
         self.pressure.addItems(PRESSURE_MODELS)
@@ -160,23 +179,27 @@ class TrajectoryEditor(QWidget):
         self.method.addItems(CONTACT_METHODS)
         self.method.activated.connect(
             lambda _i: self._set_settings(contact_method=self.method.currentText()))
-        self.mating_wrench = [QuantityEdit(FORCE, "N") for _ in range(3)] + \
-            [QuantityEdit(TORQUE, "N*m") for _ in range(3)]
+        self.mating_wrench = [QuantityEdit(FORCE, "N", limit=limits.FORCE_COMPONENT)
+                              for _ in range(3)] + \
+            [QuantityEdit(TORQUE, "N*m", limit=limits.TORQUE_COMPONENT) for _ in range(3)]
         for e in self.mating_wrench:
             e.committed.connect(lambda _v: self._set_vector("mating_wrench", self.mating_wrench))
-        self.gravity = [QuantityEdit(ACCELERATION, "m/s^2") for _ in range(3)]
+        self.gravity = [QuantityEdit(ACCELERATION, "m/s^2", limit=limits.GRAVITY)
+                        for _ in range(3)]
         for e in self.gravity:
             e.committed.connect(lambda _v: self._set_vector("gravity", self.gravity))
         settings_box = QGroupBox("Settings")
         sf = QFormLayout(settings_box)
         sf.addRow("waypoints", self.waypoints)
         sf.addRow("rod elements per cable", self.elements)
-        sf.addRow("friction coefficient μ", self.friction)
+        add_row(sf, "friction coefficient μ", self.friction, [self.friction])
         sf.addRow("pressure model", self.pressure)
         sf.addRow("contact method", self.method)
-        sf.addRow("mating wrench F (EC)", _row(self.mating_wrench[:3]))
-        sf.addRow("mating wrench T (EC)", _row(self.mating_wrench[3:]))
-        sf.addRow("gravity (world)", _row(self.gravity))
+        add_row(sf, "mating wrench F (EC)", _row(self.mating_wrench[:3]),
+                self.mating_wrench[:3], VECTOR_PARTS)
+        add_row(sf, "mating wrench T (EC)", _row(self.mating_wrench[3:]),
+                self.mating_wrench[3:], VECTOR_PARTS)
+        add_row(sf, "gravity (world)", _row(self.gravity), self.gravity, VECTOR_PARTS)
 
         inner = QWidget()
         lay = QVBoxLayout(inner)
@@ -253,6 +276,10 @@ class TrajectoryEditor(QWidget):
         if c is None:
             return
         sc = self.doc.scenario
+        i = sc.cables.index(c)
+        for key, editor in (("end_a", self.end_a), ("end_b", self.end_b)):
+            if key in changes:
+                self.doc.note_units(editor.typed_units(f"cables[{i}].{key}"))
         new = dataclasses.replace(c, **changes)
         cables = tuple(new if x is c else x for x in sc.cables)
         self.doc.apply(dataclasses.replace(sc, cables=cables),
@@ -269,6 +296,8 @@ class TrajectoryEditor(QWidget):
 
     def _set_vector(self, key: str, edits: list[QuantityEdit]) -> None:
         vals = [e.value() for e in edits]
+        self.doc.note_units(typed_units({f"settings.{key}[{j}]": e
+                                         for j, e in enumerate(edits)}))
         if not any(v is None for v in vals):
             self._set_settings(**{key: tuple(float(v) for v in vals)})
 
@@ -297,7 +326,7 @@ class TrajectoryEditor(QWidget):
                 nums.append(v)
             if not reasons[1] and not reasons[2] and nums[1] < nums[0]:
                 reasons[2] = "to WP is before from WP"
-            dv, why = check_quantity(texts[3], TIME, nonneg=True)
+            dv, why = check_quantity(texts[3], TIME, limit=limits.DELAY)
             reasons[3] = why
             for c, why_c in zip(cells, reasons, strict=True):
                 if c is not None:
@@ -325,6 +354,11 @@ class TrajectoryEditor(QWidget):
         if c is None or r < 0 or r >= len(c.delays):
             return
         self._set_cable(delays=tuple(d for i, d in enumerate(c.delays) if i != r))
+
+
+def typed_units(edits: dict[str, QuantityEdit]) -> dict[str, str | None]:
+    """Key path → unit typed, for the fields the user committed since they were set."""
+    return {key: e.typed_unit for key, e in edits.items() if e.typed_unit is not None}
 
 
 def _row(widgets: list[QWidget]) -> QWidget:

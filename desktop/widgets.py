@@ -1,16 +1,20 @@
-"""Small shared widgets: a quantity line edit validated with pint (solver.units)."""
+"""Small shared widgets: a quantity line edit validated with pint (solver.units) and the
+note beneath a row of such fields that says why a value was refused."""
 
 from __future__ import annotations
 
 from PySide6.QtCore import Signal
 from PySide6.QtGui import QColor
-from PySide6.QtWidgets import QLineEdit, QWidget
+from PySide6.QtWidgets import QFormLayout, QLabel, QLineEdit, QWidget
 
 from solver.errors import InputError
+from solver.scenario.limits import Limit
+from solver.scenario.write import unit_of
 from solver.units import Q_, Dimension, parse_quantity
 
 INVALID_COLOR = QColor(255, 200, 200)
 INVALID_STYLE = "QLineEdit { background: #ffc8c8; }"
+NOTE_STYLE = "color: #b00000;"  # the reason under a refused field or table
 
 
 def display_text(value_si: float, unit: str, digits: int = 6) -> str:
@@ -22,8 +26,12 @@ def display_text(value_si: float, unit: str, digits: int = 6) -> str:
 
 
 def check_quantity(text: str, dim: Dimension, *, positive: bool = False,
-                   nonneg: bool = False) -> tuple[float | None, str]:
-    """Parse ``text`` as a quantity of ``dim``: (SI value, "") or (None, reason)."""
+                   nonneg: bool = False, limit: Limit | None = None
+                   ) -> tuple[float | None, str]:
+    """Parse ``text`` as a quantity of ``dim``: (SI value, "") or (None, reason).
+
+    ``limit``: the scenario reader's physical range of the value (solver.scenario.limits),
+    so that the GUI refuses what the file would."""
     try:
         value = parse_quantity(text, dim)
     except InputError as exc:
@@ -32,31 +40,42 @@ def check_quantity(text: str, dim: Dimension, *, positive: bool = False,
         return None, f"must be positive, got {text!r}"
     if nonneg and value < 0:
         return None, f"must not be negative, got {text!r}"
+    why = limit.violation(value) if limit is not None else None
+    if why:
+        return None, why
     return value, ""
 
 
 class QuantityEdit(QLineEdit):
     """A line edit for one quantity with unit; emits :attr:`committed` (SI float) when a
-    valid value is entered. An invalid text turns the field red with the reason as tooltip
-    and is never committed."""
+    valid value is entered. An invalid text turns the field red, is never committed, and
+    its reason goes to the tooltip and to :attr:`reason_changed` (str, "" when valid
+    again), which a :class:`FieldNote` beneath the field and the status bar show."""
 
     committed = Signal(float)
+    reason_changed = Signal(str)
 
     def __init__(self, dim: Dimension, unit: str, *, positive: bool = False,
-                 nonneg: bool = False, parent: QWidget | None = None) -> None:
+                 nonneg: bool = False, limit: Limit | None = None,
+                 parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.dim = dim
         self.unit = unit
         self.positive = positive
         self.nonneg = nonneg
+        self.limit = limit
+        self.reason = ""
+        self.typed_unit: str | None = None  # the unit of the text the user committed
         self._value: float | None = None
         self._shown = ""
+        self._tip: str | None = None  # the field's own tooltip, kept beside a reason
         self.setMinimumWidth(70)
         self.editingFinished.connect(self._on_finished)
 
     def set_value(self, value_si: float) -> None:
         """Show ``value_si`` in the display unit (no signal)."""
         self._value = float(value_si)
+        self.typed_unit = None
         self.blockSignals(True)
         self.setText(display_text(value_si, self.unit))
         self._shown = self.text()
@@ -71,19 +90,70 @@ class QuantityEdit(QLineEdit):
         return not self.styleSheet()
 
     def _mark(self, reason: str) -> None:
+        if self._tip is None:
+            self._tip = self.toolTip()
         self.setStyleSheet(INVALID_STYLE if reason else "")
-        self.setToolTip(reason)
+        self.setToolTip("\n".join(t for t in (reason, self._tip) if t))
+        if reason != self.reason:
+            self.reason = reason
+            self.reason_changed.emit(reason)
 
     def _on_finished(self) -> None:
         if self.text() == self._shown and self._value is not None:
             self._mark("")
             return
         value, reason = check_quantity(self.text(), self.dim, positive=self.positive,
-                                       nonneg=self.nonneg)
+                                       nonneg=self.nonneg, limit=self.limit)
         self._mark(reason)
         if value is None:
             return
         if self._value is None or value != self._value:
             self._value = value
             self._shown = self.text()
+            self.typed_unit = unit_of(self.text())
             self.committed.emit(value)
+
+
+class FieldNote(QLabel):
+    """The reason a field of a row was refused, shown in red directly beneath the row and
+    hidden while every field is valid; ``feedback(text, is_error)`` carries the same text
+    to the status bar ("" when the row is valid again).
+
+    ``name`` names the row ("removal height"); ``parts`` the fields of a vector row
+    ("x", "y", "z") so that the note says which component is wrong.
+    """
+
+    feedback = Signal(str, bool)
+
+    def __init__(self, name: str, edits: list[QuantityEdit], parts: tuple[str, ...] = (),
+                 parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.name = name
+        self.edits = list(edits)
+        self.parts = parts
+        self.setStyleSheet(NOTE_STYLE)
+        self.setWordWrap(True)
+        self.setVisible(False)
+        for e in self.edits:
+            e.reason_changed.connect(lambda _r: self._update())
+
+    def _update(self) -> None:
+        bad = [(self.parts[i] if i < len(self.parts) else "", e.reason)
+               for i, e in enumerate(self.edits) if e.reason]
+        text = "; ".join(f"{self.name}{' ' + part if part else ''}: {why}"
+                         for part, why in bad)
+        if text == self.text():
+            return
+        self.setText(text)
+        self.setVisible(bool(text))
+        self.feedback.emit(text, bool(text))
+
+
+def add_row(form: QFormLayout, label: str, field: QWidget | object, edits: list[QuantityEdit],
+            parts: tuple[str, ...] = ()) -> FieldNote:
+    """A form row ``label: field`` (a widget or layout) and, directly beneath it, the
+    note that says why one of its quantity fields was refused (hidden while valid)."""
+    form.addRow(label, field)
+    note = FieldNote(label, edits, parts)
+    form.addRow(note)
+    return note

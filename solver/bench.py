@@ -1,10 +1,14 @@
-"""``python -m solver bench [rod|contact|study|all]``: medians and ratios on this machine."""
+"""``python -m solver bench [rod|contact|study|run|all]``: medians and ratios on this machine."""
 
 from __future__ import annotations
 
 import json
+import os
 import platform
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -43,6 +47,75 @@ def bench_study(report=print, repeats: int = 3) -> dict:
             "timings_best_s": best.timings}
 
 
+#: run in the fresh process of `bench_run`: the CLI `run` of argv[1] into argv[2], then one
+#: JSON line with the time to import `solver.runner` and the runner's stages
+_TIMED_RUN = """
+import json, resource, sys, time
+t0, c0 = time.perf_counter(), time.process_time()
+import solver.runner
+t1, c1 = time.perf_counter(), time.process_time()
+from solver.cli import main
+rc = main(["run", sys.argv[1], "--out", sys.argv[2], "--quiet"])
+t2 = time.perf_counter()
+workers = resource.getrusage(resource.RUSAGE_CHILDREN)
+print("STAGES " + json.dumps({"rc": rc, "imports": [t1 - t0, c1 - c0],
+                              "stages": solver.runner.STAGES, "inside": t2 - t0,
+                              "workers_cpu": workers.ru_utime + workers.ru_stime}))
+"""
+
+
+def python_speed() -> float:
+    """Seconds of a pure-Python loop of 1e7 additions, from a 2e6 loop (this machine's
+    speed and load at the moment, to compare figures taken on different days)."""
+    t = time.perf_counter()
+    s = 0
+    for i in range(2_000_000):
+        s += i
+    return 5 * (time.perf_counter() - t)
+
+
+def bench_run(report=print, repeats: int = 5, scenario: Path = REFERENCE) -> dict:
+    """The CLI ``python -m solver run`` of the reference study in a fresh process each time
+    (imports, numba's cache loading, the study, every output file, the plot workers):
+    best and median wall time of ``repeats`` runs after one warm-up run (disk cache), and
+    the stages of the best run, with the load average and :func:`python_speed`."""
+    load0 = os.getloadavg() if hasattr(os, "getloadavg") else None
+    speed = python_speed()
+    walls, runs = [], []
+    with tempfile.TemporaryDirectory(prefix="cablegrasp-bench-run-") as tmp:
+        for k in range(repeats + 1):
+            out = Path(tmp) / f"out{k}"
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-c", _TIMED_RUN, str(scenario), str(out)],
+                                  capture_output=True, text=True, check=False)
+            wall = time.perf_counter() - t0
+            line = next((x for x in proc.stdout.splitlines() if x.startswith("STAGES ")), None)
+            if proc.returncode != 0 or line is None:
+                raise RuntimeError(f"bench run: the run failed (exit {proc.returncode}):\n"
+                                   f"{proc.stderr[-2000:]}")
+            if k == 0:
+                continue  # warm-up: files in the OS cache, numba's index read once
+            walls.append(wall)
+            runs.append(json.loads(line.removeprefix("STAGES ")))
+    load1 = os.getloadavg() if hasattr(os, "getloadavg") else None
+    i = walls.index(min(walls))
+    best = runs[i]
+    stages = {"interpreter start + exit": [walls[i] - best["inside"], None],
+              "imports (solver.runner)": best["imports"], **best["stages"]}
+    load = "" if load0 is None else f", load average {load0[0]:.2f} → {load1[0]:.2f} " \
+        f"on {os.cpu_count()} cores"
+    report(f"CLI run of {scenario.name} (fresh process each): best {min(walls):.2f} s, "
+           f"median {statistics.median(walls):.2f} s wall over {repeats} runs{load}; "
+           f"pure-Python 1e7 loop {speed:.2f} s")
+    report(f"  stages of the best run (wall / CPU of the main process; the plot workers' "
+           f"CPU {best['workers_cpu']:.2f} s runs beside them):")
+    for name, (wall, cpu) in stages.items():
+        report(f"    {name:<54} {wall:6.2f} s" + ("" if cpu is None else f" / {cpu:5.2f} s"))
+    return {"best_s": min(walls), "median_s": statistics.median(walls), "runs_s": walls,
+            "stages_best_s": stages, "workers_cpu_s": best["workers_cpu"],
+            "load_average": [load0, load1], "python_loop_1e7_s": speed}
+
+
 def run_benchmarks(which: str = "all", json_path: Path | None = None, report=print) -> int:
     out: dict = {"machine": {"python": platform.python_version(),
                              "processor": platform.processor() or platform.machine()}}
@@ -59,6 +132,9 @@ def run_benchmarks(which: str = "all", json_path: Path | None = None, report=pri
     if which in ("all", "study"):
         report("== reference study ==")
         out["study"] = bench_study(report)
+    if which in ("all", "run"):
+        report("== CLI run of the reference study ==")
+        out["run"] = bench_run(report)
     if which in ("all", "rerun"):
         from solver import bench_rerun
 

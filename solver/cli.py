@@ -35,6 +35,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true",
                    help="overwrite results in --out even if a report there looks open")
     r.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    r.add_argument("--verify", action="store_true",
+                   help="discretisation check: re-solve each cable at 2x elements and 2x "
+                        "sub-steps, flag waypoints whose wrench changes > 1 %% "
+                        "(as settings.verify = true)")
     o = sub.add_parser("optimize", help="search grasp-force-minimal trajectories "
                        "(docs/trajectories.md) and write the optimised scenario and its results")
     o.add_argument("scenario", type=Path, help="scenario TOML file")
@@ -65,8 +69,9 @@ def _parser() -> argparse.ArgumentParser:
                         "reading half (default 1: all)")
     f.add_argument("--quiet", action="store_true", help="no progress every 500 inputs")
     b = sub.add_parser("bench", help="run benchmarks and print medians and ratios")
-    b.add_argument("which", nargs="?", default="all", choices=("all", "rod", "contact", "study",
-                                                                "rerun", "sweep", "accuracy"))
+    b.add_argument("which", nargs="?", default="all",
+                   choices=("all", "rod", "contact", "study", "run", "rerun", "sweep",
+                            "accuracy"))
     b.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     return p
 

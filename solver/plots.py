@@ -1,10 +1,16 @@
 """PNG plots in the style of the paper's figure 9: required force over the waypoints,
-one line per surface pair, the mated evaluation N+1* marked. Headless (Agg)."""
+one line per surface pair, the mated evaluation N+1* marked. Headless (Agg).
+
+The drawing needs only :class:`PlotCable` (names, labels and force rows), a few kB, so
+that `solver.outputs.plot_workers` can draw in other processes without the study.
+"""
 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -12,7 +18,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from solver.study import CableResult, GripperResult, StudyResult  # noqa: E402
+if TYPE_CHECKING:  # the study is not imported at run time: the plot workers need no solver
+    from solver.study import CableResult, GripperResult, StudyResult
 
 FIG_HEIGHT_IN = 4.2
 MARGINS_IN = (0.82, 0.1, 0.55, 0.3)   # left, right, bottom, top: room for the axis labels
@@ -22,7 +29,8 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "cable"
 
 
-def plot_gripper(ax, cab: CableResult, gr: GripperResult, *, mating_level: bool = True) -> None:
+def plot_gripper(ax, cab: CableResult | PlotCable, gr: GripperResult | PlotGripper, *,
+                 mating_level: bool = True) -> None:
     """Draw one gripper's curves on ``ax`` (shared with the desktop results view)."""
     n = cab.n_waypoints
     x = np.arange(1, n + 2)
@@ -50,13 +58,74 @@ def plot_gripper(ax, cab: CableResult, gr: GripperResult, *, mating_level: bool 
         ax.legend(fontsize=8)
 
 
-def write_plots(res: StudyResult, folder: Path) -> list[Path]:
-    folder.mkdir(parents=True, exist_ok=True)
+@dataclass
+class PlotPair:
+    """One curve: a surface pair's forces [N] at waypoints 1…N, N+1* and mating-only."""
+
+    surface_pair: str
+    forces: np.ndarray
+    mating_only: float
+
+
+@dataclass
+class PlotGripper:
+    """The curves of one gripper end (the attributes :func:`plot_gripper` reads)."""
+
+    gripper: str
+    pairs: list[PlotPair]
+
+
+@dataclass
+class PlotCable:
+    """What one cable's figure shows: the grippers with surface pairs."""
+
+    name: str
+    n_waypoints: int
+    grippers: list[PlotGripper]
+
+    def labels(self) -> list[str]:
+        return [str(i + 1) for i in range(self.n_waypoints)] + [f"{self.n_waypoints + 1}*"]
+
+
+def plot_data(res: StudyResult) -> list[PlotCable]:
+    """One :class:`PlotCable` per cable that has a gripper with surface pairs (in order)."""
     out = []
     for cab in res.cables:
-        grs = [g for g in cab.grippers.values() if g.pairs]
-        if not grs:
-            continue
+        grs = [PlotGripper(g.gripper, [PlotPair(pf.surface_pair, np.asarray(pf.forces, float),
+                                                float(pf.mating_only)) for pf in g.pairs])
+               for g in cab.grippers.values() if g.pairs]
+        if grs:
+            out.append(PlotCable(cab.name, cab.n_waypoints, grs))
+    return out
+
+
+def warm_up() -> None:
+    """Load what the first figure would otherwise load (fonts, text layout, the Agg
+    renderer): a plot worker does this while the study is being solved."""
+    fig, ax = plt.subplots(figsize=(2, 1))
+    ax.plot([1, 2], [0, 1], marker="o", label="x")
+    ax.set_title("x")
+    ax.legend(fontsize=8)
+    fig.canvas.draw()
+    plt.close(fig)
+
+
+def plot_path(folder: Path, cable: str) -> Path:
+    """The PNG of a cable in the plots folder."""
+    return folder / f"{_safe(cable)}.png"
+
+
+def write_plots(res: StudyResult, folder: Path) -> list[Path]:
+    """One PNG per cable with surface pairs (:func:`plot_path`), drawn in this process."""
+    folder.mkdir(parents=True, exist_ok=True)
+    return draw_cables(plot_data(res), folder)
+
+
+def draw_cables(cables: list[PlotCable], folder: Path) -> list[Path]:
+    """Draw and save the figures of ``cables`` into the existing ``folder``."""
+    out = []
+    for cab in cables:
+        grs = cab.grippers
         width = 6.5 * len(grs)
         fig, axes = plt.subplots(1, len(grs), figsize=(width, FIG_HEIGHT_IN), squeeze=False)
         for ax, gr in zip(axes[0], grs, strict=True):
@@ -66,7 +135,7 @@ def write_plots(res: StudyResult, folder: Path) -> list[Path]:
         fig.subplots_adjust(left=MARGINS_IN[0] / width, right=1 - MARGINS_IN[1] / width,
                             bottom=MARGINS_IN[2] / FIG_HEIGHT_IN,
                             top=1 - MARGINS_IN[3] / FIG_HEIGHT_IN, wspace=0.18)
-        path = folder / f"{_safe(cab.name)}.png"
+        path = plot_path(folder, cab.name)
         fig.savefig(path, dpi=110)
         plt.close(fig)
         out.append(path)

@@ -360,6 +360,13 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
                      ", ".join(format_quantity(v, "mm", 5, exact=False)
                                for v in p.cci.position), "",
                      "scenario"])
+        if p.mass:
+            held = any(gr.plug == p.name and gr.weight_ec is not None
+                       for cab in res.cables for gr in cab.grippers.values())
+            rows.append([f"plug {p.name}: mass", p.mass, "kg",
+                         "scenario; its weight is IN the required forces" if held else
+                         "scenario; weight not in the required forces (no gravity or no "
+                         "plug pose)"])
         for sp in p.surface_pairs:
             ja = sp.jaw_a.name if sp.jaw_a else f"{len(sp.jaw_a_faces)} faces"
             jb = sp.jaw_b.name if sp.jaw_b else f"{len(sp.jaw_b_faces)} faces"

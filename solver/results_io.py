@@ -104,12 +104,17 @@ def _cable_json(cab: CableResult, res: StudyResult) -> dict:
             "centerline_m": _arr(s.centerline, 7),
             "curvature_1_per_m": _arr(s.curvature, 6),
         } for k, s in enumerate(cab.rod)]
+    check = getattr(cab, "discretisation", None)
+    if check is not None:  # settings.verify (solver.verify)
+        d["discretisation"] = check.to_json()
     grippers = {}
     for g, gr in cab.grippers.items():
         e: dict = {"plug": gr.plug, "cable_wrench_cci": _arr(gr.wrench_cci)}
         if gr.wrench_ec is not None:
             e["cable_wrench_ec"] = _arr(gr.wrench_ec)
             e["mating_wrench_cci"] = _arr(gr.mating_cci)
+            if gr.weight_ec is not None:  # included in required_force_N (SPEC 7.3 a)
+                e["plug_weight_ec"] = _arr(gr.weight_ec)
             e["surface_pairs"] = {}
             for pf in gr.pairs:
                 dev = [(_num((b - a) / a) if np.isfinite(a) and np.isfinite(b) and a > 0
@@ -146,7 +151,8 @@ def results_json(res: StudyResult, selection=None) -> str:
                       "frame origin",
             "cable_wrench_cci": "in the gripper's CCI frame", "cable_wrench_ec": "in the EC "
             "frame", "required_force": "force of EACH jaw along the grasp axis, N; 'inf' = "
-            "cannot hold; 'nan' = not available",
+            "cannot hold; 'nan' = not available; for the cable wrench plus, where "
+            "'plug_weight_ec' is given, the plug's own weight",
             "labels": "waypoints 1..N, then N+1* = cable wrench at N plus mating wrench",
             "status": "per waypoint 'ok' or why the value is outside the model's validity "
                       "(not converged, overstretched = axial strain > 1 % or ends farther "

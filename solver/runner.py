@@ -18,10 +18,25 @@ from solver.outputs.folder import (
     fault_point,
     write_folder,
 )
+from solver.outputs.plot_workers import PlotWorkers, worker_count
 from solver.scenario import load_scenario
 from solver.study import StudyResult, run_study
 
 OUTPUT_FILES = ("grasp_forces.csv", "results.json", "report.xlsx")
+
+#: (wall, CPU of this process) time [s] of each stage of the last `run_command` /
+#: `write_outputs` in this process, in order (``python -m solver bench run`` reports them)
+STAGES: dict[str, tuple[float, float]] = {}
+_mark = [0.0, 0.0]
+
+
+def _stage(name: str | None = None) -> None:
+    """End the stage ``name`` now (None: only restart the clocks)."""
+    now, cpu = time.perf_counter(), time.process_time()
+    if name is not None:
+        wall0, cpu0 = STAGES.get(name, (0.0, 0.0))
+        STAGES[name] = (wall0 + now - _mark[0], cpu0 + cpu - _mark[1])
+    _mark[:] = [now, cpu]
 
 
 def lock_files(path: Path) -> list[Path]:
@@ -63,38 +78,64 @@ def check_output_folder(out: Path | str) -> Path:
 
 
 def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=None,
-                  extra: Callable[[Path], None] | None = None) -> list[Path]:
+                  extra: Callable[[Path], None] | None = None,
+                  plotters: PlotWorkers | None = None) -> list[Path]:
     """Write every result file of ``res`` into ``out`` atomically: the folder holds the
     complete old or the complete new result at every instant (`solver.outputs.folder`).
     A second writer of the same folder gets an InputError naming this process.
 
     ``extra(tmp)`` may write further files (or change ours) in the new folder before it
-    is swapped in, so that they appear atomically with the rest.
+    is swapped in, so that they appear atomically with the rest. ``plotters``: worker
+    processes that draw the PNGs while the other files are written (else drawn here).
     """
 
     def fill(tmp: Path) -> None:
         from solver.report import write_report
         from solver.results_io import csv_text, results_json
 
+        _stage("folder set-up")
+        if plots and plotters is not None:
+            plotters.submit(res, tmp / "plots")  # drawn while the files below are written
         (tmp / "grasp_forces.csv").write_text(csv_text(res), encoding="utf-8")
+        _stage("grasp_forces.csv")
         fault_point("csv")
         (tmp / "results.json").write_text(results_json(res, selection), encoding="utf-8")
+        _stage("results.json")
         fault_point("json")
         if selection is not None:  # SPEC 7.5 (solver.selection)
             from solver.selection import selection_csv_text
 
             (tmp / "selection.csv").write_text(selection_csv_text(selection), encoding="utf-8")
+            _stage("selection.csv")
         write_report(res, tmp / "report.xlsx", selection=selection)
+        _stage("report.xlsx")
         fault_point("report")
         if plots:
-            from solver.plots import write_plots
+            if plotters is not None:
+                plotters.wait()
+                _stage("plots (rest after the files above, drawn by workers)")
+            else:
+                from solver.plots import write_plots
 
-            write_plots(res, tmp / "plots")
+                write_plots(res, tmp / "plots")
+                _stage("plots")
             fault_point("plots")
         if extra is not None:
             extra(tmp)
 
-    return write_folder(out, fill)
+    _stage()
+    written = write_folder(out, fill)
+    _stage("fsync + swap")
+    return written
+
+
+def figure_count(sc) -> int:
+    """PNGs a run of ``sc`` writes: one per cable with surface pairs at either end."""
+    def pairs(name: str | None) -> bool:
+        plug = None if name is None else sc.plug(name)
+        return plug is not None and bool(plug.surface_pairs)
+
+    return sum(pairs(c.plug_a) or pairs(c.plug_b) for c in sc.cables)
 
 
 def summary_table(res: StudyResult) -> str:
@@ -196,13 +237,20 @@ def _ranges(labels: list[str]) -> str:
 def run_command(args) -> int:
     from solver.validation import resolve_mesh_defaults, validate_geometry
 
+    STAGES.clear()
+    _stage()
     check_out_path(args.out)  # a bad --out is refused before anything is read
     sc = resolve_mesh_defaults(load_scenario(args.scenario))
+    if getattr(args, "verify", False):  # run --verify = settings.verify (solver.verify)
+        from solver.verify import with_verify
+
+        sc = with_verify(sc)
     # bad geometry fails here, before any progress output
     warnings = [*sc.warnings, *validate_geometry(sc)]
     out = check_output_folder(args.out)
     if not args.force:
         check_not_open(out)
+    _stage("read + check scenario")
     quiet = args.quiet
     t0 = time.perf_counter()
     last = [0.0]
@@ -217,12 +265,17 @@ def run_command(args) -> int:
     from solver.selection.select import prepare_selection, select
 
     chosen = prepare_selection(sc)  # a bad catalogue fails before solving
-    with FolderLock(out):  # held while solving too: a second run exits 2 at once
+    # the PNGs' processes start now: they import matplotlib while the study is solved
+    with FolderLock(out), PlotWorkers(worker_count(figure_count(sc))) as plotters:
         with warnings_module.catch_warnings(record=True) as numeric:
             warnings_module.simplefilter("always", RuntimeWarning)
+            _stage("selection catalogue, plot workers started")
             res = run_study(sc, progress=progress, method=args.method)
+        _stage("study")
         selection = None if chosen is None else select(res, *chosen)
-        written = write_outputs(res, out, selection=selection)
+        _stage("selection")
+        written = write_outputs(res, out, selection=selection, plotters=plotters)
+    _stage("plot workers ended")
     print(f"{sc.name}: {len(sc.cables)} cable(s), method {res.method}, "
           f"{time.perf_counter() - t0:.2f} s")
     print(summary_table(res))

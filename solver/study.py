@@ -124,6 +124,10 @@ class GripperResult:
     wrench_ec: np.ndarray | None  # (N, 6) the same in the EC frame (None without plug)
     mating_cci: np.ndarray | None  # (6,) mating wrench moved into the CCI frame
     pairs: list[PairForces] = field(default_factory=list)
+    #: (N, 6) the plug's own weight on the plug, EC frame (SPEC 7.3), where the plug has a
+    #: mass, gravity is on and its pose is known; the required forces include it (rows
+    #: 1…N and N+1*, not the mating-only row). None: no weight in the forces.
+    weight_ec: np.ndarray | None = None
 
     def pair(self, name: str) -> PairForces:
         for p in self.pairs:
@@ -476,23 +480,43 @@ def prepare(sc: Scenario, *, progress: ProgressFn | None = None,
 
 def resolve_mesh_defaults(sc: Scenario) -> Scenario:
     """``sc`` with what parsing leaves to the meshes filled in: each plug's default CCI
-    (SPEC section 3: on the plug axis at the back face, z = the mesh's lowest z). Reads
-    only the meshes of plugs that need it; returns ``sc`` itself when none does."""
+    (SPEC section 3: on the plug axis at the back face, z = the mesh's lowest z) and, for a
+    plug with a mass, its default centre of mass (SPEC 7.2: the mesh's, of its volume when
+    closed, else of its surface). Reads only the meshes of plugs that need it; returns
+    ``sc`` itself when none does."""
     from solver.contact import load_mesh
+    from solver.selection.loads import mesh_center_of_mass
 
     plugs = []
     for i, plug in enumerate(sc.plugs):
-        if plug.cci is None:
+        need_com = bool(plug.mass) and plug.center_of_mass is None
+        if plug.cci is None or need_com:
             field_ = f"plugs[{i}].mesh"
             try:
-                zmin = float(load_mesh(plug.mesh, plug.mesh_scale, field=field_).bounds[0][2])
+                mesh = load_mesh(plug.mesh, plug.mesh_scale, field=field_)
             except InputError as exc:
                 raise exc.with_context(file=sc.path, field=field_) from None
-            plug = dataclasses.replace(plug, cci=default_cci(zmin))
+            if plug.cci is None:
+                plug = dataclasses.replace(plug, cci=default_cci(float(mesh.bounds[0][2])))
+            if need_com:
+                plug = dataclasses.replace(plug, center_of_mass=mesh_center_of_mass(mesh))
         plugs.append(plug)
     if all(a is b for a, b in zip(plugs, sc.plugs, strict=True)):
         return sc
     return dataclasses.replace(sc, plugs=tuple(plugs))
+
+
+def plug_weight(sc: Scenario, plug: Plug, poses_ec: dict[str, list[Pose]] | None,
+                gripper: str) -> np.ndarray | None:
+    """The plug's weight m·g at its centre of mass per waypoint, (N, 6) on the plug in the
+    EC frame (N, N·m; SPEC 7.3), or None without a mass, gravity or known plug poses."""
+    g_world = np.asarray(sc.settings.gravity, float)
+    if not plug.mass or not np.any(g_world) or poses_ec is None:
+        return None
+    from solver.selection.loads import weight_wrench
+
+    return np.array([weight_wrench(plug.mass, plug.center_of_mass, g_world, pose)
+                     for pose in poses_ec[gripper]])
 
 
 def _plans(sc: Scenario, cancel: CancelFn | None) -> dict[str, CablePlan]:
@@ -587,7 +611,9 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
             gr.wrench_ec = transport_wrench(cci, W)
             mating = np.asarray(sc.settings.mating_wrench, float)
             gr.mating_cci = transport_wrench(cci.inverse(), mating)
-            ext = np.vstack([gr.wrench_ec, gr.wrench_ec[-1] + mating, mating])
+            gr.weight_ec = plug_weight(sc, plug, plan.poses_ec, g)
+            loads = gr.wrench_ec if gr.weight_ec is None else gr.wrench_ec + gr.weight_ec
+            ext = np.vstack([loads, loads[-1] + mating, mating])
             for sp in pairs_of[g]:
                 _check(cancel)
                 model = _fresh(prepared.pair_models[(plug.name, sp.name)])

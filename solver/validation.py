@@ -233,7 +233,7 @@ def chord_warnings(sc: Scenario) -> list[str]:
             plan = plan_cable(sc, cable)
         except InputError as exc:
             raise exc.with_context(file=sc.path, prefix=f"cables[{i}]") from None
-        if plan.poses_ec is None:
+        if plan.poses_ec is None or "b" not in plan.poses_ec:  # no table; not a free end B
             continue
         ca, cb = cci_in_ec(sc.plug(cable.plug_a)), cci_in_ec(sc.plug(cable.plug_b))
         far = []

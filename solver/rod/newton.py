@@ -27,13 +27,14 @@ from . import energy as en
 from .banded import ScaledHessian, sub_band
 from .model import Discretization
 from .problem import Clamps, Evaluation, Problem, RodState, linear_step
-from .stability import lowest_scaled_eigenpair
-from .steps import damped_step, escape_step
+from .stability import reduced_lowest_eigenvalue
+from .steps import Corrector, damped_step, escape_step
 from .threads import single_blas_thread
 
 #: energy round-off allowance (multiples of 1e-13 (|E| + scale L)) within which a full
 #: Newton step is judged by its residual instead (see _Newton._undamped)
 ROUNDOFF_SLACK = 1e3
+USE_SOC = True
 
 
 @dataclass
@@ -72,7 +73,7 @@ class StaticResult:
     section_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     hessian_band: np.ndarray | None = None
     symmetric_escapes: int = 0   # escape steps whose branch the symmetry rule chose
-    neutral: bool = False        # stable only up to a zero-stiffness mode (see _neutral)
+    neutral: bool = False        # stable only up to a zero-stiffness mode (is_neutral)
 
 
 def element_hessians(disc: Discretization, r: np.ndarray, x: np.ndarray, et: en.ElementTerms,
@@ -89,17 +90,32 @@ def full_hessian(disc: Discretization, r: np.ndarray, ev: Evaluation, opt: Solve
     return en.assemble_band(disc, element_hessians(disc, r, ev.x, ev.et, opt))
 
 
-#: smallest eigenvalue of the Jacobi-scaled Hessian (diagonal 1) still counted as zero
-NEUTRAL_TOL = 1e-9
+#: shift (of the Jacobi-scaled Hessian, diagonal 1) regularising the Newton step at a
+#: neutral equilibrium (:meth:`_Newton._neutral_step`)
+NEUTRAL_SHIFT = 1e-9
+#: smallest eigenvalue of the reduced Hessian still counted as zero, relative to the
+#: stiffness of the softest smooth mode (:func:`mode_stiffness`)
+NEUTRAL_RTOL = 1e-5
 
 
-def _neutral(lin: ScaledHessian) -> bool:
-    """Positive semi-definite up to round-off: the lowest eigenvalue of the scaled Hessian
-    is zero within :data:`NEUTRAL_TOL`. Such an equilibrium is one of a continuous family
-    (e.g. an isotropic rod, EI1 = EI2, whose bent shape can turn about the chord between
-    clamps on it at no energy cost): no descent exists, Cholesky fails by round-off."""
-    lam, _, _ = lowest_scaled_eigenpair(lin)
-    return lam >= -NEUTRAL_TOL
+def mode_stiffness(disc: Discretization) -> float:
+    """Eigenvalue scale of the reduced Hessian (N*m/rad, Euclidean metric of the nodal
+    rotation increments) of the softest smooth mode: ``min(EI1, EI2, GJ) pi^2 h / L^2``
+    (a half-wave rotation field of unit norm over the nodes)."""
+    return float(disc.bend.min() * np.pi**2 * disc.h / disc.props.length**2)
+
+
+def is_neutral(disc: Discretization, lin: ScaledHessian) -> bool:
+    """Positive semi-definite up to round-off: the lowest eigenvalue of the reduced
+    Hessian (positions eliminated) is zero within :data:`NEUTRAL_RTOL` of
+    :func:`mode_stiffness`. Such an equilibrium is one of a continuous family (e.g. an
+    isotropic rod, EI1 = EI2, whose bent shape can turn about the chord between clamps on
+    it at no energy cost): no descent exists, Cholesky fails by round-off. A state that is
+    merely close to a bifurcation (a small but physical negative eigenvalue, e.g. the
+    planar arch of issue 17 case 4 past its swing instability) is not neutral: the
+    Jacobi-scaled eigenvalue used before could not tell the two apart (it is ~1e-8 x the
+    physical one when the shear penalty dominates the diagonal)."""
+    return reduced_lowest_eigenvalue(lin.band) >= -NEUTRAL_RTOL * mode_stiffness(disc)
 
 
 def newton(disc: Discretization, clamps: Clamps, loads: np.ndarray, frames0: np.ndarray,
@@ -198,7 +214,8 @@ class _Newton:
             lin = ScaledHessian(sub_band(self.full_band, prob.lo, prob.hi))
             pd = lin.positive_definite
             self.pd_here = pd
-            if res <= tol and ev.gap is None and (pd or (self.neutral and _neutral(lin))):
+            if res <= tol and ev.gap is None and (
+                    pd or (self.neutral and is_neutral(self.disc, lin))):
                 if not pd:
                     return self._success(r, res, energy, ev)
                 continue
@@ -214,9 +231,10 @@ class _Newton:
                 self.pd_here = None
                 continue
             g_full = g_all.reshape(-1, 6)[prob.free].ravel()
+            corr = None if self.clamps.free_b or not USE_SOC else Corrector(self.full_band, ev.t[0])
             if pd:
                 out = damped_step(prob, lin, r, g_full, g_red, energy,
-                                  max(self.shift, 1e-10), opt.max_rotation_step)
+                                  max(self.shift, 1e-10), opt.max_rotation_step, corr)
             else:
                 moved = self._neutral_step(r, ev, lin, g_full, energy, roundoff)
                 if moved is not None:
@@ -229,12 +247,12 @@ class _Newton:
                         f"steps (residual {res:.3e} N*m)", res, energy, ev)
                 self.negative_steps += 1
                 out = escape_step(prob, lin, r, g_full, g_red, energy, self.shift,
-                                  opt.max_rotation_step)
+                                  opt.max_rotation_step, corr)
                 self.symmetric_escapes += int(out.symmetric)
             if not out.accepted:
                 if res <= 10.0 * tol and pd:
                     return self._success(r, res, energy, ev)
-                if res <= 10.0 * tol and _neutral(lin):
+                if res <= 10.0 * tol and is_neutral(self.disc, lin):
                     self.neutral = True
                     return self._success(r, res, energy, ev)
                 return self._failure(r, f"no descent step found (residual {res:.3e} N*m)",
@@ -248,14 +266,14 @@ class _Newton:
     def _neutral_step(self, r: np.ndarray, ev: Evaluation, lin: ScaledHessian,
                       g_full: np.ndarray, energy: float, roundoff: float
                       ) -> tuple[np.ndarray, Evaluation, float] | None:
-        """Semi-definite Hessian (a zero-stiffness mode, :func:`_neutral`): the Newton step
-        regularised by the shift :data:`NEUTRAL_TOL` (no motion along the neutral mode),
+        """Semi-definite Hessian (a zero-stiffness mode, :func:`is_neutral`): the Newton
+        step regularised by the shift :data:`NEUTRAL_SHIFT` (no motion along the neutral mode),
         accepted if it halves the residual without raising the energy beyond round-off.
         Near such states the energy decrease of a step is below round-off, so the energy
         alone cannot accept it (and the escape finds no descent)."""
-        if not _neutral(lin):
+        if not is_neutral(self.disc, lin):
             return None
-        d = lin.solve(-g_full, 10.0 * NEUTRAL_TOL)
+        d = lin.solve(-g_full, 10.0 * NEUTRAL_SHIFT)
         if d is None:
             return None
         prob = self.prob

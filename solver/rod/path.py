@@ -29,6 +29,7 @@ from .newton import solve as solve_newton
 from .predictor import predict
 from .problem import Clamps, RodState, straight_state
 from .shape import hermite_frames, total_twist
+from .symmetry import rule_image
 from .threads import single_blas_thread
 
 
@@ -311,6 +312,8 @@ class _Tracker:
                         res = solve_newton(self.disc, new_clamps, self.loads, guess, o.newton,
                                            force)
                         leg.iterations += res.iterations
+            if res.converged and (res.symmetric_escapes or sym_first):
+                res = self._rule_image(res, cur, new_clamps)
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
                 # stability lost at a symmetric state: Newton from the predictor had to leave
@@ -343,6 +346,8 @@ class _Tracker:
                     leg.reason = (f"no equilibrium found at interpolation t={tn:.4f} with the "
                                   f"smallest sub-step ({res.reason})")
                     return leg
+                if res.symmetric_escapes:
+                    res = self._rule_image(res, cur, new_clamps)
                 if self._jump(cur, res.state, cur_a, cur_b, na, nb):
                     # no nearby equilibrium at the smallest sub-step: the jump persists
                     snap(tn, res, "no nearby equilibrium at the smallest sub-step")
@@ -352,6 +357,22 @@ class _Tracker:
                 continue
             dt *= 0.5
         return leg
+
+    def _rule_image(self, res: StaticResult, before: RodState, clamps: Clamps
+                    ) -> StaticResult:
+        """The symmetry rule applied to an equilibrium reached from the symmetric state
+        ``before`` (:func:`symmetry.rule_image`): its mirror image if that is the rule's
+        side (re-solved there, one or two Newton iterations), else ``res``."""
+        image, _ = rule_image(before, clamps, self.loads, res.state, self.disc.props.length)
+        if image is None:
+            return res
+        out = solve_newton(self.disc, clamps, self.loads, image.frames, self.opts.newton)
+        if not out.converged:
+            return res
+        out.iterations += res.iterations
+        out.symmetric_escapes += res.symmetric_escapes
+        out.negative_curvature_steps += res.negative_curvature_steps
+        return out
 
     def _shape_step(self, cur: RodState, band: np.ndarray | None, a_old: Pose, b_old: Pose,
                     a_new: Pose, b_new: Pose

@@ -159,6 +159,31 @@ class Problem:
         return zc
 
 
+def closure_correction(full_band: np.ndarray, lin, prob: Problem, r_try: np.ndarray,
+                       ct_try: tuple, t_ref: np.ndarray, shift: float = 0.0
+                       ) -> np.ndarray | None:
+    """Second-order correction of a trial step (clamped end B): frames ``r_try`` whose
+    chords, summed from clamp A at the sectional force ``t_ref`` (N, world, first element),
+    miss clamp B by ``gap`` get the linearised response to closing that gap (the Hessian
+    ``lin`` + ``shift`` D of the iterate the step started from, zero gradient). A rotation
+    step of the frames alone misses the closure at second order, and with a stiff EA that
+    error costs ~ EA/L gap^2, far more than a step along a flat, curved valley gains (the
+    Maratos effect of SQP): without the correction such steps are rejected and Newton
+    crawls. Returns the corrected frames, None if not applicable (free end B) or the
+    shifted Hessian is not positive definite."""
+    c = prob.clamps
+    if c.free_b or ct_try is None:
+        return None
+    x, _, _ = en.positions_from_chords(prob.disc, ct_try, c.p_a, t_ref)
+    zc = prob.clamp_increments(c.p_b - x[-1])
+    rhs = sparse_band_matvec(full_band, zc)
+    d = lin.solve(-rhs[prob.lo:prob.hi], shift)
+    if d is None:
+        return None
+    dw = d.reshape(-1, 6)[:, 3:]
+    return prob.update(r_try, dw, 1.0)
+
+
 def linear_step(full_band: np.ndarray, lin, prob: Problem, g_all: np.ndarray,
                 zc: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
     """Undamped Newton step of the (mixed) linearised equilibrium with the clamp increments

@@ -38,19 +38,21 @@ def lowest_scaled_eigenpair(lin: ScaledHessian) -> tuple[float, np.ndarray, floa
     return lam, v * lin.dsc, tau
 
 
-def _rotation_factor(band: np.ndarray, rot: np.ndarray) -> np.ndarray | None:
-    """Cholesky factor of the band with the smallest rotation-only diagonal shift (a
-    geometric sequence) that makes it positive definite, None if none up to 1e8 x scale."""
+def _rotation_factor(band: np.ndarray, rot: np.ndarray, start: float = 1e-10
+                     ) -> tuple[np.ndarray | None, float]:
+    """Cholesky factor of the band with the smallest rotation-only diagonal shift ``tau``
+    (a geometric sequence from ``start`` x the largest rotation diagonal) that makes it
+    positive definite, and ``tau``; (None, inf) if none up to 1e8 x that scale."""
     scale = float(np.abs(band[0][rot]).max())
-    tau = 1e-10 * scale
+    tau = start * scale
     while tau < 1e8 * scale:
         mat = band.copy()
         mat[0, rot] += tau
         try:
-            return cholesky(mat)
+            return cholesky(mat), tau
         except LinAlgError:
             tau *= 4.0
-    return None
+    return None, np.inf
 
 
 def rotation_mode(band: np.ndarray) -> np.ndarray:
@@ -61,7 +63,7 @@ def rotation_mode(band: np.ndarray) -> np.ndarray:
     ``band``: free-dof band, node order ``[x_i, w_i]``. Returns the rotation part (k, 3)."""
     m = band.shape[1]
     rot = (np.arange(m) % 6) >= 3
-    cb = _rotation_factor(band, rot)
+    cb, _ = _rotation_factor(band, rot)
     v = np.where(rot, np.cos(np.arange(m) * _ROT_START_FREQ) + 0.2, 0.0)
     if cb is None:
         return v.reshape(-1, 6)[:, 3:]
@@ -96,3 +98,29 @@ def reduced_lowest_eigenpair(band: np.ndarray, iterations: int = 12
             break
         lam = lam_new
     return lam, v.reshape(-1, 6)[:, 3:]
+
+
+def reduced_lowest_eigenvalue(band: np.ndarray, iterations: int = 30) -> float:
+    """Smallest eigenvalue (N*m/rad, may be negative) of the reduced Hessian (rotation
+    Schur complement, Euclidean metric of the body rotation increments) of any state, by
+    inverse iteration on ``S + tau I`` with the smallest rotation-only shift ``tau`` that
+    makes the band positive definite (the Schur complement of the shifted band is
+    ``S + tau I``). ``band``: free-dof band. -inf if no such shift was found."""
+    m = band.shape[1]
+    rot = (np.arange(m) % 6) >= 3
+    cb, tau = _rotation_factor(band, rot, start=1e-14)
+    if cb is None:
+        return -np.inf
+    v = np.where(rot, np.cos(np.arange(m) * _ROT_START_FREQ) + 0.2, 0.0)
+    v /= np.linalg.norm(v)
+    mu = np.inf
+    for _ in range(iterations):
+        z = np.where(rot, cho_solve(cb, v), 0.0)
+        vz = float(v @ z)
+        mu_new = 1.0 / vz if vz > 0.0 else np.inf
+        v = z / np.linalg.norm(z)
+        if abs(mu_new - mu) <= 1e-8 * abs(mu_new):
+            mu = mu_new
+            break
+        mu = mu_new
+    return mu - tau

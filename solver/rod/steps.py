@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .banded import ScaledHessian
-from .problem import Problem
+from .problem import Problem, closure_correction
 from .stability import lowest_scaled_eigenpair, rotation_mode
 
 
@@ -29,6 +29,35 @@ class StepOutcome:
 SYMMETRY_TOL = 1e-8
 
 
+@dataclass
+class Corrector:
+    """Second-order (closure) correction of trial steps (:func:`problem.closure_correction`)
+    at one iterate: its full Hessian band and sectional force of the first element."""
+
+    full_band: np.ndarray
+    t_ref: np.ndarray
+
+    def energy(self, prob: Problem, lin: ScaledHessian, r_try: np.ndarray, shift: float,
+               limit: float) -> tuple[float, np.ndarray]:
+        """Energy of ``r_try``; if above ``limit``, of its corrected frames if lower.
+        Returns (energy, frames)."""
+        e, ct = prob.energy_chords(r_try)
+        if e <= limit or ct is None:
+            return e, r_try
+        r2 = closure_correction(self.full_band, lin, prob, r_try, ct, self.t_ref, shift)
+        if r2 is None:
+            return e, r_try
+        e2 = prob.energy(r2)
+        return (e2, r2) if e2 < e else (e, r_try)
+
+
+def _trial_energy(prob: Problem, lin: ScaledHessian, r_try: np.ndarray, shift: float,
+                  limit: float, corr: Corrector | None) -> tuple[float, np.ndarray]:
+    if corr is None:
+        return prob.energy(r_try), r_try
+    return corr.energy(prob, lin, r_try, shift, limit)
+
+
 def capped(dw: np.ndarray, cap: float) -> np.ndarray:
     """``dw`` scaled down so that no node rotates by more than ``cap`` rad."""
     step = float(np.abs(dw).max())
@@ -36,9 +65,10 @@ def capped(dw: np.ndarray, cap: float) -> np.ndarray:
 
 
 def damped_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.ndarray,
-                g_red: np.ndarray, energy: float, shift: float, max_rotation: float
-                ) -> StepOutcome:
-    """Levenberg-Marquardt step on a positive definite Hessian (Armijo on the energy)."""
+                g_red: np.ndarray, energy: float, shift: float, max_rotation: float,
+                corr: Corrector | None = None) -> StepOutcome:
+    """Levenberg-Marquardt step on a positive definite Hessian (Armijo on the energy);
+    ``corr``: second-order closure correction of rejected trials."""
     roundoff = 1e-13 * (abs(energy) + prob.scale * prob.disc.props.length)
     for _ in range(30):
         d = lin.solve(-g_full, shift)
@@ -47,9 +77,9 @@ def damped_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
             continue
         dw = capped(d.reshape(-1, 6)[:, 3:], max_rotation)
         slope = float(np.sum(g_red * dw))
-        r_try = prob.update(r, dw, 1.0)
-        e_try = prob.energy(r_try)
-        if e_try <= energy + 1e-4 * min(slope, 0.0) + roundoff:
+        limit = energy + 1e-4 * min(slope, 0.0) + roundoff
+        e_try, r_try = _trial_energy(prob, lin, prob.update(r, dw, 1.0), shift, limit, corr)
+        if e_try <= limit:
             return StepOutcome(r_try, e_try, 0.0 if shift < 1e-9 else shift / 8.0, True)
         shift = max(4.0 * shift, 1e-10)
     return StepOutcome(r, energy, shift, False)
@@ -86,8 +116,8 @@ def _oriented(prob: Problem, r: np.ndarray, mode: np.ndarray, g_red: np.ndarray
 
 
 def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.ndarray,
-                g_red: np.ndarray, energy: float, shift: float, max_rotation: float
-                ) -> StepOutcome:
+                g_red: np.ndarray, energy: float, shift: float, max_rotation: float,
+                corr: Corrector | None = None) -> StepOutcome:
     """Indefinite Hessian (e.g. a compressed straight column): leave the saddle along the
     most negative curvature direction ``v``. The exact reduced energy is scanned along
     ``+-alpha v`` for geometrically spaced amplitudes (largest rotation ``alpha`` from the
@@ -107,9 +137,10 @@ def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
         mode, sym = _oriented(prob, r, mode, g_red)
         alpha = max_rotation
         for _ in range(11):
-            r_p = prob.update(r, mode, alpha)
-            r_m = prob.update(r, mode, -alpha)
-            e_p, e_m = prob.energy(r_p), prob.energy(r_m)
+            e_p, r_p = _trial_energy(prob, lin, prob.update(r, mode, alpha), shift, best_e,
+                                     corr)
+            e_m, r_m = _trial_energy(prob, lin, prob.update(r, mode, -alpha), shift, best_e,
+                                     corr)
             # +mode wins ties (round-off between mirror images): the symmetry rule
             e_try, r_try, sgn = (e_m, r_m, -1.0) if e_m < e_p - tie else (e_p, r_p, 1.0)
             if e_try < best_e:
@@ -126,8 +157,8 @@ def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
         base = d.reshape(-1, 6)[:, 3:]
         for gamma in dict.fromkeys((0.0, best_alpha, 0.5 * best_alpha)):
             dw = capped(base + gamma * v_rot, max_rotation)
-            r_try = prob.update(r, dw, 1.0)
-            e_try = prob.energy(r_try)
+            e_try, r_try = _trial_energy(prob, lin, prob.update(r, dw, 1.0), shift, best_e,
+                                         corr)
             if e_try < best_e:
                 best_e, best_r = e_try, r_try
         break

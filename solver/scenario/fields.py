@@ -98,6 +98,15 @@ class TableReader:
                            + (f"; did you mean {hint[0]!r}?" if hint else ""))
         return v
 
+    def boolean(self, data: dict, key: str, path: str, default: bool = False) -> bool:
+        """A TOML ``true`` / ``false`` (a string "true" or a number is refused)."""
+        if key not in data:
+            return default
+        v = data[key]
+        if not isinstance(v, bool):
+            raise self.err(_join(path, key), f"expected true or false, got {_short(v)}")
+        return v
+
     def integer(self, data: dict, key: str, path: str, default=None, minimum=None,
                 limit: Limit | None = None):
         if key not in data:

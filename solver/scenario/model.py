@@ -18,6 +18,8 @@ from solver.units import LENGTH, parse_quantity
 
 SCHEMA = "cablegrasp.scenario/1"
 MESH_SUFFIXES = ALL_MESH_SUFFIXES  # every mesh file a scenario may name
+#: ``end_b = "free"``: the cable's end B hangs free (one-sided grasp, docs/scenario_format.md)
+FREE_END = "free"
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,9 @@ class Settings:
     twists: int = 600  # unit twists sampled per jaw for the 6DLS fit
     ls_vertices: int = 728  # vertices per 6DLS ellipsoid: the paper's 728 (LP); hull wants ≤ 40
     motion: Motion = field(default_factory=Motion)
+    #: re-solve every rod at 2× elements and 2× sub-steps and flag waypoints whose wrench
+    #: changes by more than 1 % (solver.verify)
+    verify: bool = False
 
 
 @dataclass(frozen=True)
@@ -134,8 +139,10 @@ class EndSpec:
 
 @dataclass(frozen=True)
 class ExplicitWaypoint:
+    """World EC poses of both ends at one waypoint; ``end_b`` None when end B is free."""
+
     end_a: PoseSpec
-    end_b: PoseSpec
+    end_b: PoseSpec | None
 
 
 @dataclass(frozen=True)
@@ -153,6 +160,14 @@ class Cable:
     wrench_table: Path | None = None
     trajectory: TrajectoryPlan = TrajectoryPlan()  # [cables.trajectory], docs/trajectories.md
     parameters: dict[str, float] = field(default_factory=dict, compare=False)
+    #: ``end_b = "free"``: end B hangs free (no gripper b, no plug b); gripper a carries
+    #: the cable's weight and leverage
+    free_end_b: bool = False
+
+    @property
+    def grippers(self) -> tuple[str, ...]:
+        """The grippers holding this cable: ``("a", "b")``, or ``("a",)`` with end B free."""
+        return ("a",) if self.free_end_b else ("a", "b")
 
     @property
     def trajectory_kind(self) -> str:

@@ -19,6 +19,7 @@ from solver.library import PARAMETERS, CableLibrary, default_library
 from solver.scenario import limits
 from solver.scenario.fields import TableReader, _short, array
 from solver.scenario.model import (
+    FREE_END,
     MESH_SUFFIXES,
     SCHEMA,
     Cable,
@@ -152,7 +153,7 @@ def _read_settings(r: TableReader, data: Any) -> Settings:
     p = "settings"
     keys = {"waypoints", "elements", "gravity", "friction", "pressure", "mating_wrench",
             "contact_method", "safety_factor", "element_size", "twists", "ls_vertices",
-            "motion"}
+            "motion", "verify"}
     d = r.table(data, p, keys)
     s = Settings()
     mw = s.mating_wrench
@@ -196,7 +197,8 @@ def _read_settings(r: TableReader, data: Any) -> Settings:
         twists=r.integer(d, "twists", p, s.twists, minimum=50, limit=limits.TWISTS),
         ls_vertices=r.integer(d, "ls_vertices", p, s.ls_vertices, minimum=12,
                               limit=limits.LS_VERTICES),
-        motion=motion)
+        motion=motion,
+        verify=r.boolean(d, "verify", p, s.verify))
 
 
 def _read_plug(r: TableReader, data: dict, p: str) -> Plug:
@@ -356,27 +358,39 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
             hint = difflib.get_close_matches(v, plug_names, n=1)
             raise r.err(f"{p}.{key}", f"no plug named {v!r}"
                         + (f"; did you mean {hint[0]!r}?" if hint else ""))
-    if "end_b" in d and "end_a" not in d:
+    free_b = _free_end_b(r, d, p)
+    if free_b and d.get("plug_b") is not None:
+        raise r.err(f"{p}.plug_b", f'end B is free ({p}.end_b = "free"): no gripper holds it '
+                    "and a plug hanging on it (its weight) is not modelled; remove plug_b")
+    if free_b and not any(abs(g) > 0.0 for g in settings.gravity):
+        r.warn(f"{p}.end_b", "end B is free and settings.gravity is zero: the cable exerts "
+               "no wrench on plug a (only the mating wrench loads it)")
+    clamped_b = "end_b" in d and not free_b
+    if clamped_b and "end_a" not in d:
         raise r.err(f"{p}.end_b", "end_b needs end_a: an automatic trajectory gives both "
                     "ends ([cables.end_a] and [cables.end_b])")
     kinds = [k for k in ("end_a", "waypoints", "wrench_table") if k in d]
-    if len(kinds) != 1 or (kinds == ["end_a"] and "end_b" not in d):
-        raise r.err(p, "give the trajectory exactly one way: end_a + end_b (automatic), "
-                    "[[waypoints]] (explicit) or wrench_table (measured wrenches)"
+    if len(kinds) != 1 or (kinds == ["end_a"] and not clamped_b and not free_b):
+        raise r.err(p, "give the trajectory exactly one way: end_a + end_b (automatic; "
+                    'end_b = "free" for a free end B), [[waypoints]] (explicit) or '
+                    "wrench_table (measured wrenches)"
                     + (f"; found {', '.join(kinds)}" if kinds else ""))
     end_a = end_b = None
     waypoints: tuple[ExplicitWaypoint, ...] = ()
     table = None
     if "end_a" in d:
         end_a = _read_end(r, d["end_a"], f"{p}.end_a")
-        end_b = _read_end(r, d["end_b"], f"{p}.end_b")
+        end_b = None if free_b else _read_end(r, d["end_b"], f"{p}.end_b")
     elif "waypoints" in d:
         wps = []
         for i, w in enumerate(array(r, d, "waypoints", p)):
             wp = f"{p}.waypoints[{i}]"
-            w = r.table(w, wp, {"end_a", "end_b"}, {"end_a", "end_b"})
+            w = r.table(w, wp, {"end_a", "end_b"}, {"end_a"} if free_b else {"end_a", "end_b"})
+            if free_b and "end_b" in w:
+                raise r.err(f"{wp}.end_b", f'end B is free ({p}.end_b = "free"): a waypoint '
+                            "gives only end_a")
             wps.append(ExplicitWaypoint(r.pose(w["end_a"], f"{wp}.end_a"),
-                                        r.pose(w["end_b"], f"{wp}.end_b")))
+                                        None if free_b else r.pose(w["end_b"], f"{wp}.end_b")))
         if len(wps) < 1:
             raise r.err(f"{p}.waypoints", "needs at least one waypoint")
         if len(wps) > limits.WAYPOINTS.hi:
@@ -391,14 +405,42 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
                 raise InputError(f"no rows for gripper {g}, whose end has plug "
                                  f"{d[key]!r} ({p}.{key})", file=table,
                                  field=f"{p}.wrench_table")
+        if free_b and any(k[1] == "b" for k in rows):
+            raise InputError(f'rows for gripper b, but end B is free ({p}.end_b = "free")',
+                             file=table, field=f"{p}.wrench_table")
     if "delays" in d and end_a is None:
         raise r.err(f"{p}.delays", "delays adapt automatic trajectories; this cable has none")
     delays = _read_delays(r, d, p, settings)
+    for i, dl in enumerate(delays):
+        if free_b and dl.gripper == "b":
+            raise r.err(f"{p}.delays[{i}].gripper", f'end B is free ({p}.end_b = "free"): '
+                        "there is no gripper b to delay")
+    if free_b and "trajectory" in d:
+        raise r.err(f"{p}.trajectory", f'end B is free ({p}.end_b = "free"): the trajectory '
+                    "options shape the transfer of two plugs; a single plug follows the "
+                    "paper's straight automatic trajectory")
     return Cable(name=name, length=length, type=ctype, overrides=tuple(overrides),
                  plug_a=d.get("plug_a"), plug_b=d.get("plug_b"), end_a=end_a, end_b=end_b,
                  delays=delays, waypoints=waypoints, wrench_table=table,
                  trajectory=_read_trajectory(r, d, p, end_a is not None),
-                 parameters=params)
+                 parameters=params, free_end_b=free_b)
+
+
+def _free_end_b(r: TableReader, d: dict, p: str) -> bool:
+    """``end_b = "free"`` (one-sided grasp); any other text there, or a free end A, is
+    refused by name."""
+    for key in ("end_a", "end_b"):
+        v = d.get(key)
+        if isinstance(v, dict) or v is None:
+            continue
+        if key == "end_a" and v == FREE_END:
+            raise r.err(f"{p}.end_a", 'only end B can be free (the rod is clamped at end A, '
+                        's = 0): swap the ends, end_a = the carried end, end_b = "free"')
+        if key == "end_b" and v == FREE_END:
+            return True
+        alt = ' or "free"' if key == "end_b" else ""
+        raise r.err(f"{p}.{key}", f"expected a table (supply, mating){alt}, got {_short(v)}")
+    return False
 
 
 def _read_trajectory(r: TableReader, d: dict, p: str, automatic: bool) -> TrajectoryPlan:

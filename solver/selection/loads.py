@@ -31,6 +31,13 @@ def weight_wrench(mass: float, center_of_mass_ec, gravity_world, pose_ec_in_worl
     return force_at(center_of_mass_ec, mass * g_ec)
 
 
+def mesh_center_of_mass(mesh) -> tuple[float, float, float]:
+    """Centre of mass (m, EC frame) of a plug mesh (trimesh, in metres) of uniform density:
+    of the volume when the mesh is closed, else of its surface (SPEC 7.2's default)."""
+    c = mesh.center_mass if mesh.is_volume else mesh.centroid
+    return tuple(float(v) for v in c)
+
+
 def cube_directions() -> np.ndarray:
     """The 26 unit directions to the cube's face centres, edge midpoints and corners."""
     d = np.array([v for v in itertools.product((-1, 0, 1), repeat=3) if any(v)], float)

@@ -4,8 +4,8 @@ surface pair of every gripper end and recommend the lightest passing one.
 ``select(study_result, settings, catalogue) -> SelectionResult`` (plain picklable data).
 The study's own curves stay at ``settings.friction``; the selection re-evaluates the
 required forces with the exact contact model at ``friction_min`` (when given), with the
-plug's weight (when the study did not include it) and its inertia for the robot
-acceleration (worst of the sampled directions).
+plug's weight as the study included it (or from the selection's gravity where the study
+had none) and its inertia for the robot acceleration (worst of the sampled directions).
 """
 
 from __future__ import annotations
@@ -29,7 +29,12 @@ from solver.selection.checks import (
 )
 from solver.selection.equilibrium import ExactEquilibrium
 from solver.selection.evaluate import LoadEvaluator, PairLoadCase
-from solver.selection.loads import acceleration_directions, inertia_wrenches, weight_wrench
+from solver.selection.loads import (
+    acceleration_directions,
+    inertia_wrenches,
+    mesh_center_of_mass,
+    weight_wrench,
+)
 from solver.selection.settings import SelectionSettings
 
 FRICTION_RESOLUTION = 0.005   # bisection on μ: the reported value holds, ≤ this above the limit
@@ -170,31 +175,31 @@ def select(res, settings: SelectionSettings, catalogue: Catalogue | None = None
 
 def _external_rows(res, settings: SelectionSettings, cab, g: str, gr, plug_name: str
                    ) -> np.ndarray:
-    """Waypoints 1…N and N+1* (EC frame), with the plug's weight when the study has not
-    added it and the plug's pose is known."""
+    """Waypoints 1…N and N+1* (EC frame) as the study loaded the plug: the cable wrench
+    plus the plug's weight where the study included it (``gr.weight_ec``); otherwise the
+    weight from the selection's gravity where the plug's pose is known."""
     mating = np.asarray(res.scenario.settings.mating_wrench, float)
-    rows = np.vstack([gr.wrench_ec, gr.wrench_ec[-1] + mating])
+    weight = getattr(gr, "weight_ec", None)
     loads = settings.plug(plug_name)
-    if (loads.mass and cab.poses_ec is not None and np.any(settings.gravity)
-            and not getattr(res, "weight_included", False)):
+    if weight is None and loads.mass and cab.poses_ec is not None and np.any(settings.gravity):
         com = center_of_mass(res, plug_name, settings)
-        poses = cab.poses_ec[g]
-        for k in range(len(rows)):
-            rows[k] += weight_wrench(loads.mass, com, settings.gravity,
-                                     poses[min(k, len(poses) - 1)])
-    return rows
+        weight = np.array([weight_wrench(loads.mass, com, settings.gravity, pose)
+                           for pose in cab.poses_ec[g]])
+    rows = gr.wrench_ec if weight is None else gr.wrench_ec + weight
+    return np.vstack([rows, rows[-1] + mating])
 
 
 def center_of_mass(res, plug_name: str, settings: SelectionSettings) -> np.ndarray:
-    """The plug's centre of mass (EC, m): given, or the centroid of its mesh."""
+    """The plug's centre of mass (EC, m): given (in the selection settings or, filled in
+    by the study, in its scenario), else that of its mesh."""
     loads = settings.plug(plug_name)
-    if loads.center_of_mass is not None:
-        return np.asarray(loads.center_of_mass, float)
+    plug = res.scenario.plug(plug_name)
+    given = loads.center_of_mass if loads.center_of_mass is not None else plug.center_of_mass
+    if given is not None:
+        return np.asarray(given, float)
     from solver.contact import load_mesh
 
-    plug = res.scenario.plug(plug_name)
-    mesh = load_mesh(plug.mesh, plug.mesh_scale)
-    return np.asarray(mesh.center_mass if mesh.is_volume else mesh.centroid, float)
+    return np.asarray(mesh_center_of_mass(load_mesh(plug.mesh, plug.mesh_scale)), float)
 
 
 def _evaluate_pair(res, settings: SelectionSettings, cab, g: str, gr, plug, pf):

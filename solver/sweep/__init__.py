@@ -7,6 +7,24 @@ worker solves), `store` (crash-safe results on disk), `envelope`, `sensitivity`,
 `plots`, `report` (the sweep's Excel report), `run` (the whole sweep), `command` (CLI).
 """
 
-from solver.sweep.spec import SCHEMA, SweepSpec, Variant, load_sweep, sweep_from_dict
+from __future__ import annotations
 
-__all__ = ["SCHEMA", "SweepSpec", "Variant", "load_sweep", "sweep_from_dict"]
+import importlib
+
+#: resolved from `spec` on first use, so that ``solver.sweep.command.add_parser`` (the
+#: CLI's ``--help``) does not load the scenario model and pint
+_LAZY = ("SCHEMA", "SweepSpec", "Variant", "load_sweep", "sweep_from_dict")
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'solver.sweep' has no attribute {name!r}")
+    value = getattr(importlib.import_module("solver.sweep.spec"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

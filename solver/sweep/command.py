@@ -10,8 +10,10 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from solver.sweep.spec import SweepSpec, load_sweep
+if TYPE_CHECKING:  # the spec loads the scenario model and pint: not for `--help`
+    from solver.sweep.spec import SweepSpec
 
 
 def add_parser(sub) -> None:
@@ -66,6 +68,7 @@ def describe(spec: SweepSpec, n: int) -> str:
 def check_sweep(path: Path) -> int:
     """Validate the sweep file and every variant's scenario; print a summary."""
     from solver.scenario import scenario_from_dict
+    from solver.sweep.spec import load_sweep
     from solver.validation import resolve_mesh_defaults, validate_geometry
 
     spec = load_sweep(path)
@@ -131,6 +134,7 @@ def _clock(s: float) -> str:
 def sweep_command(args) -> int:
     from solver.sweep.executor import make_executor
     from solver.sweep.run import run_sweep
+    from solver.sweep.spec import load_sweep
     from solver.sweep.store import check_out_folder
 
     spec = load_sweep(args.sweep)
