@@ -26,10 +26,10 @@ import numpy as np
 
 from solver.errors import InputError, SolveError
 from solver.optimize import space
-from solver.optimize.executor import make
 from solver.optimize.search import CableSearch, OptimizeOptions, cable_plan, search
 from solver.scenario import Scenario, atomic_write, dumps_scenario, scenario_from_dict
 from solver.study import Prepared, StudyResult, plan_cable, prepare, run_study, solve_cable
+from solver.sweep.executor import make_executor
 
 OPTIMIZED = "optimized.toml"
 HISTORY = "optimization.csv"
@@ -132,7 +132,7 @@ def optimize(sc: Scenario, out: Path, opts: OptimizeOptions | None = None,
     def sub(lo: float, hi: float):
         return None if progress is None else (lambda f, m: progress(lo + (hi - lo) * f, m))
 
-    with make(workers, dask) as ex:
+    with make_executor(workers, dask) as ex:
         searches = search(prep, cables, opts, ex, limits, sub(0.0, 0.9), cancel)
         new = []
         for c in sc.cables:

@@ -33,7 +33,7 @@ only towards a cap of `CHEAP_FACTOR` × ``evaluations``.
 Method: a global stage — the original trajectory, the relaxed generator with a few
 blend exponents (`EXPONENTS`) and a scrambled Halton sample (`scipy.stats.qmc`) over the unit box of
 both kinds — then a local stage, Nelder–Mead (adaptive coefficients) from the best
-feasible point in its kind. Evaluations run through an executor
+feasible point in its kind. Evaluations run through the sweep executor
 (`ex.map(fn, items, progress, cancel)`): the whole global stage at once, then one
 Nelder–Mead step of every cable per round.
 """
