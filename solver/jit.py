@@ -34,15 +34,20 @@ def _writable(folder: Path) -> bool:
         return False
 
 
-def user_cache_dir() -> Path:
-    """The per-user cache folder of CableGrasp's compiled kernels."""
+def user_cache_root() -> Path:
+    """CableGrasp's per-user cache folder (compiled kernels, pint's parsed units)."""
     if sys.platform == "win32":
         base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
     elif sys.platform == "darwin":
         base = Path.home() / "Library" / "Caches"
     else:
         base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "cablegrasp" / "numba"
+    return base / "cablegrasp"
+
+
+def user_cache_dir() -> Path:
+    """The per-user cache folder of CableGrasp's compiled kernels."""
+    return user_cache_root() / "numba"
 
 
 def cache_enabled(module_file: str) -> bool:

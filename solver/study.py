@@ -424,21 +424,45 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
 
 
 def clear_model_cache() -> None:
-    """Forget the cached contact models (e.g. after editing a mesh file in place)."""
+    """Forget the cached contact models and jaw patches (e.g. after editing a mesh file
+    in place)."""
     with _MODELS_LOCK:
         _MODELS.clear()
+        _PATCHES.clear()
+
+
+#: Jaw patches kept for reuse (the geometry check and the model build of one ``run`` read
+#: the same files); patches are never modified after they are built.
+PATCH_CACHE_SIZE = 16
+_PATCHES: OrderedDict[tuple, list] = OrderedDict()
 
 
 def load_pair_patches(sc: Scenario, plug: Plug, sp: SurfacePair, mesh=None):
     """Both jaw patches of a pair (EC frame, m), checked to lie on the plug mesh.
 
-    ``mesh``: the plug mesh if already loaded (metres).
+    ``mesh``: the plug mesh if already loaded (metres). Patches of unchanged files (name,
+    size, mtime) come from a small in-process cache.
     """
-    from solver.contact import Patch, load_mesh
-
     i = sc.plugs.index(plug)
     j = plug.surface_pairs.index(sp)
     where = f"plugs[{i}].surface_pairs[{j}]"
+    key = (where, _file_key(plug.mesh), plug.mesh_scale, _file_key(sp.jaw_a),
+           _file_key(sp.jaw_b), sp.jaw_a_faces, sp.jaw_b_faces)
+    with _MODELS_LOCK:
+        if key in _PATCHES:
+            _PATCHES.move_to_end(key)
+            return list(_PATCHES[key])
+    patches = _load_pair_patches(plug, sp, where, i, mesh)
+    with _MODELS_LOCK:
+        _PATCHES[key] = patches
+        while len(_PATCHES) > PATCH_CACHE_SIZE:
+            _PATCHES.popitem(last=False)
+    return list(patches)
+
+
+def _load_pair_patches(plug: Plug, sp: SurfacePair, where: str, i: int, mesh) -> list:
+    from solver.contact import Patch, load_mesh
+
     if mesh is None:
         mesh = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
     patches = []
@@ -663,9 +687,10 @@ def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel, *,
 
     ca, cb = plan.clamps
     try:
+        extra = {} if options is None else {"options": options}
         return solve_path(props, elements or sc.settings.elements, ca, cb,
                           gravity=sc.settings.gravity, progress=rod_progress, cancel=cancel,
-                          options=options)
+                          **extra)
     except CableGraspError:
         raise
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
@@ -697,12 +722,14 @@ def waypoint_status(sol, EA: float) -> str:
 
 
 def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn | None = None,
-              method: str | None = None) -> StudyResult:
+              method: str | None = None,
+              on_cable: Callable[[CableResult], None] | None = None) -> StudyResult:
     """Solve the whole study: :func:`prepare`, then :func:`solve_cable` for every cable.
 
     ``progress(fraction, message)``: fraction of the work units (contact models built,
     rod waypoints solved, grasp-force evaluations made) done; ``cancel()`` → True stops
-    with :class:`~solver.errors.Cancelled`.
+    with :class:`~solver.errors.Cancelled`; ``on_cable(result)`` is called with each
+    cable's result as soon as it is solved (e.g. to start writing its outputs).
     """
     progress = _clamped(progress)
     t0 = time.perf_counter()
@@ -725,6 +752,8 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     for i, cable in enumerate(sc.cables):
         _check(cancel)
         results.append(solve_cable(prep, cable.name, progress=sub(i + 1), cancel=cancel))
+        if on_cable is not None:
+            on_cable(results[-1])
     timings = dict(prep.timings)
     timings["rod_s"] = sum(c.timings["rod_s"] for c in results)
     timings["grasp_force_s"] = sum(c.timings["grasp_force_s"] for c in results)

@@ -16,8 +16,27 @@ from functools import cache, lru_cache
 import pint
 
 from solver.errors import InputError
+from solver.jit import user_cache_root
 
-ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+
+def _registry() -> pint.UnitRegistry:
+    """pint's registry, its parsed definitions cached per user (~10× faster start).
+
+    pint writes that cache without a lock, so a start that meets a half-written or
+    unreadable cache (several processes starting at once, a read-only home) uses an
+    uncached registry instead — the same units, only slower — and removes the bad cache
+    so that a later start rebuilds it."""
+    folder = user_cache_root() / "pint"
+    try:
+        return pint.UnitRegistry(autoconvert_offset_to_baseunit=True, cache_folder=folder)
+    except Exception:  # noqa: BLE001 - whatever the cache did, the uncached registry is right
+        import shutil
+
+        shutil.rmtree(folder, ignore_errors=True)
+        return pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+
+
+ureg = _registry()
 Q_ = ureg.Quantity
 
 

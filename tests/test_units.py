@@ -1,4 +1,5 @@
 import math
+import shutil
 
 import pytest
 from hypothesis import given
@@ -89,3 +90,33 @@ def test_small_exponents_still_work():
     assert parse_quantity("50 mm^2", AREA) == pytest.approx(50e-6)
     assert parse_quantity("2**3 m", LENGTH) == pytest.approx(8.0)
     assert parse_quantity("1.2 N*m**2", BENDING_STIFFNESS) == pytest.approx(1.2)
+
+
+def test_pint_cache_is_used_and_a_broken_one_is_survived(tmp_path):
+    """The registry caches pint's parsed definitions per user; a corrupt cache (two starts
+    writing at once) or an unusable cache folder still gives the right units."""
+    import os
+    import subprocess
+    import sys
+
+    probe = ("import solver.units as u; "
+             "print(u.parse_quantity('3 mm', u.LENGTH), u.parse_quantity('90 deg', u.ANGLE))")
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
+
+    def start() -> str:
+        out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
+                             text=True, check=True)
+        return out.stdout.split()
+
+    expected = ["0.003", repr(math.pi / 2)]
+    assert start() == expected
+    cache = tmp_path / "cablegrasp" / "pint"
+    pickles = list(cache.glob("*.pickle"))
+    assert pickles, "no cache written"
+    for p in pickles:
+        p.write_bytes(b"half-written")
+    assert start() == expected
+    assert start() == expected and list(cache.glob("*.pickle"))   # rebuilt
+    shutil.rmtree(tmp_path / "cablegrasp")
+    (tmp_path / "cablegrasp").write_text("not a folder")
+    assert start() == expected

@@ -327,7 +327,8 @@ class DualExactSolver:
         xs = scaled(np.atleast_2d(np.asarray(xs, float)), self.length)
         k = len(xs)
         norms = np.linalg.norm(xs, axis=1)
-        unit = xs / np.where(norms > 0, norms, 1.0)[:, None]
+        # C order always: one compiled signature (a transposed input would add a second)
+        unit = np.ascontiguousarray(xs / np.where(norms > 0, norms, 1.0)[:, None])
         out_u = np.zeros((k, 6))
         out_jw = np.zeros((k, 2, 6))
         info = np.zeros((k, 8))
