@@ -309,14 +309,24 @@ def estimate_work(sc: Scenario, patches: dict) -> WorkEstimate:
     for cable in sc.cables:
         n_wp = _waypoints(sc, cable)
         if cable.trajectory_kind != "wrench table":
-            drivers["settings.waypoints"] += n_wp * s.elements * _ROD_RATE / 2
-            drivers["settings.elements"] += n_wp * s.elements * _ROD_RATE / 2
+            rod = n_wp * s.elements * _ROD_RATE * (1 + _verify_cost(s))
+            drivers["settings.waypoints"] += rod / 2
+            drivers["settings.elements"] += rod / 2
             output += n_wp * (s.elements + 1) * 6 * _JSON_BYTES_PER_VALUE
         for plug_name in (cable.plug_a, cable.plug_b):
             for key, (n_a, n_b) in elems.items():
                 if key[0] == plug_name:
                     drivers["settings.waypoints"] += (n_wp + 2) * (n_a + n_b) * _FORCE_RATE
     return WorkEstimate(sum(drivers.values()), memory, output, drivers)
+
+
+def _verify_cost(s) -> float:
+    """Extra rod work of settings.verify, relative to the study's rod solve."""
+    if not s.verify:
+        return 0.0
+    from solver.verify import COST_FACTOR
+
+    return COST_FACTOR
 
 
 def _elements(patch, element_size: float | None) -> int:

@@ -24,7 +24,8 @@ results.json, the report and the summary. The changes themselves go into results
 A large change means the element count (``settings.elements``) or the waypoint spacing
 does not resolve the cable's shape there (or the refined solve followed another
 equilibrium branch): raise ``settings.elements`` / ``settings.waypoints`` until the check
-passes. The check costs about 2 × (elements) × 2 × (sub-steps) ≈ 4 × the rod's solve time.
+passes. The refined solve costs 1.1–1.7 × the study's rod solve (CPU time, the three
+cables of the reference study; :data:`COST_FACTOR` is what ``check`` estimates with).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ import numpy as np
 from solver.errors import SolveError
 from solver.formats import json_number
 
-__all__ = ["FLOOR_FRACTION", "REFINEMENT", "THRESHOLD", "DiscretisationCheck",
+__all__ = ["COST_FACTOR", "FLOOR_FRACTION", "REFINEMENT", "THRESHOLD", "DiscretisationCheck",
            "check_discretisation", "compare_solutions", "refined_options", "wrench_change",
            "with_verify"]
 
@@ -49,6 +50,8 @@ THRESHOLD = 0.01
 #: the change's denominator is at least this fraction of max(EI) / L² (N)
 FLOOR_FRACTION = 1e-3
 FLAG_PREFIX = "discretisation: "
+#: CPU time of the refined solve / the study's rod solve (measured 1.1–1.7, see above)
+COST_FACTOR = 2.0
 
 
 @dataclass

@@ -121,10 +121,11 @@ def optimize(sc: Scenario, out: Path, opts: OptimizeOptions | None = None,
     opts = opts or OptimizeOptions()
     opts.check()
     t0 = time.perf_counter()
-    cables = [c for c in sc.cables if c.trajectory_kind == "automatic"]
+    # a cable with a free end B has no relative plug motion to shape: it is left alone
+    cables = [c for c in sc.cables if c.trajectory_kind == "automatic" and not c.free_end_b]
     if not cables:
-        raise InputError("no cable with an automatic trajectory (end_a + end_b) to optimise",
-                         file=sc.path, field="cables")
+        raise InputError("no cable with an automatic trajectory of both ends (end_a + end_b, "
+                         "end B not free) to optimise", file=sc.path, field="cables")
     prep = prepare(sc, cancel=cancel)
     limits = {c.name: opts.max_duration * cable_plan(prep, c).trajectory.duration
               for c in cables}

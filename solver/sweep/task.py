@@ -134,7 +134,7 @@ def failed_rows(sc, reason: str) -> list[GoverningRow]:
     """The rows of a failed variant: every (cable, gripper, surface pair), no number."""
     rows = []
     for cab in sc.cables:
-        for g in ("a", "b"):
+        for g in cab.grippers:
             plug = sc.plug(cab.plug_a if g == "a" else cab.plug_b)
             pairs = [sp.name for sp in plug.surface_pairs] if plug is not None else []
             for name in pairs or ["-"]:
