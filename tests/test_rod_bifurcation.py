@@ -57,14 +57,45 @@ def test_branch_choice_independent_of_elements_and_waypoints(n, distances):
 
 
 def test_imperfect_path_is_chosen_by_the_motion_and_not_flagged():
-    """Clamps turned 5 deg inwards about y before the ends approach: the motion selects
-    the side (+x), nothing is ambiguous."""
+    """Clamps turned 5 deg inwards about x (the soft bending axis d1) before the ends
+    approach: the motion selects the side (+y), the arch stays in its plane (stiffer out
+    of it), nothing is ambiguous."""
+    rx = Rotation.from_rotvec([np.radians(-5.0), 0.0, 0.0]).as_matrix()   # d3 towards +y
+    a = [(np.zeros(3), I3), (np.zeros(3), rx)]
+    b = [(np.array([0.0, 0.0, L]), I3), (np.array([0.0, 0.0, 0.95 * L]), rx.T)]
+    sols = solve_path(COLUMN, 30, a, b, gravity=ZERO_G)
+    assert [s.status for s in sols] == ["ok", "ok"]
+    assert sols[1].centerline[15, 1] > 0.02 * L
+    assert np.abs(sols[1].centerline[:, 0]).max() < 1e-9
+
+
+def test_stiff_plane_tilt_buckles_sideways_by_the_symmetry_rule():
+    """Clamps turned 5 deg inwards about y: the rod is bent about its STIFF axis d2
+    (EI2 = 3 EI1), and with the ends at 0.95 L that planar (x-z) arch is unstable
+    (reduced Hessian eigenvalue < 0); the stable state buckles sideways, to +-y with equal
+    energy: a symmetric bifurcation, marked, the side the rule's (+d2 = +y). This test
+    used to assert "ok" for this case (its planar premise was wrong: the state it got was
+    already out of plane, mid-span y = +0.068 m, unflagged)."""
     ry = Rotation.from_rotvec([0.0, np.radians(5.0), 0.0]).as_matrix()
     a = [(np.zeros(3), I3), (np.zeros(3), ry)]
     b = [(np.array([0.0, 0.0, L]), I3), (np.array([0.0, 0.0, 0.95 * L]), ry.T)]
     sols = solve_path(COLUMN, 30, a, b, gravity=ZERO_G)
-    assert [s.status for s in sols] == ["ok", "ok"]
-    assert sols[1].centerline[15, 0] > 0.02 * L
+    assert sols[0].status == "ok"
+    assert sols[1].status.startswith("bifurcation at WP 2: " + SYMMETRY)
+    assert sols[1].converged and sols[1].stable
+    mid = sols[1].centerline[15]
+    assert mid[0] > 0.01 * L and mid[1] > 0.1 * L               # +x (the tilt), +y (rule)
+    # its mirror image in y is an equilibrium of the same clamps with the same energy
+    # (the other, equally valid branch)
+    from solver.rod import solve_static
+    from solver.rod.statics import RodState
+    flip = np.array([1.0, -1.0, 1.0])
+    frames = sols[1].node_frames * flip[None, :, None]
+    frames[:, :, 1] *= -1.0                     # reflection y -> -y, flip d2
+    res = solve_static(COLUMN, 30, a[1], b[1], gravity=ZERO_G,
+                       initial_state=RodState(frames, sols[1].centerline * flip))
+    assert res.converged and res.iterations <= 2
+    assert res.energy == pytest.approx(sols[1].energy, rel=1e-9)
 
 
 def test_stiff_compression_out_of_plane_transition_flagged():

@@ -34,7 +34,10 @@ def test_straight_rod_clamps_rotated_inwards_while_ends_approach():
     slow = solve_path(CU, 60, a, b, gravity=ZERO_G, options=PathOptions(shape_guess=False))
     assert all(s.converged and s.stable for s in fast + slow)
     assert fast[1].iterations <= 40
-    assert slow[1].iterations > 2 * fast[1].iterations       # the case this is about
+    # the case this is about: the plain continuation took 201 iterations (> 2 x the
+    # guess's 38) until the closure correction of trial steps (problem.closure_correction)
+    # removed its crawl; now both are fast
+    assert slow[1].iterations <= 40
     assert rel(fast[1].wrench_a, slow[1].wrench_a) < 1e-6
     assert rel(fast[1].wrench_b, slow[1].wrench_b) < 1e-6
     assert fast[1].energy == pytest.approx(slow[1].energy, rel=1e-8)

@@ -34,7 +34,6 @@ from .threads import single_blas_thread
 #: energy round-off allowance (multiples of 1e-13 (|E| + scale L)) within which a full
 #: Newton step is judged by its residual instead (see _Newton._undamped)
 ROUNDOFF_SLACK = 1e3
-USE_SOC = True
 
 
 @dataclass
@@ -231,7 +230,7 @@ class _Newton:
                 self.pd_here = None
                 continue
             g_full = g_all.reshape(-1, 6)[prob.free].ravel()
-            corr = None if self.clamps.free_b or not USE_SOC else Corrector(self.full_band, ev.t[0])
+            corr = None if self.clamps.free_b else Corrector(self.full_band, ev.t[0])
             if pd:
                 out = damped_step(prob, lin, r, g_full, g_red, energy,
                                   max(self.shift, 1e-10), opt.max_rotation_step, corr)

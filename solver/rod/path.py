@@ -29,7 +29,7 @@ from .newton import solve as solve_newton
 from .predictor import predict
 from .problem import Clamps, RodState, straight_state
 from .shape import hermite_frames, total_twist
-from .symmetry import rule_image
+from .symmetry import KEPT, rule_image
 from .threads import single_blas_thread
 
 
@@ -44,6 +44,8 @@ class PathOptions:
     easy_iterations: int = 4                 # steps converging this fast enlarge the step
     jump_ratio: float = 8.0                  # shape change / end motion flagging a jump
     jump_min: float = 0.02                   # minimum shape change (of L) flagged as jump
+    jump_energy: float = 1e-3                # energy released beyond the clamps' work,
+    #                                          of |E| + max(EI), probed for a snap-through
     shape_guess: bool = True                 # try the strain-free guess when Newton struggles
     predictor_iterations: int = 12           # Newton budget from the predictor before that
     predictor_negative_steps: int = 2        # ... and its budget of negative-curvature steps
@@ -220,11 +222,13 @@ class _Tracker:
 
     def run(self, state: RodState, a0: Pose, b0: Pose | None, a1: Pose, b1: Pose | None,
             along: Callable[[float], tuple[Pose, Pose | None]] | None = None,
-            band: np.ndarray | None = None) -> _Leg:
+            band: np.ndarray | None = None, start: StaticResult | None = None) -> _Leg:
         """Follow the clamps from (a0, b0) to (a1, b1), by default interpolated linearly /
         by slerp, else along ``along(t)``.
 
         ``band``: Hessian band at ``state`` (from its solve) if known, for the predictor.
+        ``start``: the solve that produced ``state`` (its wrenches, for the energy balance
+        of the first sub-step), if known.
         """
         o = self.opts
         ang = max(rotation_angle(a0[1].T @ a1[1]),
@@ -242,9 +246,15 @@ class _Tracker:
         prev_energy: float | None = None
         try_shape = o.shape_guess and b0 is not None and b1 is not None
         shape_retry_dt = 0.0      # sub-step at or below which a rejected guess is retried
+        probe: tuple | None = None   # a step suspected of a snap, being probed (see below)
+        snapping = False             # the probe found a snap-through: halve like a jump
+        energy_scale = self.disc.moment_scale * self.disc.props.length
+
+        prev = start
 
         def accept(res: StaticResult, tn: float, na: Pose, nb: Pose | None) -> None:
-            nonlocal t, cur, cur_a, cur_b, band, prev_energy
+            nonlocal t, cur, cur_a, cur_b, band, prev_energy, prev
+            prev = res
             t = tn
             cur = res.state
             cur_a, cur_b = na, nb
@@ -299,7 +309,9 @@ class _Tracker:
                     # confirmation did): the branch is the symmetry rule's (the guess lifts
                     # towards the same side, see shape.py)
                     if (sym_first or shaped.symmetric_escapes) and not leg.bifurcation:
-                        leg.bifurcation = RULE_SYMMETRY
+                        res, chosen = self._rule_image(res, cur, new_clamps)
+                        if chosen:
+                            leg.bifurcation = RULE_SYMMETRY
                 else:
                     # not confirmed: not again until the sub-step is 4x smaller (at most one
                     # attempt per two halvings: bounded extra cost), and the continuation
@@ -312,25 +324,58 @@ class _Tracker:
                         res = solve_newton(self.disc, new_clamps, self.loads, guess, o.newton,
                                            force)
                         leg.iterations += res.iterations
-            if res.converged and (res.symmetric_escapes or sym_first):
-                res = self._rule_image(res, cur, new_clamps)
+            chosen = False
+            if continued and res.converged and res.symmetric_escapes:
+                res, chosen = self._rule_image(res, cur, new_clamps)
             if res.converged:
                 jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
                 # stability lost at a symmetric state: Newton from the predictor had to leave
                 # an indefinite Hessian along a mode the motion does not favour, and the
                 # symmetry rule picked the branch. Not bisected: just past the bifurcation
                 # the energy gained by leaving it (~ overshoot^2) is below round-off.
-                lost = continued and res.symmetric_escapes > 0
-                if jump and dt > o.min_step * 4:
+                lost = continued and chosen
+                # stability lost otherwise (a fold: Newton from the predictor had to leave
+                # an indefinite Hessian by descent) with a large shape change and energy
+                # released beyond the clamps' work: probe with half the sub-step. On a
+                # continuous path the released energy (a trapezoid-rule error) shrinks ~8x
+                # per halving; at a snap-through it stays (the energy jump between the
+                # branches): then the sub-step is halved down to the smallest like a jump.
+                released = 0.0
+                if (continued and not lost and res.negative_curvature_steps > 0
+                        and prev is not None and self._change(cur, res.state)
+                        > o.jump_min * self.disc.props.length):
+                    released = self._released(prev, res, cur_a, cur_b, na, nb)
+                suspect = released > o.jump_energy * (abs(res.energy) + energy_scale)
+                if probe is not None:
+                    # the half sub-step of a probe: snapping if the energy release stayed,
+                    # else (it shrank: a continuous path) this sub-step is taken as usual
+                    snapping = suspect and released >= 0.5 * probe[2]
+                    probe = None
+                elif suspect and not snapping and dt > o.min_step * 4:
+                    probe = (tn, res, released, na, nb)
                     dt *= 0.5
                     continue
+                fold = suspect and snapping
+                if (jump or fold) and dt > o.min_step * 4:
+                    dt *= 0.5
+                    continue
+                snapping = False
                 if jump:
                     snap(tn, res, "shape jumps for a small end motion")
+                elif fold:
+                    snap(tn, res, f"energy released {released:.4g} J at the smallest sub-step")
                 elif lost and not leg.bifurcation:
                     leg.bifurcation = RULE_SYMMETRY
                 accept(res, tn, na, nb)
                 if res.iterations <= o.easy_iterations:
                     dt = min(dt * 2.0, dt_max)
+                continue
+            if probe is not None:
+                # the half sub-step of a probe did not converge: no evidence of a snap, the
+                # probed (converged) step stands
+                tp, rp, _, pa, pb = probe
+                probe = None
+                accept(rp, tp, pa, pb)
                 continue
             if dt <= o.min_step:
                 # last attempt at the smallest sub-step: a larger Newton budget (leaving an
@@ -338,6 +383,15 @@ class _Tracker:
                 patient = replace(o.newton, max_iterations=4 * o.newton.max_iterations)
                 res = solve_newton(self.disc, new_clamps, self.loads, guess, patient, force)
                 leg.iterations += res.iterations
+                if not res.converged:
+                    # near a singular state (a bifurcation or the end of a branch) the
+                    # tangent predictor is dominated by the soft mode: from the previous
+                    # frames instead (zero-order predictor, end frames moved)
+                    plain = predict_frames(cur.frames, cur_a[1], na[1],
+                                           None if cur_b is None else cur_b[1],
+                                           None if nb is None else nb[1])
+                    res = solve_newton(self.disc, new_clamps, self.loads, plain, patient)
+                    leg.iterations += res.iterations
                 if not res.converged and fallback is not None:
                     res = fallback          # the guess's equilibrium, flagged
                     leg.unconfirmed = True
@@ -346,12 +400,13 @@ class _Tracker:
                     leg.reason = (f"no equilibrium found at interpolation t={tn:.4f} with the "
                                   f"smallest sub-step ({res.reason})")
                     return leg
+                chosen = False
                 if res.symmetric_escapes:
-                    res = self._rule_image(res, cur, new_clamps)
+                    res, chosen = self._rule_image(res, cur, new_clamps)
                 if self._jump(cur, res.state, cur_a, cur_b, na, nb):
                     # no nearby equilibrium at the smallest sub-step: the jump persists
                     snap(tn, res, "no nearby equilibrium at the smallest sub-step")
-                elif res.symmetric_escapes and not leg.bifurcation:
+                elif chosen and not leg.bifurcation:
                     leg.bifurcation = RULE_SYMMETRY
                 accept(res, tn, na, nb)
                 continue
@@ -359,20 +414,24 @@ class _Tracker:
         return leg
 
     def _rule_image(self, res: StaticResult, before: RodState, clamps: Clamps
-                    ) -> StaticResult:
-        """The symmetry rule applied to an equilibrium reached from the symmetric state
-        ``before`` (:func:`symmetry.rule_image`): its mirror image if that is the rule's
-        side (re-solved there, one or two Newton iterations), else ``res``."""
-        image, _ = rule_image(before, clamps, self.loads, res.state, self.disc.props.length)
+                    ) -> tuple[StaticResult, bool]:
+        """The symmetry rule applied to an equilibrium that Newton reached from ``before``
+        through a symmetric escape (:func:`symmetry.rule_image`): its mirror image if that
+        is the rule's side (re-solved there, one or two Newton iterations), else ``res``;
+        and whether a branch was chosen (False if the result keeps every reflection
+        symmetry of ``before``: Newton only passed a symmetric saddle)."""
+        image, verdict = rule_image(before, clamps, self.loads, res.state,
+                                    self.disc.props.length)
+        chosen = verdict != KEPT
         if image is None:
-            return res
+            return res, chosen
         out = solve_newton(self.disc, clamps, self.loads, image.frames, self.opts.newton)
         if not out.converged:
-            return res
+            return res, chosen
         out.iterations += res.iterations
         out.symmetric_escapes += res.symmetric_escapes
         out.negative_curvature_steps += res.negative_curvature_steps
-        return out
+        return out, chosen
 
     def _shape_step(self, cur: RodState, band: np.ndarray | None, a_old: Pose, b_old: Pose,
                     a_new: Pose, b_new: Pose
@@ -430,6 +489,26 @@ class _Tracker:
         # the symmetry rule picks (reported by the caller)
         res.symmetric_escapes += fwd.symmetric_escapes
         return res, its, None
+
+    @staticmethod
+    def _released(old: StaticResult, new: StaticResult, a_old: Pose, b_old: Pose | None,
+                  a_new: Pose, b_new: Pose | None) -> float:
+        """Energy released by a step beyond the work of the clamps, J: the work estimated
+        by the trapezoid rule on the clamp wrenches (the energy change of an equilibrium
+        path is minus the wrenches' work, dE = -w . dq) minus the actual energy change.
+        O(step^3) on a continuous path, the energy jump at a snap-through."""
+        def work(w_old, w_new, p0, r0, p1, r1) -> float:
+            w = 0.5 * (w_old + w_new)
+            return float(w[:3] @ (p1 - p0) + w[3:] @ logm(r1 @ r0.T))
+        done = work(old.wrench_a, new.wrench_a, a_old[0], a_old[1], a_new[0], a_new[1])
+        if b_old is not None and b_new is not None and old.wrench_b is not None:
+            done += work(old.wrench_b, new.wrench_b, b_old[0], b_old[1], b_new[0], b_new[1])
+        return -done - (new.energy - old.energy)
+
+    @staticmethod
+    def _change(old: RodState, new: RodState) -> float:
+        """Largest node displacement between two states, m."""
+        return float(np.abs(new.positions - old.positions).max())
 
     def _jump(self, old: RodState, new: RodState, a_old: Pose, b_old: Pose | None,
               a_new: Pose, b_new: Pose | None) -> bool:
@@ -514,6 +593,7 @@ def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
     tracker = _Tracker(disc, loads, opts, cancel)
     state = straight_state(disc, *poses_a[0])
     band = None
+    last: StaticResult | None = None     # the solve that produced ``state``
     cur_a: Pose = poses_a[0]
     cur_b: Pose | None = None
     if poses_b is not None:
@@ -543,18 +623,19 @@ def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
         res = None
         st = state
         st_band = band
+        st_res = last
         if k == 0:
             # the straight start is stress-free but not loaded: its equilibrium under the
             # loads first (no clamp motion, so no jump test)
             res, it = tracker.initial_equilibrium(st, cur_a, cur_b)
             iters += it
             if res.converged:
-                st, st_band = res.state, res.hessian_band
+                st, st_band, st_res = res.state, res.hessian_band, res
             else:
                 reason = f"no equilibrium of the start state under the loads ({res.reason})"
                 legs = []
         for la0, lb0, la1, lb1, along in legs:
-            leg = tracker.run(st, la0, lb0, la1, lb1, along, st_band)
+            leg = tracker.run(st, la0, lb0, la1, lb1, along, st_band, st_res)
             res = leg.last
             iters += leg.iterations
             steps += leg.substeps
@@ -571,6 +652,7 @@ def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
                 break
             st = res.state
             st_band = res.hessian_band
+            st_res = res
         if reason or res is None or not res.converged:
             sol = _nan_solution(disc.n, poses_b is None, reason or "not converged",
                                 np.inf if res is None else res.residual, iters, steps,
@@ -580,6 +662,7 @@ def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
         else:
             state = res.state
             band = res.hessian_band
+            last = res
             cur_a, cur_b = a1, b1
             strain = float(np.abs(res.section_forces).max()) / props.EA
             if strain > 0.01 and not over:

@@ -77,14 +77,23 @@ def _invariant_state(mirror: Mirror, state: RodState, length: float, tol: float)
             and _close(mirror.frames(state.frames), state.frames, max(tol, SYMMETRIC_TOL)))
 
 
+#: verdicts of :func:`rule_image`
+BROKEN, KEPT, NO_REFLECTION = "broken", "kept", "no reflection"
+
+
 def rule_image(before: RodState, clamps: Clamps, loads: np.ndarray, after: RodState,
                length: float) -> tuple[RodState | None, str]:
-    """Apply the symmetry rule to ``after``, reached from the symmetric state ``before``
-    for the (unchanged or mirror-invariant) ``clamps`` and ``loads``.
+    """Apply the symmetry rule to ``after``, reached from ``before`` for ``clamps`` and
+    ``loads``.
 
-    Returns (the mirror image of ``after`` if the rule picks it, else None; the axis
-    used, "d1"/"d2", or "" if no reflection applies)."""
+    Returns (the mirror image of ``after`` if the rule picks it, else None; verdict):
+    :data:`BROKEN` if ``after`` breaks a reflection symmetry of ``before`` and the
+    problem (the rule chose the side), :data:`KEPT` if ``before`` has such symmetries and
+    ``after`` keeps them all (no branch was chosen: e.g. Newton passed a symmetric saddle
+    and came back to the symmetric state), :data:`NO_REFLECTION` if there is none (e.g. a
+    twisted straight rod: the escape's orientation rule stands alone)."""
     mid = before.positions.shape[0] // 2
+    verdict = NO_REFLECTION
     for axis in (0, 1):
         normal = clamps.r_a[:, axis]
         mirror = Mirror(np.asarray(clamps.p_a, dtype=float), normal, axis)
@@ -93,10 +102,11 @@ def rule_image(before: RodState, clamps: Clamps, loads: np.ndarray, after: RodSt
         if not _invariant_state(mirror, before, length, SYMMETRIC_TOL):
             continue
         if _invariant_state(mirror, after, length, BROKEN_TOL):
-            continue           # this reflection is not broken: the next axis decides
+            verdict = KEPT     # this reflection is not broken: the next axis decides
+            continue
         shift = float((after.positions[mid] - before.positions[mid]) @ normal)
-        name = f"d{axis + 1}"
         if shift >= 0.0:
-            return None, name
-        return RodState(mirror.frames(after.frames), mirror.positions(after.positions)), name
-    return None, ""
+            return None, BROKEN
+        return (RodState(mirror.frames(after.frames), mirror.positions(after.positions)),
+                BROKEN)
+    return None, verdict
