@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import numpy as np
 
 from solver.errors import InputError
 from solver.library import RESOURCES  # the shipped data: checkout, wheel or bundle
+from solver.tomlfile import read_toml
 from solver.units import FORCE, LENGTH, Q_, TORQUE, Dimension, parse_quantity
 
 GRIPPER_SCHEMA = "cablegrasp.grippers/1"
@@ -134,15 +134,7 @@ def _curve(raw, path: Path, where: str) -> tuple[tuple[float, float], ...]:
 def load_gripper_file(path: str | Path) -> list[GripperModel]:
     """Read one catalogue file; errors name the file, the key path and the reason."""
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise InputError("gripper catalogue file not found", file=path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"TOML syntax error: {exc}", file=path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read the file: {exc.strerror}", file=path) from None
+    data = read_toml(path, "gripper catalogue file")
     unknown = set(data) - FILE_KEYS
     if unknown:
         raise InputError(f"unknown key {sorted(unknown)[0]!r}; allowed: "

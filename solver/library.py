@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import importlib.resources
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from solver.errors import InputError
+from solver.tomlfile import read_toml
 from solver.units import (
     AREA,
     BENDING_STIFFNESS,
@@ -90,13 +90,7 @@ def default_dirs() -> list[Path]:
 
 def load_cable_file(path: Path) -> CableType:
     """Read one cable-type file; errors name the file and the key."""
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"TOML syntax error: {exc}", file=path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read the file: {exc.strerror}", file=path) from None
+    data = read_toml(path, "cable type file")
     if data.get("schema") != CABLE_SCHEMA:
         raise InputError(f"expected schema = \"{CABLE_SCHEMA}\", got {data.get('schema')!r}",
                          file=path, field="schema")

@@ -14,6 +14,28 @@ import numpy as np
 import scipy.sparse as sp
 
 
+def scaled(w: np.ndarray, length: float) -> np.ndarray:
+    """Wrench(es) in scaled coordinates [F, T/ℓ] (ℓ a length of the jaws, m)."""
+    w = np.array(w, dtype=float)
+    w[..., 3:] /= length
+    return w
+
+
+def unscaled(w: np.ndarray, length: float) -> np.ndarray:
+    """Wrench(es) from scaled coordinates [F, T/ℓ] back to [F, T]."""
+    w = np.array(w, dtype=float)
+    w[..., 3:] *= length
+    return w
+
+
+def unit_direction(x: np.ndarray, length: float) -> tuple[np.ndarray, float]:
+    """The scaled wrench of ``x`` (6,) as a unit direction and its norm; a zero wrench
+    gives (zeros, 0.0). A gauge is positively homogeneous: gauge(x) = norm · gauge(unit)."""
+    xs = scaled(x, length)
+    norm = float(np.linalg.norm(xs))
+    return (xs / norm if norm > 0 else xs), norm
+
+
 class GaugeProgram:
     """``min f`` over ``z = [f, …]`` with ``A z + s = b(d)``, ``s ∈ cones``."""
 

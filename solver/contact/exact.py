@@ -36,7 +36,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from solver.contact.blas import single_threaded_blas
-from solver.contact.conic import GaugeProgram
+from solver.contact.conic import GaugeProgram, scaled, unit_direction, unscaled
 from solver.contact.jaw import JawSurface
 
 
@@ -55,26 +55,17 @@ class ExactSolution:
     #                                         the optimum (EC frame, N, N·m about the origin)
 
 
+def _zero_wrench(t0: float) -> ExactSolution:
+    """A zero wrench needs no force (certified)."""
+    return ExactSolution(0.0, np.zeros(2), "zero wrench", True, 0.0, 0, time.perf_counter() - t0)
+
+
 def characteristic_length(jaws: tuple[JawSurface, JawSurface]) -> float:
     """RMS distance (m) of all elements from their common centroid (≥ 1 µm)."""
     r = np.concatenate([j.r for j in jaws])
     a = np.concatenate([j.area for j in jaws])
     c = a @ r / a.sum()
     return max(float(np.sqrt(a @ ((r - c) ** 2).sum(axis=1) / a.sum())), 1e-6)
-
-
-def scaled(w: np.ndarray, length: float) -> np.ndarray:
-    """Wrench(es) in scaled coordinates [F, T/ℓ]."""
-    w = np.array(w, dtype=float)
-    w[..., 3:] /= length
-    return w
-
-
-def unscaled(w: np.ndarray, length: float) -> np.ndarray:
-    """Wrench(es) from scaled coordinates [F, T/ℓ] back to [F, T]."""
-    w = np.array(w, dtype=float)
-    w[..., 3:] *= length
-    return w
 
 
 @dataclass(frozen=True)
@@ -136,12 +127,10 @@ class ConicExactSolver:
     def solve(self, x: np.ndarray) -> ExactSolution:
         """Required force for the wrench x (6,) the jaws must supply (physical units)."""
         t0 = time.perf_counter()
-        xs = scaled(x, self.length)
-        scale = float(np.linalg.norm(xs))
+        xh, scale = unit_direction(x, self.length)
         if scale == 0:
-            return ExactSolution(0.0, np.zeros(2), "zero wrench", True, 0.0, 0,
-                                 time.perf_counter() - t0)
-        sol = self.program.solve(xs / scale)
+            return _zero_wrench(t0)
+        sol = self.program.solve(xh)
         status = str(sol.status)
         dt = time.perf_counter() - t0
         if "Solved" in status and "Infeasible" not in status:
@@ -410,12 +399,9 @@ class DualExactSolver:
 
     def _solve(self, x: np.ndarray, start: np.ndarray | None = None) -> ExactSolution:
         t0 = time.perf_counter()
-        xs = scaled(x, self.length)
-        scale = float(np.linalg.norm(xs))
+        xh, scale = unit_direction(x, self.length)
         if scale == 0:
-            return ExactSolution(0.0, np.zeros(2), "zero wrench", True, 0.0, 0,
-                                 time.perf_counter() - t0)
-        xh = xs / scale
+            return _zero_wrench(t0)
         # orthonormal basis Z of the complement of x̂; u = x̂ + Z y keeps u·x̂ = 1
         q_full, _ = np.linalg.qr(np.column_stack([xh, np.eye(6)]))
         zb = q_full[:, 1:6]

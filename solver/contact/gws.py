@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
-from solver.contact.conic import GaugeProgram
+from solver.contact.conic import GaugeProgram, scaled, unit_direction
 
 
 def sphere_points(dim: int, n: int, seed: int = 0) -> np.ndarray:
@@ -82,8 +82,8 @@ class HullGWS:
     def build(cls, va: np.ndarray, vb: np.ndarray, length: float) -> HullGWS:
         """Hull of ({0} ∪ va) ⊕ ({0} ∪ vb); va, vb (n, 6) physical EC coordinates."""
         t0 = time.perf_counter()
-        sa = np.concatenate([np.zeros((1, 6)), _scale(va, length)])
-        sb = np.concatenate([np.zeros((1, 6)), _scale(vb, length)])
+        sa = np.concatenate([np.zeros((1, 6)), scaled(va, length)])
+        sb = np.concatenate([np.zeros((1, 6)), scaled(vb, length)])
         pts = (sa[:, None, :] + sb[None, :, :]).reshape(-1, 6)
         _, sv, vt = np.linalg.svd(pts, full_matrices=False)
         d = int(np.sum(sv > 1e-9 * sv[0]))
@@ -104,7 +104,7 @@ class HullGWS:
 
     def gauge(self, x: np.ndarray) -> float:
         """Smallest scale s with x (physical) in s·GWS; inf if none."""
-        xs = _scale(x, self.length)
+        xs = scaled(x, self.length)
         nx = np.linalg.norm(xs)
         if nx == 0:
             return 0.0
@@ -122,20 +122,14 @@ class HullGWS:
         return float(max(np.max(proj[ok] / -off[ok]), 0.0))
 
 
-def _scale(w: np.ndarray, length: float) -> np.ndarray:
-    w = np.array(w, dtype=float)
-    w[..., 3:] /= length
-    return w
-
-
 def lp_gauge(va: np.ndarray, vb: np.ndarray, x: np.ndarray, length: float) -> tuple[float, str]:
     """Gauge of x in conv({0}∪va) ⊕ conv({0}∪vb) as an LP (HiGHS). Returns (f, status)."""
-    xs = _scale(x, length)
+    xs = scaled(x, length)
     nx = float(np.linalg.norm(xs))
     if nx == 0:
         return 0.0, "zero wrench"
-    a = _scale(va, length)
-    b = _scale(vb, length)
+    a = scaled(va, length)
+    b = scaled(vb, length)
     na, nb = len(a), len(b)
     c = np.zeros(1 + na + nb)
     c[0] = 1.0
@@ -162,10 +156,10 @@ class EllipsoidSOCP:
         ka, kb = shapes[0].shape[1], shapes[1].shape[1]
         nvar = 3 + ka + kb
         eq = np.zeros((6, nvar))
-        eq[:, 1] = _scale(normals[0], length)
-        eq[:, 2] = _scale(normals[1], length)
-        eq[:, 3:3 + ka] = _scale(shapes[0].T, length).T
-        eq[:, 3 + ka:] = _scale(shapes[1].T, length).T
+        eq[:, 1] = scaled(normals[0], length)
+        eq[:, 2] = scaled(normals[1], length)
+        eq[:, 3:3 + ka] = scaled(shapes[0].T, length).T
+        eq[:, 3 + ka:] = scaled(shapes[1].T, length).T
         nn = np.zeros((4, nvar))
         nn[0, 1] = nn[1, 2] = -1.0
         nn[2, [0, 1]] = [-1.0, 1.0]
@@ -186,11 +180,10 @@ class EllipsoidSOCP:
     def solve(self, x: np.ndarray) -> tuple[float, str]:
         """Gauge of x (physical EC wrench) in the ellipsoid GWS; ``last_dual`` keeps the
         optimal dual direction (scaled coordinates [u_F, ℓu_T]) for warm starts."""
-        xs = _scale(x, self.length)
-        nx = float(np.linalg.norm(xs))
+        xh, nx = unit_direction(x, self.length)
         if nx == 0:
             return 0.0, "zero wrench"
-        sol = self.program.solve(xs / nx)
+        sol = self.program.solve(xh)
         status = str(sol.status)
         self.last_dual = None
         if "Infeasible" in status:
@@ -210,7 +203,7 @@ class VertexLP:
 
     def __init__(self, va: np.ndarray, vb: np.ndarray, length: float, tol: float = 1e-10):
         self.length = length
-        a, b = _scale(va, length), _scale(vb, length)
+        a, b = scaled(va, length), scaled(vb, length)
         na, nb = len(a), len(b)
         nvar = 1 + na + nb
         eq = np.concatenate([np.zeros((6, 1)), a.T, b.T], axis=1)
@@ -223,11 +216,10 @@ class VertexLP:
         self.program = GaugeProgram(sp.csc_matrix(np.concatenate([eq, ub, nn])), cones, tol)
 
     def solve(self, x: np.ndarray) -> tuple[float, str]:
-        xs = _scale(x, self.length)
-        nx = float(np.linalg.norm(xs))
+        xh, nx = unit_direction(x, self.length)
         if nx == 0:
             return 0.0, "zero wrench"
-        sol = self.program.solve(xs / nx)
+        sol = self.program.solve(xh)
         status = str(sol.status)
         if "Infeasible" in status:
             return np.inf, status
@@ -245,7 +237,7 @@ class SimplexVertexLP:
 
     def __init__(self, va: np.ndarray, vb: np.ndarray, length: float, max_iter: int = 5000):
         self.length = length
-        a, b = _scale(va, length), _scale(vb, length)
+        a, b = scaled(va, length), scaled(vb, length)
         na, nb = len(a), len(b)
         cols = np.zeros((8, 1 + na + nb + 2))
         cols[6:, 0] = -1.0
@@ -273,7 +265,7 @@ class SimplexVertexLP:
         have = False
         self.pivots = 0
         for x in np.atleast_2d(np.asarray(xs, float)):
-            xs_ = _scale(x, self.length)
+            xs_ = scaled(x, self.length)
             nx = float(np.linalg.norm(xs_))
             if nx == 0:
                 out.append((0.0, "zero wrench"))

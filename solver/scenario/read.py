@@ -7,7 +7,6 @@ every error (``cables[1].end_a.supply.rpy``).
 from __future__ import annotations
 
 import difflib
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +34,7 @@ from solver.scenario.model import (
     SurfacePair,
 )
 from solver.scenario.wrench_table import read_wrench_table
+from solver.tomlfile import read_toml
 from solver.trajectory import KINDS, Delay, EndPlan, TrajectoryPlan
 from solver.units import (
     ACCELERATION,
@@ -60,24 +60,8 @@ PARAMETER_LIMITS = {"EA": limits.AXIAL_STIFFNESS, "EI1": limits.BENDING_STIFFNES
 def load_scenario(path: str | Path, library: CableLibrary | None = None) -> Scenario:
     """Load and validate a scenario TOML file (no mesh is read: see `Plug.cci`)."""
     file = _scenario_file(path)
-    try:
-        text = file.read_bytes()
-    except FileNotFoundError:
-        raise InputError("scenario file not found", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read the file: {exc.strerror}", file=file) from None
-    if len(text) > MAX_FILE_BYTES:
-        raise InputError(f"the file has {len(text)} bytes; a scenario is at most "
-                         f"{MAX_FILE_BYTES} (put wrenches in a wrench_table CSV)", file=file)
-    try:
-        data = tomllib.loads(text.decode("utf-8-sig"))  # -sig: accept an editor's BOM
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start})",
-                         file=file) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"TOML syntax error: {exc}", file=file) from None
-    except RecursionError:
-        raise InputError("arrays or tables are nested too deeply", file=file) from None
+    data = read_toml(file, "scenario file", MAX_FILE_BYTES,
+                     " (put wrenches in a wrench_table CSV)")
     return scenario_from_dict(data, file, library)
 
 

@@ -25,7 +25,6 @@ import itertools
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +34,7 @@ from solver.errors import InputError
 from solver.scenario import Scenario, scenario_from_dict
 from solver.sweep import keypath
 from solver.sweep.keypath import KeyPathError, Target
+from solver.tomlfile import read_toml
 from solver.units import Q_
 
 SCHEMA = "cablegrasp.sweep/1"
@@ -223,7 +223,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check the structure of a sweep file and its base scenario's TOML (the
     variants are checked by :meth:`SweepSpec.check`)."""
     file = Path(path).resolve()
-    return sweep_from_dict(_read_toml(file, "sweep file"), file)
+    return sweep_from_dict(read_toml(file, "sweep file"), file)
 
 
 def sweep_from_dict(data: dict, file: Path, base: dict | None = None) -> SweepSpec:
@@ -249,7 +249,7 @@ def sweep_from_dict(data: dict, file: Path, base: dict | None = None) -> SweepSp
         if not scenario_path.is_file():
             raise r("scenario", f"file not found: {data['scenario']!r} (looked for "
                     f"{scenario_path})")
-        base = _read_toml(scenario_path, "scenario file")
+        base = read_toml(scenario_path, "scenario file")
     mode, n, seed = _read_sampling(r, data.get("sampling", {}))
     vary = data["vary"]
     if not isinstance(vary, list) or not all(isinstance(v, dict) for v in vary):
@@ -263,20 +263,6 @@ def sweep_from_dict(data: dict, file: Path, base: dict | None = None) -> SweepSp
             owner = next(p for p in params if any(t.label() == k for t in p.targets))
             raise r(f"vary[{owner.index}]", f"{k} is set by more than one [[vary]] entry")
     return SweepSpec(file, name, scenario_path, base, params, mode, n, seed)
-
-
-def _read_toml(file: Path, what: str) -> dict:
-    try:
-        return tomllib.loads(file.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{what} not found", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read the file: {exc.strerror}", file=file) from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start})",
-                         file=file) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"TOML syntax error: {exc}", file=file) from None
 
 
 class _Errors:
