@@ -17,6 +17,46 @@ from solver.library import RESOURCES
 REFERENCE = RESOURCES.parent / "samples" / "battery_modules" / "battery_modules_cu.toml"
 
 
+#: waypoints of each reference cable in the rod convergence study (of 15: the first 8 keep
+#: the bent part of the path, WP 5-8, and halve the cost; the largest changes, WP 13-15,
+#: are ~10 % above those of WP 8 with the same order)
+ROD_CONVERGENCE_WAYPOINTS = 8
+
+
+def bench_rod_convergence(report=print, waypoints: int | None = ROD_CONVERGENCE_WAYPOINTS,
+                          sizes: tuple[int, ...] = (25, 50, 100, 200, 400)) -> dict:
+    """Observed convergence order of the rod on the reference study's cables: the plug
+    wrenches at N and 2N elements compared by the discretisation check's measure
+    (``solver.verify.wrench_change``), see ``solver.rod.bench.convergence``."""
+    from solver.rod import RodProperties
+    from solver.rod.bench import convergence, report_convergence
+    from solver.scenario import load_scenario
+    from solver.study import plan_cable
+    from solver.verify import FLOOR_FRACTION, wrench_change
+
+    sc = load_scenario(REFERENCE)
+    cap = "all waypoints" if waypoints is None else f"waypoints 1-{waypoints}"
+    report(f"rod convergence on {REFERENCE.name} ({cap} of each cable; change = "
+           f"solver.verify.wrench_change, max over waypoints and both plugs):")
+    out = {}
+    for cab in sc.cables:
+        plan = plan_cable(sc, cab)
+        if plan.clamps is None:
+            continue  # a wrench table: no rod
+        p = cab.parameters
+        props = RodProperties(EA=p["EA"], EI1=p["EI1"], EI2=p["EI2"], GJ=p["GJ"],
+                              rho_L=p["rho_L"], length=cab.length)
+        floor = FLOOR_FRACTION * max(p["EI1"], p["EI2"], p["GJ"]) / cab.length**2
+        conv = convergence(props, *plan.clamps, sc.settings.gravity,
+                           lambda w, wf, L=cab.length, f=floor: wrench_change(w, wf, L, f),
+                           sizes=sizes, waypoints=waypoints)
+        report_convergence(cab.name, conv, report)
+        out[cab.name] = {"sizes": list(conv.sizes), "change": conv.change,
+                         "to_finest": conv.to_finest, "orders": conv.orders,
+                         "cpu_s": conv.cpu_s, "flags": conv.statuses}
+    return out
+
+
 def bench_study(report=print, repeats: int = 3) -> dict:
     """Whole reference study (3 cables × 2 grippers × 4 surface pairs × 17 evaluations):
     best and median wall time of ``repeats`` runs after a warm-up, with the stages."""
@@ -74,46 +114,71 @@ def python_speed() -> float:
     return 5 * (time.perf_counter() - t)
 
 
-def bench_run(report=print, repeats: int = 5, scenario: Path = REFERENCE) -> dict:
-    """The CLI ``python -m solver run`` of the reference study in a fresh process each time
+#: the two ways `bench_run` compares (CABLEGRASP_PLOT_WORKERS): PNGs drawn in the main
+#: process, or by two plot workers (solver/outputs/plot_workers.py)
+RUN_MODES = {"plots in-process": "0", "2 plot workers": "2"}
+
+
+def _timed_run(scenario: Path, out: Path, workers: str) -> tuple[float, dict]:
+    env = dict(os.environ)
+    env.pop("CABLEGRASP_PLOT_WORKERS", None)
+    if workers:
+        env["CABLEGRASP_PLOT_WORKERS"] = workers
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", _TIMED_RUN, str(scenario), str(out)],
+                          capture_output=True, text=True, check=False, env=env)
+    wall = time.perf_counter() - t0
+    line = next((x for x in proc.stdout.splitlines() if x.startswith("STAGES ")), None)
+    if proc.returncode != 0 or line is None:
+        raise RuntimeError(f"bench run: the run failed (exit {proc.returncode}):\n"
+                           f"{proc.stderr[-2000:]}")
+    return wall, json.loads(line.removeprefix("STAGES "))
+
+
+def bench_run(report=print, repeats: int = 3, scenario: Path = REFERENCE) -> dict:
+    """The CLI ``python -m solver run`` of the reference study, a fresh process each time
     (imports, numba's cache loading, the study, every output file, the plot workers):
-    best and median wall time of ``repeats`` runs after one warm-up run (disk cache), and
-    the stages of the best run, with the load average and :func:`python_speed`."""
+    best and median wall time of ``repeats`` runs per :data:`RUN_MODES` (alternating, so
+    that both see the same load) after one warm-up run (disk cache), the stages of the
+    fastest run, the load average, :func:`python_speed` and what a run would choose now
+    (:func:`solver.outputs.plot_workers.worker_count`)."""
+    from solver.outputs.plot_workers import worker_count
+
     load0 = os.getloadavg() if hasattr(os, "getloadavg") else None
     speed = python_speed()
-    walls, runs = [], []
+    walls: dict[str, list[float]] = {m: [] for m in RUN_MODES}
+    runs: dict[str, list[dict]] = {m: [] for m in RUN_MODES}
+    default = worker_count(3)
     with tempfile.TemporaryDirectory(prefix="cablegrasp-bench-run-") as tmp:
-        for k in range(repeats + 1):
-            out = Path(tmp) / f"out{k}"
-            t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-c", _TIMED_RUN, str(scenario), str(out)],
-                                  capture_output=True, text=True, check=False)
-            wall = time.perf_counter() - t0
-            line = next((x for x in proc.stdout.splitlines() if x.startswith("STAGES ")), None)
-            if proc.returncode != 0 or line is None:
-                raise RuntimeError(f"bench run: the run failed (exit {proc.returncode}):\n"
-                                   f"{proc.stderr[-2000:]}")
-            if k == 0:
-                continue  # warm-up: files in the OS cache, numba's index read once
-            walls.append(wall)
-            runs.append(json.loads(line.removeprefix("STAGES ")))
+        _timed_run(scenario, Path(tmp) / "warm-up", "0")
+        for k in range(repeats):
+            for mode, workers in RUN_MODES.items():
+                wall, stages = _timed_run(scenario, Path(tmp) / f"out{k}", workers)
+                walls[mode].append(wall)
+                runs[mode].append(stages)
     load1 = os.getloadavg() if hasattr(os, "getloadavg") else None
-    i = walls.index(min(walls))
-    best = runs[i]
-    stages = {"interpreter start + exit": [walls[i] - best["inside"], None],
+    load = "" if load0 is None else f"load average {load0[0]:.2f} → {load1[0]:.2f} on " \
+        f"{os.cpu_count()} cores, "
+    report(f"CLI run of {scenario.name}, a fresh process each ({load}pure-Python 1e7 loop "
+           f"{speed:.2f} s; a run now would start {default} plot workers):")
+    for mode, w in walls.items():
+        report(f"  {mode:<24} best {min(w):6.2f} s, median {statistics.median(w):6.2f} s "
+               f"wall over {repeats} runs")
+    mode = min(walls, key=lambda m: min(walls[m]))
+    i = walls[mode].index(min(walls[mode]))
+    best = runs[mode][i]
+    stages = {"interpreter start + exit": [walls[mode][i] - best["inside"], None],
               "imports (solver.runner)": best["imports"], **best["stages"]}
-    load = "" if load0 is None else f", load average {load0[0]:.2f} → {load1[0]:.2f} " \
-        f"on {os.cpu_count()} cores"
-    report(f"CLI run of {scenario.name} (fresh process each): best {min(walls):.2f} s, "
-           f"median {statistics.median(walls):.2f} s wall over {repeats} runs{load}; "
-           f"pure-Python 1e7 loop {speed:.2f} s")
-    report(f"  stages of the best run (wall / CPU of the main process; the plot workers' "
-           f"CPU {best['workers_cpu']:.2f} s runs beside them):")
+    report(f"  stages of the fastest run ({mode}; wall / CPU of the main process; the plot "
+           f"workers' CPU, {best['workers_cpu']:.2f} s, runs beside them):")
     for name, (wall, cpu) in stages.items():
         report(f"    {name:<54} {wall:6.2f} s" + ("" if cpu is None else f" / {cpu:5.2f} s"))
-    return {"best_s": min(walls), "median_s": statistics.median(walls), "runs_s": walls,
-            "stages_best_s": stages, "workers_cpu_s": best["workers_cpu"],
-            "load_average": [load0, load1], "python_loop_1e7_s": speed}
+    return {"modes": {m: {"best_s": min(w), "median_s": statistics.median(w), "runs_s": w}
+                      for m, w in walls.items()},
+            "best_s": min(walls[mode]), "fastest_mode": mode, "stages_best_s": stages,
+            "default_workers": default,
+            "workers_cpu_s": best["workers_cpu"], "load_average": [load0, load1],
+            "python_loop_1e7_s": speed}
 
 
 def run_benchmarks(which: str = "all", json_path: Path | None = None, report=print) -> int:
@@ -124,6 +189,7 @@ def run_benchmarks(which: str = "all", json_path: Path | None = None, report=pri
 
         report("== rod ==")
         out["rod"] = rod_bench.run(report)
+        out["rod"]["convergence"] = bench_rod_convergence(report)
     if which in ("all", "contact"):
         from solver.contact import bench as contact_bench
 

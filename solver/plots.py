@@ -1,14 +1,13 @@
 """PNG plots in the style of the paper's figure 9: required force over the waypoints,
 one line per surface pair, the mated evaluation N+1* marked. Headless (Agg).
 
-The drawing needs only :class:`PlotCable` (names, labels and force rows), a few kB, so
-that `solver.outputs.plot_workers` can draw in other processes without the study.
+The drawing needs only :class:`~solver.plot_data.PlotCable` (names, labels and
+force rows, a few kB), so that `solver.outputs.plot_workers` can draw in other processes.
 """
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass
+import io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -18,15 +17,23 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from solver.plot_data import (  # noqa: E402
+    PlotCable,
+    PlotGripper,
+    PlotPair,
+    _safe,  # noqa: F401 - solver.sweep.plots names its files with it
+    plot_data,
+    plot_path,
+)
+
+__all__ = ["PlotCable", "PlotGripper", "PlotPair", "plot_data", "plot_gripper", "plot_path",
+           "render_png", "write_plots"]
+
 if TYPE_CHECKING:  # the study is not imported at run time: the plot workers need no solver
     from solver.study import CableResult, GripperResult, StudyResult
 
 FIG_HEIGHT_IN = 4.2
 MARGINS_IN = (0.82, 0.1, 0.55, 0.3)   # left, right, bottom, top: room for the axis labels
-
-
-def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "cable"
 
 
 def plot_gripper(ax, cab: CableResult | PlotCable, gr: GripperResult | PlotGripper, *,
@@ -58,76 +65,23 @@ def plot_gripper(ax, cab: CableResult | PlotCable, gr: GripperResult | PlotGripp
         ax.legend(fontsize=8)
 
 
-@dataclass
-class PlotPair:
-    """One curve: a surface pair's forces [N] at waypoints 1…N, N+1* and mating-only."""
-
-    surface_pair: str
-    forces: np.ndarray
-    mating_only: float
-
-
-@dataclass
-class PlotGripper:
-    """The curves of one gripper end (the attributes :func:`plot_gripper` reads)."""
-
-    gripper: str
-    pairs: list[PlotPair]
-
-
-@dataclass
-class PlotCable:
-    """What one cable's figure shows: the grippers with surface pairs."""
-
-    name: str
-    n_waypoints: int
-    grippers: list[PlotGripper]
-
-    def labels(self) -> list[str]:
-        return [str(i + 1) for i in range(self.n_waypoints)] + [f"{self.n_waypoints + 1}*"]
-
-
-def plot_data(res: StudyResult) -> list[PlotCable]:
-    """One :class:`PlotCable` per cable that has a gripper with surface pairs (in order)."""
-    out = []
-    for cab in res.cables:
-        grs = [PlotGripper(g.gripper, [PlotPair(pf.surface_pair, np.asarray(pf.forces, float),
-                                                float(pf.mating_only)) for pf in g.pairs])
-               for g in cab.grippers.values() if g.pairs]
-        if grs:
-            out.append(PlotCable(cab.name, cab.n_waypoints, grs))
-    return out
-
-
-def warm_up() -> None:
-    """Load what the first figure would otherwise load (fonts, text layout, the Agg
-    renderer): a plot worker does this while the study is being solved."""
-    fig, ax = plt.subplots(figsize=(2, 1))
-    ax.plot([1, 2], [0, 1], marker="o", label="x")
-    ax.set_title("x")
-    ax.legend(fontsize=8)
-    fig.canvas.draw()
-    plt.close(fig)
-
-
-def plot_path(folder: Path, cable: str) -> Path:
-    """The PNG of a cable in the plots folder."""
-    return folder / f"{_safe(cable)}.png"
-
-
 def write_plots(res: StudyResult, folder: Path) -> list[Path]:
     """One PNG per cable with surface pairs (:func:`plot_path`), drawn in this process."""
     folder.mkdir(parents=True, exist_ok=True)
-    return draw_cables(plot_data(res), folder)
-
-
-def draw_cables(cables: list[PlotCable], folder: Path) -> list[Path]:
-    """Draw and save the figures of ``cables`` into the existing ``folder``."""
     out = []
-    for cab in cables:
-        grs = cab.grippers
-        width = 6.5 * len(grs)
-        fig, axes = plt.subplots(1, len(grs), figsize=(width, FIG_HEIGHT_IN), squeeze=False)
+    for cab in plot_data(res):
+        path = plot_path(folder, cab.name)
+        path.write_bytes(render_png(cab))
+        out.append(path)
+    return out
+
+
+def render_png(cab: PlotCable) -> bytes:
+    """The PNG file of one cable's figure (one panel per gripper with surface pairs)."""
+    grs = cab.grippers
+    width = 6.5 * len(grs)
+    fig, axes = plt.subplots(1, len(grs), figsize=(width, FIG_HEIGHT_IN), squeeze=False)
+    try:
         for ax, gr in zip(axes[0], grs, strict=True):
             plot_gripper(ax, cab, gr)
         # fixed margins (inches) instead of tight_layout, which draws the figure an
@@ -135,8 +89,8 @@ def draw_cables(cables: list[PlotCable], folder: Path) -> list[Path]:
         fig.subplots_adjust(left=MARGINS_IN[0] / width, right=1 - MARGINS_IN[1] / width,
                             bottom=MARGINS_IN[2] / FIG_HEIGHT_IN,
                             top=1 - MARGINS_IN[3] / FIG_HEIGHT_IN, wspace=0.18)
-        path = plot_path(folder, cab.name)
-        fig.savefig(path, dpi=110)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        return buf.getvalue()
+    finally:
         plt.close(fig)
-        out.append(path)
-    return out

@@ -342,6 +342,8 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
         ["settings.pressure", s.pressure, "-", "scenario"],
         ["settings.contact_method", s.contact_method, "-", "scenario"],
         ["settings.safety_factor", s.safety_factor, "-", "scenario"],
+        ["settings.verify (discretisation check, 2× elements and sub-steps)",
+         "yes" if s.verify else "no", "-", "scenario"],
     ]
     for i, a in enumerate("xyz"):
         rows.append([f"settings.gravity.{a}", s.gravity[i], "m/s²", "scenario"])
@@ -388,6 +390,9 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
             rows.append([f"{c.name}: {key}", val, unit.replace("^2", "²").replace(
                 "*", "·"), src])
         rows.append([f"{c.name}: trajectory", c.trajectory_kind, "", "scenario"])
+        if c.free_end_b:
+            rows.append([f"{c.name}: end b", "free (hangs from end a, no gripper b)", "",
+                         "scenario"])
         for dl in c.delays:
             rows.append([f"{c.name}: delay gripper {dl.gripper}, WP {dl.from_waypoint}–"
                          f"{dl.to_waypoint}", dl.delay, "s", "scenario"])

@@ -63,9 +63,12 @@ def csv_text(res: StudyResult) -> str:
 
 
 def _arr(a, digits: int | None = None):
+    """Nested lists of JSON numbers (:func:`solver.formats.json_number` per element)."""
     a = np.asarray(a, float)
     if digits is not None:
         a = np.round(a, digits)
+    if np.isfinite(a).all():  # the common case at numpy speed: the same floats
+        return a.tolist()
     return [_arr(r) for r in a] if a.ndim > 1 else [_num(v) for v in a]
 
 

@@ -94,8 +94,10 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
         from solver.results_io import csv_text, results_json
 
         _stage("folder set-up")
-        if plots and plotters is not None:
-            plotters.submit(res, tmp / "plots")  # drawn while the files below are written
+        if plots and plotters is not None:  # drawn while the files below are written
+            from solver.plot_data import plot_data
+
+            plotters.submit(plot_data(res))
         (tmp / "grasp_forces.csv").write_text(csv_text(res), encoding="utf-8")
         _stage("grasp_forces.csv")
         fault_point("csv")
@@ -112,7 +114,7 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
         fault_point("report")
         if plots:
             if plotters is not None:
-                plotters.wait()
+                plotters.wait(tmp / "plots")
                 _stage("plots (rest after the files above, drawn by workers)")
             else:
                 from solver.plots import write_plots

@@ -29,7 +29,9 @@ def scenario_summary(sc: Scenario) -> str:
              "  gravity [" + ", ".join(_q(v, "m/s^2") for v in s.gravity) + "]",
              "  mating wrench (EC) [" + ", ".join(_q(v, "N") for v in s.mating_wrench[:3])
              + ", " + ", ".join(_q(v, "N*m") for v in s.mating_wrench[3:]) + "]",
-             f"  safety factor {s.safety_factor:g}", ""]
+             f"  safety factor {s.safety_factor:g}"
+             + (", discretisation check on (2× elements and sub-steps)" if s.verify else ""),
+             ""]
     lines.append(f"Plugs ({len(sc.plugs)}):")
     for p in sc.plugs:
         cci = _pose(p.cci) if p.cci is not None else "default (on the axis at the back face)"
@@ -54,6 +56,9 @@ def scenario_summary(sc: Scenario) -> str:
             lines.append(f"    trajectory: automatic, {s.waypoints} waypoints"
                          + (f", {len(c.delays)} delay(s)" if c.delays else ""))
             for tag, e in (("a", c.end_a), ("b", c.end_b)):
+                if e is None:  # end_b = "free"
+                    lines.append(f"      end {tag}: free (hangs from end a; no gripper {tag})")
+                    continue
                 lines.append(f"      end {tag}: supply {_pose(e.supply)}")
                 lines.append(f"             mating {_pose(e.mating)}; removal "
                              f"{_q(e.removal_height, 'mm')}, pre-pose "
@@ -62,7 +67,8 @@ def scenario_summary(sc: Scenario) -> str:
                 lines.append(f"      delay gripper {dl.gripper}: WP {dl.from_waypoint}–"
                              f"{dl.to_waypoint} by {_q(dl.delay, 's')}")
         elif kind == "explicit waypoints":
-            lines.append(f"    trajectory: explicit, {len(c.waypoints)} waypoints")
+            lines.append(f"    trajectory: explicit, {len(c.waypoints)} waypoints"
+                         + (", end b free (no gripper b)" if c.free_end_b else ""))
         else:
             lines.append(f"    cable wrenches from table {c.wrench_table.name} "
                          "(rod model bypassed)")

@@ -1,18 +1,19 @@
 """PNG plots drawn in worker processes, in parallel with the rest of ``python -m solver run``.
 
-Importing matplotlib and drawing the figures is most of the time a run spends on its
+Importing matplotlib and drawing the figures was most of the time a run spent on its
 outputs (three cables: about a quarter of the whole run). :class:`PlotWorkers` starts its
-processes when the run starts, so that they import matplotlib (and load the font) while
-the main process solves the study; afterwards each draws its share of the figures
-(:func:`solver.plots.draw_cables` on :class:`solver.plots.PlotCable`, a few kB per cable)
+processes when the run starts, so that they import matplotlib while the main process
+solves the study; afterwards each draws its share of the figures
+(:func:`solver.plots.render_png` of a `solver.plot_data.PlotCable`, a few kB)
 while the main process writes the CSV, results.json and the Excel report.
 
-The PNGs are the same as drawn in-process (same code, same matplotlib settings). Anything
-that goes wrong in a worker (it cannot start, dies, raises) makes :meth:`PlotWorkers.draw`
-draw the affected cables in the calling process instead, so errors surface as they would
-without workers. Processes are started with ``spawn`` (the same on every platform, and no
-fork of a process that holds numba's and BLAS's threads); not in a frozen bundle, whose
-executable is not a Python interpreter.
+The workers send back the PNG bytes; only the main process writes into the result folder,
+so the atomic write (`solver.outputs.folder`) is unchanged, and the files are the ones
+drawn in-process (same code, same settings). Anything that goes wrong in a worker (it
+cannot start, dies, raises) makes :meth:`PlotWorkers.wait` draw the affected cables in the
+calling process instead, so errors surface as they would without workers. Processes are
+started with ``spawn`` (the same on every platform, and no fork of a process that holds
+numba's and BLAS's threads); none in a frozen bundle, whose executable is not Python.
 """
 
 from __future__ import annotations
@@ -24,49 +25,60 @@ import traceback
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from solver.errors import InputError
+
 if TYPE_CHECKING:
-    from solver.plots import PlotCable
-    from solver.study import StudyResult
+    from solver.plot_data import PlotCable
+
+WORKERS_ENV = "CABLEGRASP_PLOT_WORKERS"
 
 #: at most this many workers: on two cores, one per core (the main process has only the
 #: small files left to write while they draw)
 MAX_WORKERS = 2
+#: idle cores (cores minus the 1-minute load average) below which no worker is started
+IDLE_CORES = 0.75
 
 
 def worker_count(n_figures: int) -> int:
     """Workers worth starting for ``n_figures`` PNGs on this machine (0: draw in-process).
 
-    One worker costs no more CPU than drawing in-process (it imports matplotlib instead of
-    the main process) and needs only a part of a core while the study runs; each further
-    worker imports matplotlib once more, which pays only on a core that would be idle,
-    so their number is limited to the cores not busy by the load average.
+    Each worker costs its own interpreter and matplotlib import (~0.5 s of CPU on a quiet
+    2-core machine), paid on a core the study leaves idle. Without such a core (load
+    average above cores - 0.75) that CPU is taken from the study itself and drawing
+    in-process is cheaper, so: none then, else one per figure, at most
+    :data:`MAX_WORKERS` and the cores this process may use. ``CABLEGRASP_PLOT_WORKERS=k``
+    sets the number (0: none; ``python -m solver bench run`` compares both).
     """
     if getattr(sys, "frozen", False) or n_figures <= 0:
         return 0
+    wanted = os.environ.get(WORKERS_ENV, "").strip()
+    if wanted:
+        try:
+            return max(0, min(int(wanted), n_figures))
+        except ValueError:
+            raise InputError(f"expected a whole number of processes, got {wanted!r}",
+                             field=WORKERS_ENV) from None
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
         (os.cpu_count() or 1)
-    if cores < 2:
-        return 0
     try:
         busy = os.getloadavg()[0]
     except (AttributeError, OSError):  # Windows: no load average
         busy = 0.0
-    idle = max(1, int(cores - busy + 0.5))  # cores not busy with other processes
-    return min(MAX_WORKERS, n_figures, idle)
+    if cores < 2 or cores - busy < IDLE_CORES:
+        return 0
+    return min(MAX_WORKERS, n_figures, cores)
 
 
 def _serve(conn, parent: int) -> None:
-    """Worker main loop: import and warm matplotlib, then draw each job sent on ``conn``.
+    """Worker main loop: import matplotlib, then render each job sent on ``conn``.
 
-    A job is ``(cables, folder)``; the reply is ``("ok", [paths])`` or ``("error", text)``.
-    ``None`` or a closed pipe ends the worker; so does a parent that has gone (a run
-    killed between two files), before it writes anything more.
+    A job is a list of PlotCable; the reply ``("ok", [png bytes, ...])`` (same order) or
+    ``("error", traceback text)``. ``None``, a closed pipe or a parent that has gone end
+    the worker.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     try:
-        from solver.plots import draw_cables, warm_up
-
-        warm_up()
+        from solver.plots import render_png
     except BaseException:  # noqa: BLE001 - reported to the parent, which draws instead
         _send(conn, ("error", traceback.format_exc()))
         return
@@ -77,10 +89,8 @@ def _serve(conn, parent: int) -> None:
             return
         if job is None or os.getppid() != parent:
             return
-        cables, folder = job
         try:
-            paths = draw_cables(cables, Path(folder))
-            reply = ("ok", [str(p) for p in paths])
+            reply = ("ok", [render_png(cab) for cab in job])
         except BaseException:  # noqa: BLE001 - the parent draws these cables itself
             reply = ("error", traceback.format_exc())
         if not _send(conn, reply):
@@ -91,22 +101,20 @@ def _send(conn, msg) -> bool:
     try:
         conn.send(msg)
         return True
-    except (OSError, EOFError):
+    except (OSError, EOFError, ValueError):  # ValueError: the pipe is closed
         return False
 
 
 class PlotWorkers:
     """Worker processes for the PNGs of one run (a context manager; see the module doc).
 
-    ``n``: processes to start (:func:`worker_count`); 0 draws everything in-process.
+    ``n``: processes to start (:func:`worker_count`); with 0, :meth:`wait` draws all.
     """
 
     def __init__(self, n: int) -> None:
         self._workers: list[tuple[object, object]] = []  # (process, connection)
-        self._pending: list[tuple[object, object, list]] = []
-        self._cables: list[PlotCable] = []
-        self._local: list[PlotCable] = []
-        self._folder = Path()
+        self._jobs: list[tuple[int | None, list[PlotCable]]] = []  # (worker or None, cables)
+        self._next = 0
         if n <= 0:
             return
         import multiprocessing
@@ -120,7 +128,7 @@ class PlotWorkers:
                 proc.start()
                 there.close()
             except (OSError, RuntimeError):
-                break  # fewer workers; wait() draws the rest in-process
+                break  # fewer workers; wait() draws the rest in this process
             self._workers.append((proc, here))
 
     def __enter__(self) -> PlotWorkers:
@@ -129,59 +137,57 @@ class PlotWorkers:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def submit(self, res: StudyResult, folder: Path) -> None:
-        """Send the figures of ``res`` to the workers and return at once (:meth:`wait`).
+    def submit(self, cables: list[PlotCable]) -> None:
+        """Start drawing ``cables`` (one job per cable, in turn over the workers; they
+        cost about the same each); returns at once."""
+        for cab in cables:
+            k = None
+            if self._workers:
+                k = self._next % len(self._workers)
+                self._next += 1
+                if not _send(self._workers[k][1], [cab]):
+                    k = None
+            self._jobs.append((k, [cab]))
 
-        Cable k goes to worker k mod n (the figures cost about the same each).
-        """
-        from solver.plots import plot_data
+    def wait(self, folder: Path) -> list[Path]:
+        """Write the PNGs of every :meth:`submit` so far into ``folder`` (created), in
+        submission order, once they are drawn; returns their paths."""
+        from solver.plot_data import plot_path
 
         folder.mkdir(parents=True, exist_ok=True)
-        self._folder = folder
-        self._cables = plot_data(res)
-        self._pending = []
-        self._local = []
-        n = len(self._workers)
-        for i, (proc, conn) in enumerate(self._workers):
-            share = self._cables[i::n]
-            if share and _send(conn, (share, str(folder))):
-                self._pending.append((proc, conn, share))
-            else:
-                self._local += share
-        if n == 0:
-            self._local = list(self._cables)
+        jobs, self._jobs = self._jobs, []
+        out = []
+        for k, cables in jobs:
+            pngs = None if k is None else self._reply(k)
+            if pngs is None:  # drawn here, so that an error is raised as without workers
+                from solver.plots import render_png
 
-    def wait(self) -> list[Path]:
-        """The PNGs of the last :meth:`submit` (cable order), once all are written."""
-        from solver.plots import draw_cables, plot_path
+                pngs = [render_png(cab) for cab in cables]
+            for cab, png in zip(cables, pngs, strict=True):
+                path = plot_path(folder, cab.name)
+                path.write_bytes(png)
+                out.append(path)
+        return out
 
-        local = list(self._local)
-        for proc, conn, share in self._pending:
-            status = "died"
-            try:
-                while not conn.poll(0.2):
-                    if not proc.is_alive():
-                        break
-                else:
-                    status, _ = conn.recv()
-            except (EOFError, OSError):
-                pass
-            if status != "ok":
-                local += share
-        self._pending = []
-        if local:  # drawn here, so that an error is raised as without workers
-            order = {c.name: k for k, c in enumerate(self._cables)}
-            draw_cables(sorted(local, key=lambda c: order[c.name]), self._folder)
-        return [plot_path(self._folder, c.name) for c in self._cables]
+    def _reply(self, k: int) -> list[bytes] | None:
+        """The PNGs of worker k's oldest job, or None when it failed or died."""
+        proc, conn = self._workers[k]
+        try:
+            while not conn.poll(0.2):
+                if not proc.is_alive():
+                    return None
+            status, payload = conn.recv()
+        except (EOFError, OSError):
+            return None
+        return payload if status == "ok" else None
 
     def close(self) -> None:
-        """End the workers (they exit on the closed pipe; the rest are terminated)."""
-        for _, conn in self._workers:
-            _send(conn, None)
+        """End the workers at once: SIGTERM (they hold nothing to save: the PNGs already
+        came back, and they write no file), instead of waiting ~0.5 s for each
+        interpreter with matplotlib loaded to shut down."""
+        for proc, conn in self._workers:
             conn.close()
+            proc.terminate()
         for proc, _ in self._workers:
-            proc.join(timeout=1.0)
-            if proc.is_alive():
-                proc.terminate()
-                proc.join(timeout=1.0)
+            proc.join(timeout=5.0)
         self._workers = []

@@ -1,0 +1,63 @@
+"""Plot worker processes of ``python -m solver run`` (solver/outputs/plot_workers.py): the
+PNGs they send back are the bytes drawn in-process, a dead worker's cables are drawn in
+the calling process, and the number of workers follows CABLEGRASP_PLOT_WORKERS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solver.errors import InputError
+from solver.outputs.plot_workers import WORKERS_ENV, PlotWorkers, worker_count
+from solver.plot_data import PlotCable, PlotGripper, PlotPair, plot_path
+
+
+def _cable(name: str, n: int = 6, scale: float = 1.0) -> PlotCable:
+    x = np.arange(n + 1, dtype=float)  # waypoints 1..N and N+1*
+    forces = scale * (10.0 + 5.0 * np.sin(x))
+    forces[2] = np.inf  # "cannot hold" is marked, not drawn
+    pairs = [PlotPair("SP1", forces, 4.0), PlotPair("SP2", 0.5 * forces, np.nan)]
+    return PlotCable(name, n, [PlotGripper("a", pairs), PlotGripper("b", pairs[:1])])
+
+
+def test_worker_pngs_are_the_in_process_bytes_and_a_dead_worker_is_replaced(tmp_path):
+    from solver.plots import render_png
+
+    cables = [_cable("c 1"), _cable("c/2", scale=3.0)]
+    with PlotWorkers(1) as workers:
+        workers.submit(cables)
+        paths = workers.wait(tmp_path / "plots")
+        assert paths == [plot_path(tmp_path / "plots", c.name) for c in cables]
+        for cab, path in zip(cables, paths, strict=True):
+            assert path.read_bytes() == render_png(cab)
+            assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        # the worker dies: its next job is drawn here, with the same result
+        proc, _ = workers._workers[0]
+        proc.kill()
+        proc.join(5)
+        workers.submit(cables[:1])
+        again = workers.wait(tmp_path / "again")
+        assert again[0].read_bytes() == render_png(cables[0])
+
+
+def test_no_workers_draws_in_the_calling_process(tmp_path):
+    from solver.plots import render_png
+
+    cab = _cable("only")
+    with PlotWorkers(0) as workers:
+        workers.submit([cab])
+        (path,) = workers.wait(tmp_path)
+    assert path.read_bytes() == render_png(cab)
+
+
+def test_worker_count_follows_the_environment(monkeypatch):
+    monkeypatch.setenv(WORKERS_ENV, "0")
+    assert worker_count(3) == 0
+    monkeypatch.setenv(WORKERS_ENV, "5")
+    assert worker_count(3) == 3  # never more than figures
+    monkeypatch.setenv(WORKERS_ENV, "two")
+    with pytest.raises(InputError, match=WORKERS_ENV):
+        worker_count(3)
+    monkeypatch.delenv(WORKERS_ENV)
+    assert worker_count(0) == 0
+    assert 0 <= worker_count(3) <= 2
