@@ -7,12 +7,21 @@ about the frame's origin.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from solver.errors import InputError
+
+
+def scipy_rotation():
+    """SciPy's ``Rotation`` class, imported on first use: it loads scipy.spatial, .sparse and
+    .linalg (~0.5 s), which importing the scenario model (the desktop's first window)
+    does not need."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,7 +47,8 @@ class Pose:
     @staticmethod
     def from_rpy(position, rpy) -> Pose:
         """R = Rz(yaw)·Ry(pitch)·Rx(roll) (extrinsic xyz), angles in rad."""
-        return Pose(Rotation.from_euler("xyz", np.asarray(rpy, float)).as_matrix(), position)
+        R = scipy_rotation().from_euler("xyz", np.asarray(rpy, float)).as_matrix()
+        return Pose(R, position)
 
     @staticmethod
     def from_quat_wxyz(position, quat_wxyz) -> Pose:
@@ -47,7 +57,7 @@ class Pose:
         if not np.isfinite(norm) or norm < 1e-12:
             raise InputError(f"quaternion {list(q)} has zero length")
         w, x, y, z = q / norm
-        return Pose(Rotation.from_quat([x, y, z, w]).as_matrix(), position)
+        return Pose(scipy_rotation().from_quat([x, y, z, w]).as_matrix(), position)
 
     @staticmethod
     def translation(x: float, y: float, z: float) -> Pose:
@@ -55,15 +65,15 @@ class Pose:
 
     @staticmethod
     def rot_x(angle: float) -> Pose:
-        return Pose(Rotation.from_rotvec([angle, 0.0, 0.0]).as_matrix())
+        return Pose(scipy_rotation().from_rotvec([angle, 0.0, 0.0]).as_matrix())
 
     @staticmethod
     def rot_y(angle: float) -> Pose:
-        return Pose(Rotation.from_rotvec([0.0, angle, 0.0]).as_matrix())
+        return Pose(scipy_rotation().from_rotvec([0.0, angle, 0.0]).as_matrix())
 
     @staticmethod
     def rot_z(angle: float) -> Pose:
-        return Pose(Rotation.from_rotvec([0.0, 0.0, angle]).as_matrix())
+        return Pose(scipy_rotation().from_rotvec([0.0, 0.0, angle]).as_matrix())
 
     # --- algebra ------------------------------------------------------------------------
     def __matmul__(self, other: Pose) -> Pose:
@@ -80,10 +90,10 @@ class Pose:
         return np.asarray(points, float) @ self.rotation.T + self.position
 
     def rpy(self) -> np.ndarray:
-        return Rotation.from_matrix(self.rotation).as_euler("xyz")
+        return scipy_rotation().from_matrix(self.rotation).as_euler("xyz")
 
     def quat_wxyz(self) -> np.ndarray:
-        x, y, z, w = Rotation.from_matrix(self.rotation).as_quat()
+        x, y, z, w = scipy_rotation().from_matrix(self.rotation).as_quat()
         return np.array([w, x, y, z])
 
     def is_close(self, other: Pose, atol: float = 1e-9) -> bool:
@@ -93,6 +103,13 @@ class Pose:
     def __repr__(self) -> str:
         deg = np.degrees(self.rpy()).round(6).tolist()
         return f"Pose(position={self.position.round(9).tolist()}, rpy_deg={deg})"
+
+
+#: Rotation by π about x (exactly what ``Pose.rot_x(math.pi)`` gives, written out so that
+#: importing a module that uses it does not load SciPy): turns a CCI frame's +z around.
+ROT_X_PI = Pose(np.array([[1.0, 0.0, 0.0],
+                          [0.0, -1.0, -math.sin(math.pi)],
+                          [0.0, math.sin(math.pi), -1.0]]))
 
 
 def skew(v) -> np.ndarray:
@@ -131,7 +148,7 @@ def transport_twist(pose_b_in_a: Pose, twist_b) -> np.ndarray:
 
 def slerp_rotation(Ra: np.ndarray, Rb: np.ndarray, s: float | np.ndarray) -> np.ndarray:
     """Rotation at fraction ``s`` of the shortest arc from ``Ra`` to ``Rb`` (constant rate)."""
-    rel = Rotation.from_matrix(Ra.T @ Rb).as_rotvec()
+    rel = scipy_rotation().from_matrix(Ra.T @ Rb).as_rotvec()
     s_arr = np.atleast_1d(np.asarray(s, dtype=float))
-    out = Ra @ Rotation.from_rotvec(s_arr[:, None] * rel).as_matrix()
+    out = Ra @ scipy_rotation().from_rotvec(s_arr[:, None] * rel).as_matrix()
     return out[0] if np.ndim(s) == 0 else out

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from solver.errors import CableGraspError, Cancelled, InputError, SolveError
-from solver.frames import Pose, transport_wrench
+from solver.frames import ROT_X_PI, Pose, transport_wrench
 from solver.scenario import (
     Cable,
     Plug,
@@ -56,7 +56,6 @@ __all__ = ["GRIPPERS", "OK", "Cancelled", "CablePlan", "CableResult", "GripperRe
            "waypoint_status", "world_to_cci"]
 
 GRIPPERS = ("a", "b")
-ROT_X_PI = Pose.rot_x(math.pi)
 OK = "ok"
 #: Axial strain above which a rod solution is outside the model's validity (SPEC 5).
 MAX_AXIAL_STRAIN = 0.01

@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -92,3 +94,10 @@ def test_skew_is_the_cross_product_for_single_and_batched_vectors():
     assert S.shape == (4, 5, 3, 3)
     assert np.allclose(np.einsum("...ij,...j->...i", S, A), np.cross(V, A))
     assert np.allclose(S, -np.swapaxes(S, -1, -2))
+
+
+def test_rot_x_pi_constant_is_bit_identical_to_scipy():
+    from solver.frames import ROT_X_PI
+
+    assert np.array_equal(ROT_X_PI.rotation, Pose.rot_x(math.pi).rotation)
+    assert np.array_equal(ROT_X_PI.position, np.zeros(3))

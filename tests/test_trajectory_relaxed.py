@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from solver.errors import InputError
-from solver.frames import Pose
+from solver.frames import ROT_X_PI, Pose
 from solver.trajectory import (
     CableGeometry,
     EndMotion,
@@ -22,7 +22,7 @@ from solver.trajectory import (
     straight_trajectory,
 )
 from solver.trajectory.generate import TransferPath
-from solver.trajectory.relaxed import ROT_X_PI, continuous_rotvecs
+from solver.trajectory.relaxed import continuous_rotvecs
 
 CCI = Pose.from_rpy([0.0, 0.0, -0.06], [math.pi, 0.0, 0.0])
 LENGTH = 0.3

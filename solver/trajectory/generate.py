@@ -13,13 +13,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from solver.errors import InputError
-from solver.frames import Pose
+from solver.frames import ROT_X_PI, Pose, scipy_rotation
 from solver.trajectory.plan import EndPlan, TrajectoryPlan
 from solver.trajectory.relaxed import (
-    ROT_X_PI,
     CableGeometry,
     continuous_rotvecs,
     force_free_offset,
@@ -61,7 +59,7 @@ class TransferPath:
         lat = np.cross(_UP, mid)
         n = np.linalg.norm(lat)
         self.lateral = lat / n if n > 1e-12 else np.array([1.0, 0.0, 0.0])
-        self._rel = {g: Rotation.from_matrix(e.supply.rotation.T @ e.mating.rotation
+        self._rel = {g: scipy_rotation().from_matrix(e.supply.rotation.T @ e.mating.rotation
                                              ).as_rotvec() for g, e in self.ends.items()}
 
     # ----------------------------------------------------------------------------------
@@ -73,7 +71,7 @@ class TransferPath:
         """(n, 3, 3) EC orientations of plug g: slerp on its rotation schedule."""
         r = self.rotation_progress(g, s)
         R0 = self.ends[g].supply.rotation
-        return R0 @ Rotation.from_rotvec(r[:, None] * self._rel[g]).as_matrix()
+        return R0 @ scipy_rotation().from_rotvec(r[:, None] * self._rel[g]).as_matrix()
 
     def via(self, g: str, s: np.ndarray) -> np.ndarray:
         e = self.plan.end(g)

@@ -24,12 +24,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from solver.frames import Pose, skew
+from solver.frames import Pose, scipy_rotation, skew
 
 _E3 = np.array([0.0, 0.0, 1.0])
-ROT_X_PI = Pose.rot_x(math.pi)
 
 
 @dataclass(frozen=True)
@@ -67,7 +65,7 @@ def continuous_rotvecs(R: np.ndarray) -> np.ndarray:
     passes π; of the two equivalent vectors φ and φ − 2π φ/|φ| the one closer to the
     previous entry is kept (the first entry is principal).
     """
-    phi = Rotation.from_matrix(R).as_rotvec()
+    phi = scipy_rotation().from_matrix(R).as_rotvec()
     out = phi.copy()
     for k in range(1, len(phi)):
         th = np.linalg.norm(phi[k])

@@ -41,10 +41,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from solver.errors import InputError
-from solver.frames import Pose
+from solver.frames import Pose, scipy_rotation
 
 PHASES: tuple[str, str, str] = ("removal", "transfer", "mating")
 """Names of the three phases, in order."""
@@ -104,7 +103,7 @@ class EndMotion:
         For a turn of exactly π the axis is ambiguous; SciPy's choice is used consistently.
         """
         rel = self.supply.rotation.T @ self.mating.rotation
-        return float(np.linalg.norm(Rotation.from_matrix(rel).as_rotvec()))
+        return float(np.linalg.norm(scipy_rotation().from_matrix(rel).as_rotvec()))
 
     def nominal_durations(self, settings: MotionSettings) -> tuple[float, float, float]:
         """Durations (s) of removal, transfer and mating of this plug alone at nominal speeds."""
@@ -278,8 +277,8 @@ def poses_at(end: EndMotion, phase_times: Sequence[float], taus: Sequence[float]
     pos = (p0 + s1[:, None] * (p1 - p0) + s2[:, None] * (p2 - p1)
            + s3[:, None] * (p3 - p2))
     R0, R3 = end.supply.rotation, end.mating.rotation
-    rel = Rotation.from_matrix(R0.T @ R3).as_rotvec()
-    rot = R0 @ Rotation.from_rotvec(s2[:, None] * rel).as_matrix()
+    rel = scipy_rotation().from_matrix(R0.T @ R3).as_rotvec()
+    rot = R0 @ scipy_rotation().from_rotvec(s2[:, None] * rel).as_matrix()
     return tuple(Pose(r, p) for r, p in zip(rot, pos, strict=True))
 
 
