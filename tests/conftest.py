@@ -19,17 +19,41 @@ def write_box_stl(path: Path, extents=(30.0, 20.0, 50.0), center_z=-25.0) -> Pat
     return path
 
 
+def write_box_plug(folder: Path, patches: tuple[str, str] = ("sp1_a.stl", "sp1_b.stl")
+                   ) -> Path:
+    """The box plug ``plug.stl`` (30 × 20 × 50 mm, mm units) in ``folder`` and its +x and
+    −x side faces as the jaw patch files ``patches``; returns the folder."""
+    import trimesh
+
+    folder.mkdir(parents=True, exist_ok=True)
+    write_box_stl(folder / "plug.stl")
+    box = trimesh.load(folder / "plug.stl")
+    normals = box.face_normals
+    box.submesh([normals[:, 0] > 0.99], append=True).export(folder / patches[0])
+    box.submesh([normals[:, 0] < -0.99], append=True).export(folder / patches[1])
+    return folder
+
+
+#: The scenario block of :func:`write_box_plug`'s plug with its surface pair SP1 (indented
+#: like the dedented scenario texts it is inserted into).
+BOX_PLUG_TOML = """\
+    [[plugs]]
+    name = "box plug"
+    mesh = "plug.stl"
+    mesh_unit = "mm"
+    cci = { position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", "0 deg"] }
+
+    [[plugs.surface_pairs]]
+    name = "SP1"
+    jaw_a = "sp1_a.stl"
+    jaw_b = "sp1_b.stl"
+"""
+
+
 @pytest.fixture
 def scenario_dir(tmp_path: Path) -> Path:
     """A folder with a box plug, two flat patch files, a wrench table and a scenario."""
-    import trimesh
-
-    write_box_stl(tmp_path / "plug.stl")
-    box = trimesh.load(tmp_path / "plug.stl")
-    # the +x and -x side faces of the box are the jaw patches of SP1
-    normals = box.face_normals
-    box.submesh([normals[:, 0] > 0.99], append=True).export(tmp_path / "sp1_a.stl")
-    box.submesh([normals[:, 0] < -0.99], append=True).export(tmp_path / "sp1_b.stl")
+    write_box_plug(tmp_path)
     (tmp_path / "wrenches.csv").write_text(
         "waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n"
         "1,a,0,0,0,0,0,0\n1,b,0,0,0,0,0,0\n2,a,1,2,3,0.1,0.2,0.3\n2,b,-1,-2,-3,0,0,0\n")
@@ -49,17 +73,7 @@ SCENARIO_TEXT = """\
     pressure = "uniform"
     mating_wrench = ["0 N", "0 N", "-75 N", "0 N*m", "0 N*m", "0 N*m"]
 
-    [[plugs]]
-    name = "box plug"
-    mesh = "plug.stl"
-    mesh_unit = "mm"
-    cci = { position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", "0 deg"] }
-
-    [[plugs.surface_pairs]]
-    name = "SP1"
-    jaw_a = "sp1_a.stl"
-    jaw_b = "sp1_b.stl"
-
+""" + BOX_PLUG_TOML + """
     [[plugs.surface_pairs]]
     name = "SP2"
     jaw_a_faces = [1, 5]

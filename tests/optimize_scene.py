@@ -11,7 +11,7 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
-from tests.conftest import write_box_stl
+from tests.conftest import BOX_PLUG_TOML, write_box_plug
 
 SCENE = """\
     schema = "cablegrasp.scenario/1"
@@ -35,17 +35,7 @@ SCENE = """\
     rotation_speed = "1.5 rad/s"
     mating_speed = "50 mm/s"
 
-    [[plugs]]
-    name = "box plug"
-    mesh = "plug.stl"
-    mesh_unit = "mm"
-    cci = { position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", "0 deg"] }
-
-    [[plugs.surface_pairs]]
-    name = "SP1"
-    jaw_a = "sp1_a.stl"
-    jaw_b = "sp1_b.stl"
-
+""" + BOX_PLUG_TOML + """
     [[cables]]
     name = "cable 1"
     type = "HV-50-Cu"
@@ -69,14 +59,7 @@ SCENE = """\
 
 def write_scene(folder: Path, extra: str = "") -> Path:
     """Write the scene (plug mesh, patches, scenario) into ``folder``; returns the TOML."""
-    import trimesh
-
-    folder.mkdir(parents=True, exist_ok=True)
-    write_box_stl(folder / "plug.stl")
-    box = trimesh.load(folder / "plug.stl")
-    n = box.face_normals
-    box.submesh([n[:, 0] > 0.99], append=True).export(folder / "sp1_a.stl")
-    box.submesh([n[:, 0] < -0.99], append=True).export(folder / "sp1_b.stl")
+    write_box_plug(folder)
     path = folder / "scene.toml"
     path.write_text(textwrap.dedent(SCENE) + textwrap.dedent(extra))
     return path

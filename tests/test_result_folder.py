@@ -27,15 +27,9 @@ FILES = ("grasp_forces.csv", "results.json", "report.xlsx")
 
 def _fast_scenario(d: Path, friction: float = 0.5) -> Path:
     """One plug with one flat pair, one cable from a 2-row wrench table: solves fast."""
-    import trimesh
-    from conftest import write_box_stl
+    from conftest import write_box_plug
 
-    d.mkdir(parents=True, exist_ok=True)
-    write_box_stl(d / "plug.stl")
-    box = trimesh.load(d / "plug.stl")
-    n = box.face_normals
-    box.submesh([n[:, 0] > 0.99], append=True).export(d / "a.stl")
-    box.submesh([n[:, 0] < -0.99], append=True).export(d / "b.stl")
+    write_box_plug(d, ("a.stl", "b.stl"))
     (d / "w.csv").write_text("waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n"
                              "1,a,0,1,0,0,0,0\n2,a,0,2,1,0,0,0\n")
     (d / "s.toml").write_text(textwrap.dedent(f'''\

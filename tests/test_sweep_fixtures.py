@@ -8,7 +8,7 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
-from conftest import write_box_stl
+from conftest import BOX_PLUG_TOML, write_box_plug
 
 TINY_SCENARIO = """\
     schema = "cablegrasp.scenario/1"
@@ -20,17 +20,7 @@ TINY_SCENARIO = """\
     gravity = ["0 m/s^2", "0 m/s^2", "0 m/s^2"]
     friction = 0.5
 
-    [[plugs]]
-    name = "box plug"
-    mesh = "plug.stl"
-    mesh_unit = "mm"
-    cci = { position = ["0 mm", "0 mm", "-50 mm"], rpy = ["180 deg", "0 deg", "0 deg"] }
-
-    [[plugs.surface_pairs]]
-    name = "SP1"
-    jaw_a = "sp1_a.stl"
-    jaw_b = "sp1_b.stl"
-
+""" + BOX_PLUG_TOML + """
     [[cables]]
     name = "cable 1"
     type = "HV-50-Cu"
@@ -67,14 +57,7 @@ TINY_SWEEP = """\
 
 def write_tiny(folder: Path, sweep: str = TINY_SWEEP) -> Path:
     """The tiny scenario (study.toml + meshes) and a sweep file; returns the sweep path."""
-    import trimesh
-
-    folder.mkdir(parents=True, exist_ok=True)
-    write_box_stl(folder / "plug.stl")
-    box = trimesh.load(folder / "plug.stl")
-    normals = box.face_normals
-    box.submesh([normals[:, 0] > 0.99], append=True).export(folder / "sp1_a.stl")
-    box.submesh([normals[:, 0] < -0.99], append=True).export(folder / "sp1_b.stl")
+    write_box_plug(folder)
     (folder / "study.toml").write_text(textwrap.dedent(TINY_SCENARIO))
     path = folder / "sweep.toml"
     path.write_text(textwrap.dedent(sweep))
