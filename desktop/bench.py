@@ -150,8 +150,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     w.run_study()
     _wait(app, lambda: finished and w.worker is None, 600)
+    total = time.perf_counter() - t0
+    solved = finished[-1].timings.get("total_s", 0.0) if finished else 0.0
     rows.append((f"re-run after changing {cable.name}'s mass per length",
-                 f"{time.perf_counter() - t0:.2f} s ({w.status.text()})"))
+                 f"{total:.2f} s: solver {solved:.2f} s + GUI {total - solved:.2f} s "
+                 f"({w.status.text()})"))
 
     # a 5 000-triangle plug mesh
     with tempfile.TemporaryDirectory() as tmp:

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 from pathlib import Path
 
 import numpy as np
-from PySide6.QtCore import QSettings, Qt, Signal
+from PySide6.QtCore import QSettings, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QCloseEvent, QImage, QKeySequence, QPainter, QPixmap
 from PySide6.QtWidgets import (
     QFileDialog,
@@ -36,6 +37,8 @@ from solver.study import StudyResult
 
 MAX_RECENT = 8
 SOLVED_SCENARIO = "solved_scenario.toml"  # exported beside a result of unsaved edits
+PROGRESS_INTERVAL_S = 0.25  # a run's progress bar and message: at most 4 updates/s
+LOW_WINDOW_PX = 800  # below this window height the results get 64 % of the right column
 PLUG_VIEW_SHARE = 0.40  # of the window width for the 3-D plug view on the plug tab
 SCENARIO_FILTER = "CableGrasp scenarios (*.toml)"
 
@@ -80,6 +83,11 @@ class MainWindow(QMainWindow):
         self._run_saved = False
         self.worker: StudyWorker | None = None
         self._draining: list[StudyWorker] = []  # cancelled workers still stopping
+        self._progress_shown = 0.0  # perf_counter of the last progress shown
+        self._progress_pending: tuple[float, str] | None = None
+        self._progress_timer = QTimer(self)
+        self._progress_timer.setSingleShot(True)
+        self._progress_timer.timeout.connect(self._show_progress)
         self.settings = QSettings("CableGrasp", "CableGrasp")
         self.resize(1500, 950)
 
@@ -102,6 +110,7 @@ class MainWindow(QMainWindow):
         right.addWidget(self.scene)
         right.addWidget(self.results)
         right.setSizes([430, 520])
+        self.right = right
         split = QSplitter()
         split.addWidget(self.editors)
         split.addWidget(right)
@@ -185,6 +194,9 @@ class MainWindow(QMainWindow):
         """On the plug tab the 3-D plug view gets at least PLUG_VIEW_SHARE of the window
         width (the scene and results share the rest); elsewhere the editors get 40 %."""
         total = max(self.split.width(), 1)
+        height = max(self.right.height(), 1)  # a low window: the curves get more of it
+        scene = int((0.36 if self.height() < LOW_WINDOW_PX else 0.45) * height)
+        self.right.setSizes([scene, height - scene])
         if self.editors.currentWidget() is self.plug_view:
             pv = self.plug_view
             panel = int(min(max(0.22 * self.width(), pv.side_tabs.minimumWidth()),
@@ -214,6 +226,8 @@ class MainWindow(QMainWindow):
         self.results.summary.set_motion(sc.settings.motion)
 
     def show_message(self, text: str, error: bool = False) -> None:
+        self._progress_pending = None  # a run's late progress never hides this
+        self._progress_timer.stop()
         self.status.setText(text)
         self.status.setStyleSheet("color: #b00000;" if error else "")
         if error and self.ask:
@@ -444,6 +458,8 @@ class MainWindow(QMainWindow):
         self.worker.cancelled.connect(self._cancelled)
         self.worker.finished.connect(lambda w=self.worker: self._worker_done(w))
         self.progress.setValue(0)
+        self._progress_shown = 0.0
+        self._progress_pending = None
         self.progress.setVisible(True)
         self.cancel_button.setVisible(True)
         self.cancel_button.setEnabled(True)
@@ -467,7 +483,28 @@ class MainWindow(QMainWindow):
         self._cancelled()
 
     def _progress(self, frac: float, msg: str) -> None:
-        self.progress.setValue(int(1000 * frac))
+        """Progress of the run, shown at most every PROGRESS_INTERVAL_S (the latest one
+        at the end of the interval: a single-shot timer, only while messages come):
+        QProgressBar repaints synchronously on each visible change, and with the OpenGL
+        views in the window every repaint composes them (~50 ms on software OpenGL)."""
+        self._progress_pending = (frac, msg)
+        wait = self._progress_shown + PROGRESS_INTERVAL_S - time.perf_counter()
+        if wait <= 0:
+            self._show_progress()
+        elif not self._progress_timer.isActive():
+            self._progress_timer.start(int(1000 * wait) + 1)
+
+    def _show_progress(self) -> None:
+        if self._progress_pending is None or self.worker is None:
+            return
+        frac, msg = self._progress_pending
+        self._progress_pending = None
+        self._progress_shown = time.perf_counter()
+        bar = self.progress
+        bar.setUpdatesEnabled(False)  # setValue's repaint() → one update() below
+        bar.setValue(int(1000 * frac))
+        bar.setUpdatesEnabled(True)
+        bar.update()
         self.status.setText(msg)
 
     def _finished(self, res: StudyResult) -> None:
@@ -497,6 +534,8 @@ class MainWindow(QMainWindow):
 
     def _end_run(self) -> None:
         self.worker = None
+        self._progress_pending = None
+        self._progress_timer.stop()
         self.progress.setVisible(False)
         self.cancel_button.setVisible(False)
         self.act_run.setEnabled(True)

@@ -6,12 +6,15 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyvista as pv
-import trimesh
 
 from solver.frames import Pose
+
+if TYPE_CHECKING:  # trimesh loads in ~1 s: only when a mesh is read
+    import trimesh
 
 
 def load_metric_mesh(path: Path, unit_scale: float) -> trimesh.Trimesh:

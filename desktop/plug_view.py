@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyvista as pv
-import trimesh
 from PySide6.QtCore import QEvent, QObject, QPoint, Qt, Signal
 from PySide6.QtGui import QColor, QIcon, QKeySequence, QPainter, QPixmap, QShortcut
 from PySide6.QtWidgets import (
@@ -52,6 +52,9 @@ from solver.scenario import Plug, PoseSpec, SurfacePair
 from solver.scenario import default_cci as scenario_default_cci
 from solver.units import DIMENSIONLESS
 
+if TYPE_CHECKING:  # trimesh loads in ~1 s: only when a mesh is read
+    import trimesh
+
 # (jaw A, jaw B) colours per pair: two different hues, so the jaws are told apart too
 PAIR_COLORS = [("#d62728", "#1f77b4"), ("#ff7f0e", "#17becf"), ("#9467bd", "#2ca02c"),
                ("#8c564b", "#e377c2"), ("#bcbd22", "#393b79")]
@@ -62,6 +65,7 @@ MESH_FILTER = "Meshes (*.stl *.obj *.ply *.STL *.OBJ *.PLY)"
 MESH_UNITS = ("mm", "m", "cm", "in")
 EDGE_LIMIT = 2000  # draw triangle edges only on meshes with at most this many faces
 TRIAD_RGB = ("#d62728", "#2ca02c", "#1f77b4")  # CCI x, y, z
+APPROACH_COLOR = "#e6007e"  # the gripper of the selected pair: approach, fingers, guides
 ZERO_AXIS = "the grasp axis must not be the zero vector"
 CLICK_SLOP_PX = 3  # a press and release further apart than this is a drag (rotates)
 STANDARD_VIEWS = {"front": "view_xz", "top": "view_xy", "side": "view_yz",
@@ -124,6 +128,8 @@ class PlugView(QWidget):
         self._geometry: dict[tuple, dict] = {}
         self._patches: dict[tuple[str, float], pv.PolyData | None] = {}
         self._axis_actor = None
+        self._approach_actors: dict[str, object] = {}  # "arrow", "fingers", "guides"
+        self.approach_geometry: dict | None = None  # what the approach actors show
         self._measure_actors: list = []
         self.measure_points: list[np.ndarray] = []
         self.measured_mm: float | None = None
@@ -154,7 +160,8 @@ class PlugView(QWidget):
         lay.setContentsMargins(2, 2, 2, 2)
         lay.addLayout(top)
         lay.addWidget(self.split, 1)
-        doc.changed.connect(lambda _s: self.refresh())
+        self._shown_inputs: tuple | None = None  # what the view shows of the scenario
+        doc.changed.connect(lambda _s: self._doc_changed())
         self.refresh()
 
     # ------------------------------------------------------------------ widgets
@@ -193,6 +200,14 @@ class PlugView(QWidget):
         self.grid_box.setToolTip("bounding grid with labels in millimetres")
         self.grid_box.setChecked(True)
         self.grid_box.toggled.connect(lambda _on: self._rebuild())
+        self.approach_box = QCheckBox("approach")
+        self.approach_box.setToolTip(
+            "the selected pair's gripper: an arrow from the grasp centre along −approach "
+            "over the finger length to the jaw guide, and each finger from its jaw's "
+            "pressure centre to its jaw guide point (SPEC 7.2; dashed length when the pair "
+            "has no finger_length)")
+        self.approach_box.setChecked(True)
+        self.approach_box.toggled.connect(lambda _on: self._update_axis())
         self.measure_button = QToolButton()
         self.measure_button.setText("measure")
         self.measure_button.setCheckable(True)
@@ -209,6 +224,7 @@ class PlugView(QWidget):
         self.panel_button.toggled.connect(self._panel_toggled)
         bar.addSpacing(8)
         bar.addWidget(self.grid_box)
+        bar.addWidget(self.approach_box)
         bar.addWidget(self.measure_button)
         bar.addWidget(self.measure_label, 1)
         bar.addWidget(self.panel_button)
@@ -414,9 +430,22 @@ class PlugView(QWidget):
             del self._colour_slots[key]
 
     # ------------------------------------------------------------------ refresh
+    def _inputs(self) -> tuple | None:
+        """The part of the scenario this view shows: plugs (meshes, CCI, pairs) and the
+        pressure model (the pairs' pressure centres)."""
+        sc = self.doc.scenario
+        return None if sc is None else (sc.plugs, sc.settings.pressure)
+
+    def _doc_changed(self) -> None:
+        """An edit elsewhere (a cable, a setting) leaves the plug view as it is: no
+        rebuild, no render."""
+        if self._inputs() != self._shown_inputs:
+            self.refresh()
+
     def refresh(self) -> None:
         """Re-read plugs and pairs from the document and redraw (one render)."""
         sc = self.doc.scenario
+        self._shown_inputs = self._inputs()
         names = [p.name for p in sc.plugs] if sc is not None else []
         current = self.plug_combo.currentText()
         self.plug_combo.blockSignals(True)
@@ -520,6 +549,7 @@ class PlugView(QWidget):
             p.remove_bounds_axes()
             self.actor = None
             self._axis_actor = None
+            self._approach_actors = {}
             self._measure_actors = []
             if self.mesh is None:
                 return
@@ -614,9 +644,27 @@ class PlugView(QWidget):
                 else default_grasp_axis(pa, pb))
         ca = pa.areas @ pa.centroids / pa.area
         cb = pb.areas @ pb.centroids / pb.area
-        out = {"a": pa, "b": pb, "axis": axis, "centre_a": ca, "centre_b": cb}
+        out = {"a": pa, "b": pb, "axis": axis, "centre_a": ca, "centre_b": cb,
+               "frame": self._gripper_frame(sp, pa, pb)}
         self._geometry[key] = out
         return out
+
+    def _gripper_frame(self, sp: SurfacePair, pa, pb):
+        """The pair's gripper frame G and jaw guide points (solver.selection.checks), or
+        None when the jaws do not face each other or the approach is refused."""
+        from types import SimpleNamespace
+
+        from solver.contact.pair import build_jaws
+        from solver.selection.checks import gripper_frame
+
+        sc = self.doc.scenario
+        try:
+            g, ja, jb = build_jaws(pa, pb, 0.0, sc.settings.pressure if sc else "uniform",
+                                   sp.grasp_axis)
+            return gripper_frame(SimpleNamespace(grasp_axis=g, jaws=(ja, jb)),
+                                 sp.finger_length or 0.0, sp.approach)
+        except (InputError, ValueError, ZeroDivisionError):
+            return None
 
     def pair_error(self, sp: SurfacePair, exc: InputError) -> str:
         """An error of a pair's geometry, naming the plug and the pair."""
@@ -663,7 +711,19 @@ class PlugView(QWidget):
             f"<span style='color:{ca}'>■</span> jaw A: {g['a'].n_elements} triangles, "
             f"{g['a'].area * 1e6:.1f} mm²<br>"
             f"<span style='color:{cb}'>■</span> jaw B: {g['b'].n_elements} triangles, "
-            f"{g['b'].area * 1e6:.1f} mm²")
+            f"{g['b'].area * 1e6:.1f} mm²" + self._approach_text(sp, g))
+
+    @staticmethod
+    def _approach_text(sp: SurfacePair, g: dict) -> str:
+        frame = g.get("frame")
+        if frame is None:
+            return ""
+        z = ", ".join(f"{_clean(v):+.3f}" for v in frame.rotation[:, 2])
+        given = "given" if sp.approach is not None else "default"
+        fl = (f"{sp.finger_length * 1e3:.4g} mm" if sp.finger_length is not None
+              else "not given")
+        return (f"<br><span style='color:{APPROACH_COLOR}'>━</span> approach ({given}, EC): "
+                f"[{z}], finger length {fl}")
 
     def _draw_axis(self) -> None:
         sp = self.current_pair()
@@ -682,15 +742,54 @@ class PlugView(QWidget):
                          tip_radius=0.03, shaft_radius=0.008)
         self._axis_actor = self.plotter.add_mesh(arrow, color="black", pickable=False,
                                                  reset_camera=False)
+        self._draw_approach(sp, g, size)
+
+    def _draw_approach(self, sp: SurfacePair, g: dict, size: float) -> None:
+        """The gripper of the pair (SPEC 7.2, EC frame): arrow c → c − L·z_G, fingers
+        c_j → Q_j = c_j − L·z_G, guide points. Frame from solver.selection (pressure
+        centres of the contact model's jaws); L = 0.4 × plug size when not given."""
+        self.approach_geometry = None
+        if not self.approach_box.isChecked():
+            return
+        frame = g.get("frame")
+        if frame is None:
+            return
+        z = frame.rotation[:, 2]
+        length = frame.finger_length
+        c = frame.centre
+        shown = length if length > 0 else 0.4 * size
+        arrow = pv.Arrow(start=c, direction=-z, scale=shown, tip_length=0.15,
+                         tip_radius=0.04, shaft_radius=0.012)
+        guides = frame.pressure_centres - shown * z
+        fingers = pv.PolyData(np.vstack([frame.pressure_centres, guides]),
+                              lines=np.array([2, 0, 2, 2, 1, 3]))
+        add = self.plotter.add_mesh
+        self._approach_actors = {
+            "arrow": add(arrow, color=APPROACH_COLOR, pickable=False, reset_camera=False),
+            "fingers": add(fingers, color=APPROACH_COLOR, line_width=3, pickable=False,
+                           reset_camera=False),
+            "guides": add(pv.PolyData(guides), color=APPROACH_COLOR, point_size=10,
+                          render_points_as_spheres=True, pickable=False, reset_camera=False),
+        }
+        if not length > 0:
+            self._approach_actors["fingers"].prop.line_stipple_pattern = 0x0F0F
+            self._approach_actors["arrow"].prop.opacity = 0.5
+        self.approach_geometry = {"centre": c, "direction": -z, "length": shown,
+                                  "finger_length": sp.finger_length,
+                                  "pressure_centres": frame.pressure_centres,
+                                  "guide_points": guides}
 
     def _update_axis(self) -> None:
         """Redraw only the grasp-axis arrow (another pair was selected): one render."""
         if self.mesh is None:
             return
         with one_render(self.plotter):
-            if self._axis_actor is not None:
-                self.plotter.remove_actor(self._axis_actor, render=False)
-                self._axis_actor = None
+            for actor in [self._axis_actor, *self._approach_actors.values()]:
+                if actor is not None:
+                    self.plotter.remove_actor(actor, render=False)
+            self._axis_actor = None
+            self._approach_actors = {}
+            self.approach_geometry = None
             self._draw_axis()
 
     def _draw_cci(self, plug: Plug | None) -> None:

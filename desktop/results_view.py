@@ -7,7 +7,6 @@ import math
 import numpy as np
 from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
 from matplotlib.figure import Figure
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QFont
 from PySide6.QtWidgets import (
@@ -21,7 +20,6 @@ from PySide6.QtWidgets import (
     QVBoxLayout,
     QWidget,
 )
-from scipy.spatial import ConvexHull, QhullError
 
 from desktop.formatting import column_scale, eng
 from desktop.summary_strip import SummaryStrip, governing
@@ -33,6 +31,12 @@ GWS_METHODS = ("hull", "exact")
 CURRENT_ROW = "#dbe9ff"
 INVALID_TEXT = "#b00000"
 SF_COLOR = "#d62728"
+#: left, right, bottom, top margin and the gap between panels of the curves, pixels:
+#: room for the y label and its ticks, the waypoint labels + x label, the title
+CURVE_MARGINS_PX = (68, 10, 40, 26, 68)
+NARROW_PANEL_PX = 300  # narrower panels get the short titles and labels
+NARROW_BOTTOM_PX = 24  # their bottom margin: waypoint labels only, no x label
+WAYPOINT_LABEL_PX = 20  # width one waypoint label needs at 8 pt
 
 
 class ResultsView(QWidget):
@@ -61,7 +65,9 @@ class ResultsView(QWidget):
         self.summary.safety_factor_edited.connect(self._sf_edited)
         self.summaries = []  # solver.governing.PairSummary of the result
         self.envelope = []  # solver.sweep.envelope.EnvelopeRow of a sweep, if shown
-        self.figure = Figure(figsize=(8, 3.2), layout="constrained")
+        # fixed margins in pixels (CURVE_MARGINS_PX), not the constrained layout: that
+        # measures every text of the figure before each draw (about half a draw's cost)
+        self.figure = Figure(figsize=(8, 3.2))
         self.canvas = FigureCanvasQTAgg(self.figure)
         self.canvas.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
         self.canvas.setToolTip("required grasp force per jaw over the waypoints; N+1* = the "
@@ -71,7 +77,10 @@ class ResultsView(QWidget):
         self.canvas.mpl_connect("key_press_event", self._on_key)
         self.canvas.mpl_connect("button_press_event", self._on_click)
         self.canvas.mpl_connect("draw_event", self._after_draw)
+        self.canvas.mpl_connect("resize_event", lambda _e: self._fit_margins())
         self._markers: list[QFrame] = []  # current-waypoint markers over the curves
+        self._curve_layout: tuple | None = None  # (cable, grippers, waypoints) of the axes
+        self._curve_names: list[tuple] = []  # (cable, gripper, waypoint labels) per panel
         self.table = QTableWidget(0, 0)
         self.table.setTabKeyNavigation(False)  # Tab leaves the table
         self.table.setEditTriggers(QTableWidget.EditTrigger.NoEditTriggers)
@@ -165,29 +174,83 @@ class ResultsView(QWidget):
 
     # ------------------------------------------------------------------ curves
     def draw_curves(self) -> None:
+        """The required-force curves of the selected cable. When the panels stay the same
+        (same cable, grippers and waypoints: a re-run, a safety-factor edit) their axes
+        are kept and only the curves replaced — a fresh figure costs more than the
+        curves (tick layout)."""
         fig = self.figure
-        fig.clear()
         cab = self.cable_result()
-        if cab is None:
-            ax = fig.add_subplot(1, 1, 1)
-            ax.text(0.5, 0.5, "no results yet - Study ▸ Run", ha="center", va="center",
-                    transform=ax.transAxes, color="#777")
-            ax.set_axis_off()
-            self.canvas.draw_idle()
-            return
-        grs = [g for g in cab.grippers.values() if g.pairs]
-        if not grs:
-            ax = fig.add_subplot(1, 1, 1)
-            ax.text(0.5, 0.5, f"{cab.name}: no surface pairs at either end", ha="center",
-                    va="center", transform=ax.transAxes, color="#777")
-            ax.set_axis_off()
-        for i, gr in enumerate(grs):
-            ax = fig.add_subplot(1, len(grs), i + 1)
+        grs = [g for g in cab.grippers.values() if g.pairs] if cab is not None else []
+        layout = (cab.name, tuple(g.gripper for g in grs), cab.n_waypoints) if grs else None
+        if layout is not None and layout == self._curve_layout \
+                and len(fig.axes) == len(grs):
+            axes = list(fig.axes)
+            for ax in axes:
+                _clear_curves(ax)
+        else:
+            fig.clear()
+            self._curve_layout = layout
+            self._curve_names = []
+            if cab is None or not grs:
+                ax = fig.add_subplot(1, 1, 1)
+                text = ("no results yet - Study ▸ Run" if cab is None
+                        else f"{cab.name}: no surface pairs at either end")
+                ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes,
+                        color="#777")
+                ax.set_axis_off()
+                self.canvas.draw_idle()
+                return
+            axes = [fig.add_subplot(1, len(grs), i + 1) for i in range(len(grs))]
+        for ax, gr in zip(axes, grs, strict=True):
             plot_gripper(ax, cab, gr)
             ax.set_xlabel(f"waypoint ({cab.labels()[-1]}: mounted + mating)", fontsize=8)
             self._draw_envelope(ax, cab, gr.gripper)
             self._mark_governing(ax, cab, gr.gripper)
+        self._curve_names = [(cab.name, gr.gripper, cab.labels()) for gr in grs]
+        self._fit_margins()
         self.canvas.draw_idle()
+
+    def _fit_margins(self) -> None:
+        """Margins and the gap between the panels of the curves, fixed in pixels."""
+        fig = self.figure
+        w, h = fig.get_size_inches() * fig.dpi
+        n = len(fig.axes)
+        left, right, bottom, top, gap = CURVE_MARGINS_PX
+        if n == 0 or w < 3 * (left + right) or h < 2 * (bottom + top):
+            return
+        panel = (w - left - right - (n - 1) * gap) / n
+        if panel < NARROW_PANEL_PX:
+            bottom = NARROW_BOTTOM_PX
+        fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h,
+                            top=1 - top / h, wspace=gap / panel if n > 1 else 0.2)
+        if len(self._curve_names) == n:
+            self._fit_labels(panel)
+
+    def _fit_labels(self, panel_px: float) -> None:
+        """Titles, y label and waypoint labels that fit a panel ``panel_px`` wide: in a
+        narrow window the short forms and every k-th waypoint label (N+1* always)."""
+        narrow = panel_px < NARROW_PANEL_PX
+        for i, (ax, (cable, gripper, labels)) in enumerate(
+                zip(self.figure.axes, self._curve_names, strict=True)):
+            ax.set_title(f"gripper {gripper}" if narrow else f"{cable} — gripper {gripper}",
+                         fontsize=10 if narrow else 12)
+            ax.set_ylabel("force per jaw [N]" if narrow
+                          else "required grasp force per jaw [N]", fontsize=9)
+            step = max(1, math.ceil(len(labels) * WAYPOINT_LABEL_PX / panel_px))
+            last = len(labels) - 1  # N+1*, always labelled; no label crowding it
+            ax.set_xticklabels([lab if k == last or (k % step == 0 and last - k >= step)
+                                else "" for k, lab in enumerate(labels)], fontsize=8)
+            ax.xaxis.label.set_visible(not narrow)  # N+1* is explained in the tooltip
+            ax.tick_params(axis="y", labelsize=8 if narrow else 10)
+            for text in ax.texts:  # the maximum and safety-factor marks
+                text.set_fontsize(7 if narrow else 8)
+            legend = ax.get_legend()
+            if legend is not None and narrow:
+                if i > 0:  # the same pairs and colours as the first panel
+                    legend.remove()
+                else:
+                    ax.legend(fontsize=7, ncol=2, handlelength=1.2, columnspacing=0.8,
+                              borderpad=0.3, labelspacing=0.2, framealpha=0.7)
 
     def _after_draw(self, _event) -> None:
         """After a full draw the axes may have moved: place the markers again."""
@@ -378,6 +441,9 @@ class ResultsView(QWidget):
     # ------------------------------------------------------------------ GWS
     def draw_gws(self) -> None:
         """Paper figure 6: GWS at 1 N projected onto force and torque components."""
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # only for this tab
+        from scipy.spatial import ConvexHull, QhullError
+
         self._gws_dirty = False
         fig = self.gws_figure
         fig.clear()
@@ -440,3 +506,15 @@ class ResultsView(QWidget):
                 out.append((f"−load/f, gripper {g}, WP {k + 1}", -w / f,
                             "#d62728" if g == "a" else "#ff7f0e"))
         return out
+
+
+def _clear_curves(ax) -> None:
+    """Remove what :func:`solver.plots.plot_gripper` and the marks drew on ``ax`` (lines,
+    fills, texts, legend), keeping the axes and their ticks; autoscaling on again."""
+    for artist in [*ax.lines, *ax.collections, *ax.texts, *ax.patches]:
+        artist.remove()
+    legend = ax.get_legend()
+    if legend is not None:
+        legend.remove()
+    ax.relim()
+    ax.set_autoscale_on(True)

@@ -96,6 +96,7 @@ class SceneView(QWidget):
         lay.addLayout(bar)
         lay.addWidget(self.info)
         self._first = True
+        self._built: tuple | None = None  # the layout key of the actors built
 
     # ------------------------------------------------------------------ data
     def show_study(self, scenario: Scenario | None, result: StudyResult | None) -> None:
@@ -105,8 +106,12 @@ class SceneView(QWidget):
         self._paths.clear()
         self._traj.clear()
         self.messages = []
+        solved = {cab.name for cab in result.cables if cab.poses_ec is not None} \
+            if result is not None else set()
         if scenario is not None:
             for cable in scenario.cables:
+                if cable.name in solved:
+                    continue  # the result's own poses are shown
                 try:
                     traj, poses = cable_trajectory(scenario, cable)
                 except (InputError, ValueError) as exc:
@@ -180,8 +185,31 @@ class SceneView(QWidget):
                 return None
         return self._mesh_cache[key]
 
+    def _layout_key(self) -> tuple | None:
+        """What the scene's fixed actors show: scene objects, each cable's plugs, the
+        gripper paths (positions, phase times). Equal keys: only the cables change."""
+        sc = self.scenario
+        if sc is None:
+            return None
+        paths = []
+        for name, poses in self._paths.items():
+            traj = self._traj.get(name)
+            times = tuple(np.asarray(getattr(traj, "phase_times", ()), float).ravel())
+            paths.append((name, times, tuple(
+                (g, np.asarray([q.position for q in poses[g]], float).tobytes())
+                for g in sorted(poses))))
+        return (sc.scene, tuple((c.name, c.plug_a, c.plug_b, c.free_end_b) for c in sc.cables),
+                tuple((pl.name, pl.mesh, pl.mesh_scale) for pl in sc.plugs), tuple(paths))
+
     def redraw(self) -> None:
-        """Rebuild the whole scene at the slider's waypoint (one render)."""
+        """Show the scene at the slider's waypoint (one render): when only the cables'
+        shapes changed (a re-run, an edit of a cable parameter), the fixed actors are
+        kept and the tubes replaced; otherwise the whole scene is rebuilt."""
+        key = self._layout_key()
+        if key is not None and key == self._built and self._actors and not self._first:
+            self._refresh_cables()
+            return
+        self._built = key
         p = self.plotter
         with one_render(p):
             camera = None if self._first else p.camera_position
@@ -206,9 +234,7 @@ class SceneView(QWidget):
             self.show_waypoint()
             mapper = self._any_tube_mapper()
             if self.result is not None and self._curv_max > 0 and mapper is not None:
-                p.add_scalar_bar(title="curvature [1/m]", n_labels=4, vertical=True,
-                                 position_x=0.88, position_y=0.1, width=0.06, height=0.6,
-                                 color="black", mapper=mapper)
+                self._add_scalar_bar(mapper)
             p.add_text("gripper a", position="upper_left", font_size=9,
                        color=GRIPPER_COLORS["a"])
             p.add_text("\ngripper b", position="upper_left", font_size=9,
@@ -220,6 +246,28 @@ class SceneView(QWidget):
             else:
                 p.camera_position = camera
             self.info.setText("; ".join(self.messages[-2:]))
+
+    def _refresh_cables(self) -> None:
+        """New cable shapes and curvature scale on the kept actors (one render)."""
+        p = self.plotter
+        with one_render(p):
+            self._curv_max = self._curvature_max()
+            for actors in self._actors.values():
+                if actors.tube_actor is not None and actors.tube_scalars is not None:
+                    actors.tube_actor.mapper.scalar_range = (0.0, max(self._curv_max, 1e-9))
+            self.show_waypoint()
+            mapper = self._any_tube_mapper()
+            want = self.result is not None and self._curv_max > 0 and mapper is not None
+            for title in list(p.scalar_bars.keys()):
+                p.remove_scalar_bar(title, render=False)
+            if want:
+                self._add_scalar_bar(mapper)
+            self.info.setText("; ".join(self.messages[-2:]))
+
+    def _add_scalar_bar(self, mapper) -> None:
+        self.plotter.add_scalar_bar(title="curvature [1/m]", n_labels=4, vertical=True,
+                                    position_x=0.88, position_y=0.1, width=0.06,
+                                    height=0.6, color="black", mapper=mapper)
 
     def _any_tube_mapper(self):
         for a in self._actors.values():
@@ -239,8 +287,10 @@ class SceneView(QWidget):
                     out.plugs[g] = self.plotter.add_mesh(mesh, color="#e0c060",
                                                          smooth_shading=False,
                                                          reset_camera=False)
-            out.glyphs[g] = self.plotter.add_mesh(_axes_glyph(0.02), color=GRIPPER_COLORS[g],
-                                                  line_width=3, reset_camera=False)
+            if g in cable.grippers:
+                out.glyphs[g] = self.plotter.add_mesh(_axes_glyph(0.02),
+                                                      color=GRIPPER_COLORS[g],
+                                                      line_width=3, reset_camera=False)
         out.tube = pv.PolyData()
         return out
 
@@ -257,7 +307,7 @@ class SceneView(QWidget):
                 if actors is None or poses is None:
                     continue
                 i = min(k, len(poses["a"])) - 1
-                for g in ("a", "b"):
+                for g in cable.grippers:  # ("a",) when end B hangs free
                     m = pose_matrix(poses[g][i])
                     if g in actors.plugs:
                         actors.plugs[g].user_matrix = m
@@ -267,6 +317,9 @@ class SceneView(QWidget):
     def _place_cable(self, cable, actors: _CableActors, poses, i: int) -> None:
         tube = self._tube(cable, poses, i)
         if tube is None:
+            if actors.tube_actor is not None:  # nothing to show at this waypoint
+                self.plotter.remove_actor(actors.tube_actor, render=False)
+                actors.tube_actor = actors.tube_scalars = None
             return
         scalars = "curvature [1/m]" if "curvature [1/m]" in tube.point_data else None
         if actors.tube_actor is None or actors.tube_scalars != scalars:
@@ -299,7 +352,7 @@ class SceneView(QWidget):
         try:
             ca, cb = clamp_poses(self.scenario, cable, {"a": [poses["a"][i]],
                                                         "b": [poses["b"][i]]})
-        except (InputError, KeyError):
+        except (InputError, KeyError):  # also a free end B: no straight stand-in
             return None
         return pv.Line(ca[0][0], cb[0][0])
 
@@ -327,6 +380,8 @@ class SceneView(QWidget):
         traj = self._traj.get(name)
         cable = next((c for c in self.scenario.cables if c.name == name), None)
         for g in ("a", "b"):
+            if g not in poses:  # a free end B has no gripper path
+                continue
             pts = np.array([q.position for q in poses[g]])
             if traj is not None and cable is not None and cable.end_a is not None:
                 end = (cable.end_a if g == "a" else cable.end_b).motion()

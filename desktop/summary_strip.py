@@ -16,7 +16,7 @@ from PySide6.QtCore import Signal
 from PySide6.QtWidgets import QDoubleSpinBox, QHBoxLayout, QLabel, QVBoxLayout, QWidget
 
 from desktop.formatting import eng
-from desktop.widgets import FieldNote, QuantityEdit
+from desktop.widgets import FieldNote, FlowLayout, QuantityEdit
 from solver.governing import PairSummary
 from solver.scenario import Motion, limits
 from solver.units import ANGULAR_VELOCITY, VELOCITY
@@ -86,35 +86,35 @@ class SummaryStrip(QWidget):
         self.sf.setRange(*SAFETY_RANGE)
         self.sf.setDecimals(2)
         self.sf.setSingleStep(0.1)
-        self.sf.setPrefix("safety factor ")
+        self.sf.setPrefix("S = ")
         self.sf.setToolTip("safety factor applied to the required grasp force "
                            "(settings.safety_factor, 1 … 100)")
         self.sf.setKeyboardTracking(False)
         self.sf.valueChanged.connect(self._sf_changed)
         self.motion = Motion()
         self.speeds: dict[str, QuantityEdit] = {}
-        row = QHBoxLayout()
-        row.setContentsMargins(0, 0, 0, 0)
+        row = FlowLayout(spacing=4)  # one line when wide, wrapped in a narrow window
         row.addWidget(self.sf)
-        row.addSpacing(8)
-        speeds = QLabel("speeds")
-        speeds.setToolTip("nominal speeds of the automatic trajectories (settings.motion)")
-        row.addWidget(speeds)
         for key, name, dim, unit, limit, meaning in SPEEDS:
-            e = QuantityEdit(dim, unit, limit=limit)
-            e.setMinimumWidth(64)
-            e.setMaximumWidth(96)
+            e = QuantityEdit(dim, unit, limit=limit, digits=4)
+            e.setMinimumWidth(58)
+            e.setFixedWidth(80)
             e.setToolTip(f"{name} speed [{unit}]: {meaning} (settings.motion.{key}, "
                          f"{limit.describe()})")
             e.committed.connect(lambda v, k=key: self._speed_changed(k, v))
-            label = QLabel(name)
+            label = QLabel(f"speeds: {name}" if not self.speeds else name)
+            label.setToolTip(e.toolTip())
             label.setBuddy(e)
-            row.addWidget(label)
-            row.addWidget(e)
+            pair = QWidget()
+            pl = QHBoxLayout(pair)
+            pl.setContentsMargins(0, 0, 0, 0)
+            pl.setSpacing(3)
+            pl.addWidget(label)
+            pl.addWidget(e)
+            row.addWidget(pair)
             self.speeds[key] = e
-        row.addStretch(1)
-        self.note = FieldNote("speed", list(self.speeds.values()),
-                              tuple(name for _k, name, *_ in SPEEDS))
+        self.note = FieldNote("", list(self.speeds.values()),
+                              tuple(f"{name} speed" for _k, name, *_ in SPEEDS))
         lay = QVBoxLayout(self)
         lay.setContentsMargins(4, 2, 4, 2)
         lay.setSpacing(2)
@@ -152,7 +152,7 @@ class SummaryStrip(QWidget):
                                "</span>")
             return
         parts = [end_text(self.summaries, self.cable, g, self.sf.value()) for g in "ab"]
-        text = "required grasp force per jaw, gripper " + " &nbsp;·&nbsp; ".join(
+        text = "required force per jaw, gripper " + " &nbsp;·&nbsp; ".join(
             p for p in parts if p)
         if self.recommendation:
             text += f"<br>gripper: {self.recommendation}"

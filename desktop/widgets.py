@@ -3,9 +3,9 @@ note beneath a row of such fields that says why a value was refused."""
 
 from __future__ import annotations
 
-from PySide6.QtCore import Signal
+from PySide6.QtCore import QPoint, QRect, QSize, Qt, Signal
 from PySide6.QtGui import QColor
-from PySide6.QtWidgets import QFormLayout, QLabel, QLineEdit, QWidget
+from PySide6.QtWidgets import QFormLayout, QLabel, QLayout, QLineEdit, QWidget
 
 from solver.errors import InputError
 from solver.scenario.limits import Limit
@@ -56,9 +56,10 @@ class QuantityEdit(QLineEdit):
     reason_changed = Signal(str)
 
     def __init__(self, dim: Dimension, unit: str, *, positive: bool = False,
-                 nonneg: bool = False, limit: Limit | None = None,
+                 nonneg: bool = False, limit: Limit | None = None, digits: int = 6,
                  parent: QWidget | None = None) -> None:
         super().__init__(parent)
+        self.digits = digits  # significant digits shown (what is typed is kept exact)
         self.dim = dim
         self.unit = unit
         self.positive = positive
@@ -77,7 +78,8 @@ class QuantityEdit(QLineEdit):
         self._value = float(value_si)
         self.typed_unit = None
         self.blockSignals(True)
-        self.setText(display_text(value_si, self.unit))
+        self.setText(display_text(value_si, self.unit, self.digits))
+        self.setCursorPosition(0)  # the start of a long value, not its unit
         self._shown = self.text()
         self.blockSignals(False)
         self._mark("")
@@ -140,7 +142,7 @@ class FieldNote(QLabel):
     def _update(self) -> None:
         bad = [(self.parts[i] if i < len(self.parts) else "", e.reason)
                for i, e in enumerate(self.edits) if e.reason]
-        text = "; ".join(f"{self.name}{' ' + part if part else ''}: {why}"
+        text = "; ".join(f"{' '.join(w for w in (self.name, part) if w)}: {why}"
                          for part, why in bad)
         if text == self.text():
             return
@@ -157,3 +159,67 @@ def add_row(form: QFormLayout, label: str, field: QWidget | object, edits: list[
     note = FieldNote(label, edits, parts)
     form.addRow(note)
     return note
+
+
+class FlowLayout(QLayout):
+    """Lays its items out left to right and wraps them onto the next line where the
+    width runs out (Qt's flow-layout example): a row of fields that fits a narrow
+    window in two or three lines and a wide one in one."""
+
+    def __init__(self, parent: QWidget | None = None, spacing: int = 6) -> None:
+        super().__init__(parent)
+        self._items: list = []
+        self.setSpacing(spacing)
+        self.setContentsMargins(0, 0, 0, 0)
+
+    def addItem(self, item) -> None:  # noqa: N802 - Qt API
+        self._items.append(item)
+
+    def count(self) -> int:
+        return len(self._items)
+
+    def itemAt(self, index: int):  # noqa: N802 - Qt API
+        return self._items[index] if 0 <= index < len(self._items) else None
+
+    def takeAt(self, index: int):  # noqa: N802 - Qt API
+        return self._items.pop(index) if 0 <= index < len(self._items) else None
+
+    def expandingDirections(self):  # noqa: N802 - Qt API
+        return Qt.Orientation(0)
+
+    def hasHeightForWidth(self) -> bool:  # noqa: N802 - Qt API
+        return True
+
+    def heightForWidth(self, width: int) -> int:  # noqa: N802 - Qt API
+        return self._place(QRect(0, 0, width, 0), move=False)
+
+    def setGeometry(self, rect: QRect) -> None:  # noqa: N802 - Qt API
+        super().setGeometry(rect)
+        self._place(rect, move=True)
+
+    def sizeHint(self) -> QSize:  # noqa: N802 - Qt API
+        return self.minimumSize()
+
+    def minimumSize(self) -> QSize:  # noqa: N802 - Qt API
+        size = QSize()
+        for item in self._items:
+            size = size.expandedTo(item.minimumSize())
+        m = self.contentsMargins()
+        return size + QSize(m.left() + m.right(), m.top() + m.bottom())
+
+    def _place(self, rect: QRect, *, move: bool) -> int:
+        m = self.contentsMargins()
+        r = rect.adjusted(m.left(), m.top(), -m.right(), -m.bottom())
+        x, y, line = r.x(), r.y(), 0
+        gap = self.spacing()
+        for item in self._items:
+            if item.widget() is not None and item.widget().isHidden():
+                continue
+            hint = item.sizeHint()
+            if x + hint.width() > r.right() + 1 and line > 0:
+                x, y, line = r.x(), y + line + gap, 0
+            if move:
+                item.setGeometry(QRect(QPoint(x, y), hint))
+            x += hint.width() + gap
+            line = max(line, hint.height())
+        return y + line - rect.y() + m.bottom()

@@ -140,7 +140,7 @@ def test_motion_speeds_in_the_summary_strip(window, qtbot):
     assert w.doc.scenario.settings.motion.rotation_speed == before.rotation_speed
     assert rotation.styleSheet()  # red
     assert strip.note.isVisible()
-    assert strip.note.text().startswith("speed rotation: ")
+    assert strip.note.text().startswith("rotation speed: ")
     assert "outside the physical range" in strip.note.text()
     assert w.status.text() == strip.note.text()
     type_into(rotation, "90 deg/s")
@@ -192,3 +192,76 @@ def test_refused_field_says_why_beneath_it_and_in_the_status_bar(window, qtbot, 
     assert reds > 10  # drawn, in red
     type_into(edit, "0" if where != "removal height" else "40 mm")
     assert not note.isVisible() and w.status.text() == ""
+
+
+@pytest.fixture
+def plain_window(qtbot, tmp_path, monkeypatch):
+    from desktop.document import ScenarioDocument
+    from desktop.main_window import MainWindow
+
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
+    QStandardPaths.setTestModeEnabled(True)
+    w = MainWindow(ScenarioDocument(), ask=False)
+    qtbot.addWidget(w)
+    w.resize(1400, 900)
+    w.show()
+    assert w.open_file(write_small_scenario(tmp_path / "study"))
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow)
+    yield w
+    w.cancel_study()
+    for t in list(w._draining):
+        t.wait(60_000)
+    w.doc.discard_autosave()
+
+
+def test_edit_and_rerun_touch_only_what_changed(plain_window, qtbot):
+    """A cable parameter typed into the table and the re-run (F5) redraw only what
+    changed: no plug-view render, one scene render each, the scene's plug actors and the
+    curves' axes kept; the re-run reuses nothing of the edited cable but shows its rod."""
+    from desktop.cable_table import COLUMNS
+    from desktop.render import RenderCounter
+
+    w = plain_window
+    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+        QTest.keyClick(w, Qt.Key.Key_F5)
+    qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
+    click_tab(w.editors, w.cable_table)  # a new layout: the views resize (and render)
+    qtbot.wait(100)
+    scene = RenderCounter(w.scene.plotter)
+    plug = RenderCounter(w.plug_view.plotter)
+    plug_actors = dict(w.scene._actors["cable 1"].plugs)
+    axes = list(w.results.figure.axes)
+    assert axes and all(ax.lines for ax in axes)
+
+    t = w.cable_table.table
+    t.setCurrentCell(0, COLUMNS.index("rho_L"))
+    t.setFocus()
+    QTest.keyClick(t, Qt.Key.Key_F2)
+    editor = QApplication.focusWidget()
+    editor.selectAll()
+    QTest.keyClicks(editor, "0.5 kg/m")
+    QTest.keyClick(editor, Qt.Key.Key_Return)
+    qtbot.waitUntil(lambda: w.doc.scenario.cables[0].parameters["rho_L"] == 0.5,
+                    timeout=3000)
+    qtbot.wait(50)
+    assert plug.take() == 0  # a cable edit leaves the plug view alone
+    assert scene.take() == 1
+    assert w.scene._actors["cable 1"].plugs == plug_actors  # kept, not rebuilt
+    assert w.scene._actors["cable 1"].tube_scalars is None  # stale: the grey stand-in
+    assert "out of date" in w.results.stale.text()
+
+    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+        QTest.keyClick(w, Qt.Key.Key_F5)
+    qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
+    qtbot.wait(50)
+    assert plug.take() == 0
+    assert scene.take() == 1
+    assert w.scene._actors["cable 1"].plugs == plug_actors
+    assert w.scene._actors["cable 1"].tube_scalars == "curvature [1/m]"
+    assert w.results.figure.axes == axes and all(ax.lines for ax in axes)  # reused
+    assert w.result.scenario.cables[0].parameters["rho_L"] == 0.5
+    assert w.results.stale.text() == ""
+    scene.close()
+    plug.close()

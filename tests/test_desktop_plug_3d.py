@@ -89,3 +89,72 @@ def test_build_surface_pair_from_picks(plug_view):
     assert "grasp axis" in v.pair_info.text()
     doc.undo_stack.undo()
     assert len(doc.scenario.plugs[0].surface_pairs) == 1
+
+
+def test_approach_and_finger_length_of_the_selected_pair(qtbot, tmp_path):
+    """SP1 (jaws x = ±15 mm, centred at z = -25 mm), approach +z, finger length 50 mm:
+    an arrow from the grasp centre (0, 0, -25) mm along −z over 50 mm, fingers from
+    the pressure centres (±15, 0, -25) mm to the guide points (±15, 0, -75) mm (SPEC
+    7.2); a click on the toggle hides and shows it with one render each."""
+    from PySide6.QtCore import QStandardPaths, Qt
+
+    from desktop.document import ScenarioDocument
+    from desktop.plug_view import APPROACH_COLOR, PlugView
+    from desktop.render import RenderCounter
+
+    QStandardPaths.setTestModeEnabled(True)
+    path = write_small_scenario(tmp_path / "s")
+    text = path.read_text()
+    path.write_text(text.replace('jaw_b = "sp1_b.stl"\n', 'jaw_b = "sp1_b.stl"\n'
+                                 'approach = [0, 0, 1]\nfinger_length = "50 mm"\n', 1))
+    doc = ScenarioDocument()
+    doc.open(path)
+    v = PlugView(doc)
+    qtbot.addWidget(v)
+    v.resize(900, 600)
+    v.show()
+    qtbot.waitExposed(v)
+    v.redraw()
+    try:
+        v.pair_list.setCurrentRow(0)
+        geo = v.approach_geometry
+        assert geo is not None
+        np.testing.assert_allclose(geo["centre"], [0, 0, -0.025], atol=1e-12)
+        np.testing.assert_allclose(geo["direction"], [0, 0, -1], atol=1e-12)
+        assert geo["length"] == pytest.approx(0.05)
+        np.testing.assert_allclose(sorted(geo["guide_points"].tolist()),
+                                   [[-0.015, 0, -0.075], [0.015, 0, -0.075]], atol=1e-12)
+        actors = v._approach_actors
+        assert set(actors) == {"arrow", "fingers", "guides"}
+        in_scene = set(v.plotter.renderer.actors.values())
+        assert all(a in in_scene for a in actors.values())
+        xmin, xmax, ymin, ymax, zmin, zmax = actors["arrow"].mapper.dataset.bounds
+        # the arrow's points are float32: 1e-7 m
+        assert zmin == pytest.approx(-0.075, abs=1e-7) and zmax == pytest.approx(-0.025,
+                                                                                  abs=1e-7)
+        assert max(abs(xmin), abs(xmax), abs(ymin), abs(ymax)) <= 0.04 * 0.05 + 1e-7
+        pts = actors["fingers"].mapper.dataset
+        assert pts.n_lines == 2
+        np.testing.assert_allclose(np.sort(pts.points[:, 2]), [-0.075] * 2 + [-0.025] * 2,
+                                   atol=1e-7)
+        assert "finger length 50 mm" in v.pair_info.text()
+
+        def magenta() -> int:
+            img = v.plotter.screenshot(return_img=True)
+            c = np.array([int(APPROACH_COLOR[i:i + 2], 16) for i in (1, 3, 5)])
+            return int((np.abs(img[..., :3].astype(int) - c).max(axis=-1) < 40).sum())
+
+        assert magenta() > 50  # drawn, in its colour
+        counter = RenderCounter(v.plotter)
+        box = v.approach_box
+        qtbot.mouseClick(box, Qt.MouseButton.LeftButton, pos=box.rect().center())
+        assert not box.isChecked() and counter.take() == 1
+        assert v._approach_actors == {} and v.approach_geometry is None
+        assert magenta() == 0
+        counter.take()
+        qtbot.mouseClick(box, Qt.MouseButton.LeftButton, pos=box.rect().center())
+        assert box.isChecked() and counter.take() == 1
+        assert set(v._approach_actors) == {"arrow", "fingers", "guides"}
+        counter.close()
+    finally:
+        v.close_view()

@@ -109,3 +109,48 @@ def test_fresh_document_is_compact_and_exact(scenario_dir, tmp_path):
     save_scenario(sc, out)
     assert load_scenario(out) == dataclasses.replace(sc, path=out.resolve(),
                                                      warnings=load_scenario(out).warnings)
+
+
+def test_units_the_user_typed_are_kept(scenario_dir):
+    """``units`` (what the GUI records per key path) wins a tie against the file's and
+    the display unit, also for a unit outside the usual choices; a vector component has
+    its own."""
+    from solver.units import LENGTH, VELOCITY
+
+    path = scenario_dir / "study.toml"
+    sc = load_scenario(path)
+    c0 = sc.cables[0]
+    length = parse_quantity("13.7 in", LENGTH)
+    speed = parse_quantity("150 mm/s", VELOCITY)
+    assert speed == 0.15  # also "0.15 m/s": the tie goes to the typed unit
+    g = (0.0, 0.0, parse_quantity("-981 cm/s^2", UNIT_CHOICES["m/s^2"][0]))
+    sc = dataclasses.replace(
+        sc, cables=(dataclasses.replace(c0, length=length), *sc.cables[1:]),
+        settings=dataclasses.replace(sc.settings, gravity=g, motion=dataclasses.replace(
+            sc.settings.motion, transfer_speed=speed)))
+    save_scenario(sc, path, units={"cables[0].length": "in",
+                                   "settings.motion.transfer_speed": "mm/s",
+                                   "settings.gravity[2]": "cm/s^2"})
+    data = tomllib.loads(path.read_text())
+    assert data["cables"][0]["length"] == "13.7 in"
+    assert data["settings"]["motion"]["transfer_speed"] == "150 mm/s"
+    assert data["settings"]["gravity"][2] == "-981 cm/s^2"
+    again = load_scenario(path)
+    assert again.cables[0].length == length and again.settings.gravity == g
+
+
+def test_free_end_b_is_written(scenario_dir, tmp_path):
+    """A cable whose end B hangs free (one-sided grasp) is written as end_b = "free"."""
+    sc = load_scenario(scenario_dir / "study.toml")
+    c0 = sc.cables[0]
+    free = dataclasses.replace(c0, end_b=None, free_end_b=True, plug_b=None,
+                               delays=tuple(d for d in c0.delays if d.gripper == "a"))
+    sc = dataclasses.replace(sc, cables=(free, *sc.cables[1:]), settings=dataclasses.replace(
+        sc.settings, gravity=(0.0, 0.0, -9.81), verify=True))
+    out = scenario_dir / "free.toml"
+    save_scenario(sc, out)
+    data = tomllib.loads(out.read_text())
+    assert data["cables"][0]["end_b"] == "free" and data["settings"]["verify"] is True
+    again = load_scenario(out)
+    assert again.cables[0].free_end_b and again.settings.verify
+    assert again.cables[0] == free

@@ -348,18 +348,49 @@ def dumps_scenario(sc: Scenario, base: Path, units: Mapping[str, str] | None = N
 
 
 def document_text(new: dict) -> str:
-    """``new`` as a fresh TOML document: vectors inline, long integer arrays compact.
+    """``new`` as a fresh TOML document: arrays of numbers or texts on one line when they
+    fit in :data:`ARRAY_WIDTH`, long ones (face indices) wrapped compactly.
 
-    Checked to read back as exactly ``new``; tomli_w's plain form where it would not.
+    tomli_w writes the document (fast: autosave runs it in the GUI thread), one array
+    element per line; those arrays are then joined. Checked to read back as exactly
+    ``new``; tomli_w's plain form where it would not.
     """
-    doc = tomlkit.document()
-    _merge(doc, new)
-    text = tomlkit.dumps(doc)
+    plain = tomli_w.dumps(new)
+    text = _ARRAY.sub(_join_array, plain)
     try:
         same = _equal(tomllib.loads(text), new)
     except (tomllib.TOMLDecodeError, RecursionError):
         same = False
-    return text if same else tomli_w.dumps(new)
+    return text if same else plain
+
+
+#: An array of scalars as tomli_w writes it: ``key = [`` then one ``    item,`` per line
+#: (strings on one line, escaped), then ``]``.
+_ARRAY = re.compile(r"^(?P<head>[^\n]* = )\[\n(?P<body>(?:    [^\n]*,\n)+)\]$", re.M)
+
+
+def _join_array(m: re.Match) -> str:
+    items = [ln[4:-1] for ln in m.group("body").splitlines()]
+    one = f"{m.group('head')}[{', '.join(items)}]"
+    if len(one) <= ARRAY_WIDTH or any(not _SCALAR_INT.fullmatch(i) for i in items):
+        return one
+    return m.group("head") + _wrapped(items)
+
+
+_SCALAR_INT = re.compile(r"-?\d+")
+
+
+def _wrapped(items: list[str]) -> str:
+    """``[`` + the items, as many per line as fit in :data:`ARRAY_WIDTH`, + ``]``."""
+    lines, line = [], "   "
+    for word in items:
+        word = f" {word},"
+        if len(line) + len(word) > ARRAY_WIDTH:
+            lines.append(line)
+            line = "   "
+        line += word
+    lines.append(line)
+    return "[\n" + "\n".join(lines) + "\n]"
 
 
 def save_scenario(sc: Scenario, path: str | Path, *, backup: bool = True,
@@ -471,15 +502,7 @@ def compact_int_array(values: list[int]) -> Any:
             33, 34,
         ]
     """
-    lines, line = [], "   "
-    for v in values:
-        word = f" {int(v)},"
-        if len(line) + len(word) > ARRAY_WIDTH:
-            lines.append(line)
-            line = "   "
-        line += word
-    lines.append(line)
-    return tomlkit.parse("a = [\n" + "\n".join(lines) + "\n]\n")["a"]
+    return tomlkit.parse("a = " + _wrapped([str(int(v)) for v in values]) + "\n")["a"]
 
 
 ORPHAN_AGE_S = 60.0  # temporary files older than this belong to no running save
