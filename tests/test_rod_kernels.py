@@ -71,3 +71,33 @@ def test_compiled_frame_update_and_band_scaling():
     ref = band * (np.append(dsc, 0.0)[idx] * dsc)
     ref[outside] = band[outside]
     assert np.abs(kernels.scale_band(band, dsc) - ref).max() < 1e-14
+
+
+@pytest.mark.parametrize("n", [2, 7, 60])
+def test_compiled_assembly_and_band_product_round_like_numpy(n, monkeypatch):
+    """The compiled band assembly and band matrix-vector product give the numpy code's
+    numbers bit for bit (same additions in the same order): path following near
+    degenerate states (an isotropic column at a bifurcation) depends on round-off, so the
+    kernels must not change it."""
+    from solver.rod.banded import band_matvec
+
+    rng = np.random.default_rng(n)
+    props = RodProperties(EA=3e6, EI1=0.7, EI2=1.9, GJ=0.4, rho_L=0.3, length=0.4)
+    disc = Discretization.build(props, n)
+    h9 = rng.normal(size=(n, 9, 9))
+    ab = rng.normal(size=(12, 6 * (n + 1)))
+    v = rng.normal(size=6 * (n + 1))
+    fast_band, fast_y = en.assemble_band(disc, h9), band_matvec(ab, v)
+    fast_window = band_matvec(ab[:, 3:20], v[3:20])          # a non-contiguous window
+    monkeypatch.setattr(kernels, "COMPILED", False)
+    assert np.array_equal(fast_band, en.assemble_band(disc, h9))
+    assert np.array_equal(fast_y, band_matvec(ab, v))
+    assert np.array_equal(fast_window, band_matvec(ab[:, 3:20], v[3:20]))
+    # and the product is H v of the dense symmetric matrix
+    m = v.size
+    dense = np.zeros((m, m))
+    for k in range(12):
+        j = np.arange(m - k)
+        dense[j + k, j] = ab[k, j]
+        dense[j, j + k] = ab[k, j]
+    assert np.abs(fast_y - dense @ v).max() <= 1e-12 * np.abs(dense).sum(axis=1).max()

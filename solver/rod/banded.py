@@ -31,6 +31,8 @@ def shift_index(rows: int, m: int) -> tuple[np.ndarray, np.ndarray]:
 
 def band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
     """y = H v for symmetric H in lower band storage (entries outside the matrix ignored)."""
+    if kernels.COMPILED:
+        return kernels.band_matvec(ab, v)
     m = v.size
     idx, outside = shift_index(ab.shape[0], m)
     vp = np.append(v, 0.0)

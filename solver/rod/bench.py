@@ -5,12 +5,21 @@ gravity on) into a 180 deg U over 20 waypoints and reports the median wall time 
 waypoint after the first (warm-up) waypoints, Newton iterations per waypoint, and the same
 waypoints solved by scipy L-BFGS-B on the same reduced energy (positions eliminated
 exactly, frames parametrised by body rotation vectors from the same warm start).
+
+``convergence()`` measures the observed order of the element count on given clamp paths
+(``python -m solver bench rod`` runs it on the reference study's cables, see
+``solver.bench.bench_rod_convergence``): the path solved at N = 25, 50, ..., 400
+elements, the largest wrench change between N and 2N over the waypoints and both ends
+(successive differences: for an error C h^p they fall by 2^p per doubling without needing
+an exact reference), and the order p = log2(Δ_N / Δ_2N).
 """
 
 from __future__ import annotations
 
+import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize
@@ -134,6 +143,85 @@ def run(report: Callable[[str], None] = print,
                      f" -> {entry['speedup']:.1f}x")
         report(line)
     return results
+
+
+def observed_orders(changes: Sequence[float], refinement: float = 2.0) -> list[float]:
+    """Observed orders p_i = log(Δ_i / Δ_{i+1}) / log(refinement) of a sequence of
+    changes Δ_i at element counts growing by ``refinement`` per step (NaN where a change
+    is not positive and finite)."""
+    out = []
+    for c0, c1 in zip(changes[:-1], changes[1:], strict=True):
+        ok = all(math.isfinite(c) and c > 0.0 for c in (c0, c1))
+        out.append(math.log(c0 / c1) / math.log(refinement) if ok else float("nan"))
+    return out
+
+
+@dataclass
+class Convergence:
+    """Element-count study of one clamp path.
+
+    ``sizes``: element counts (each 2x the previous); ``change[i]``: largest wrench change
+    between ``sizes[i]`` and ``sizes[i+1]`` over waypoints and clamped ends (the caller's
+    measure, dimensionless); ``to_finest[i]``: the same against the finest solve;
+    ``orders[i]`` = log2(change[i] / change[i+1]); ``cpu_s[i]``: CPU time of the solve at
+    ``sizes[i]``; ``statuses[i]``: the waypoint statuses other than "ok" of that solve.
+    """
+
+    sizes: tuple[int, ...]
+    change: list[float]
+    to_finest: list[float]
+    orders: list[float]
+    cpu_s: list[float]
+    statuses: list[list[str]] = field(default_factory=list)
+
+
+def convergence(props: RodProperties, clamps_a: list, clamps_b: list | None,
+                gravity: np.ndarray, measure: Callable[[np.ndarray, np.ndarray], float],
+                sizes: tuple[int, ...] = (25, 50, 100, 200, 400),
+                waypoints: int | None = None) -> Convergence:
+    """Solve the clamp path (``solve_path`` lists, end B None = free) at every element
+    count in ``sizes`` (each twice the previous) and measure the wrench changes with
+    ``measure(w, w_fine)`` (wrenches [F (N), T (N*m)] on the clamp, world components);
+    ``waypoints`` caps the path to its first waypoints (cheaper; None: all)."""
+    if any(b != 2 * a for a, b in zip(sizes[:-1], sizes[1:], strict=True)):
+        raise ValueError(f"sizes must double at each step, got {sizes}")
+    k = len(clamps_a) if waypoints is None else min(waypoints, len(clamps_a))
+    ca = clamps_a[:k]
+    cb = None if clamps_b is None else clamps_b[:k]
+    ends = ("a",) if cb is None else ("a", "b")
+    sols, cpu = [], []
+    for n in sizes:
+        c0 = time.process_time()
+        sols.append(solve_path(props, n, ca, cb, gravity))
+        cpu.append(time.process_time() - c0)
+
+    def worst(coarse: list, fine: list) -> float:
+        vals = [measure(getattr(c, f"wrench_{g}"), getattr(f, f"wrench_{g}"))
+                for c, f in zip(coarse, fine, strict=True) for g in ends]
+        return max(vals) if all(math.isfinite(v) for v in vals) else float("nan")
+
+    change = [worst(c, f) for c, f in zip(sols[:-1], sols[1:], strict=True)]
+    to_finest = [worst(c, sols[-1]) for c in sols[:-1]]
+    statuses = [[s.status if f"WP {i + 1}" in s.status else f"WP {i + 1}: {s.status}"
+                 for i, s in enumerate(ss) if s.status != "ok"] for ss in sols]
+    return Convergence(tuple(sizes), change, to_finest, observed_orders(change), cpu,
+                       statuses)
+
+
+def report_convergence(name: str, conv: Convergence, report: Callable[[str], None] = print
+                       ) -> None:
+    """The table of one :class:`Convergence`: one line per N."""
+    report(f"  {name}: N -> 2N wrench change, order p = log2(change_N / change_2N), "
+           f"change to N={conv.sizes[-1]}, CPU s of the solve at N")
+    for i, n in enumerate(conv.sizes[:-1]):
+        p = f"{conv.orders[i]:5.2f}" if i < len(conv.orders) else "    -"
+        report(f"    N={n:4d}: {conv.change[i]:9.3e}  p={p}  to N={conv.sizes[-1]}: "
+               f"{conv.to_finest[i]:9.3e}  CPU {conv.cpu_s[i]:5.2f} s")
+    report(f"    N={conv.sizes[-1]:4d}: (reference){'':37}CPU {conv.cpu_s[-1]:5.2f} s")
+    flagged = [f"N={n}: " + "; ".join(st) for n, st in zip(conv.sizes, conv.statuses,
+                                                           strict=True) if st]
+    for line in flagged:
+        report(f"    flagged {line}")
 
 
 if __name__ == "__main__":

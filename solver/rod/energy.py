@@ -473,6 +473,8 @@ def assemble_band(disc: Discretization, h9: np.ndarray) -> np.ndarray:
 
     Node order ``[x_i, w_i]``; ``dx = x_{e+1} - x_e`` gives the signs.
     """
+    if kernels.COMPILED:
+        return kernels.assemble(h9, _P, _S)
     n = disc.n
     src, sgn, flat = _band_index(n)
     ndof = 6 * (n + 1)

@@ -372,8 +372,41 @@ def _scale_band(band, dsc, out):
     return out
 
 
+def _assemble(h9, perm, sign, ndof, out):
+    """Lower band (12, ndof) of the global Hessian from the element Hessians (n, 9, 9), as
+    :func:`energy.assemble_band` (``perm``/``sign``: its ``_P``/``_S``)."""
+    out[:] = 0.0
+    n = h9.shape[0]
+    for e in range(n):
+        base = 6 * e
+        for i in range(12):
+            pi = perm[i]
+            si = sign[i]
+            for j in range(i + 1):
+                out[i - j, base + j] += si * sign[j] * h9[e, pi, perm[j]]
+    return out
+
+
+def _band_matvec(ab, v, y):
+    """``y = H v`` for symmetric H in lower band storage (entries beyond it ignored)."""
+    rows, m = ab.shape
+    up = np.zeros(m)
+    for k in range(1, rows):          # in the order np.bincount adds them
+        for j in range(m - k):
+            up[j + k] += ab[k, j] * v[j]
+    for j in range(m):
+        acc = ab[0, j] * v[j]
+        for k in range(1, rows):
+            if j + k < m:
+                acc += ab[k, j] * v[j + k]
+        y[j] = acc + up[j]
+    return y
+
+
 if numba is not None:
     _jit = numba.njit(cache=cache_enabled(__file__), error_model="numpy")
+    _assemble = _jit(_assemble)
+    _band_matvec = _jit(_band_matvec)
     _delta_scalar = _jit(_delta_scalar)
     _hessians = _jit(_hessians)
     _chords = _jit(_chords)
@@ -440,3 +473,15 @@ def rotate(r: np.ndarray, free: slice, dw: np.ndarray, alpha: float) -> np.ndarr
 def scale_band(band: np.ndarray, dsc: np.ndarray) -> np.ndarray:
     """Symmetric Jacobi scaling of a lower band (padding kept)."""
     return _scale_band(np.ascontiguousarray(band), dsc, np.empty_like(band))
+
+
+def assemble(h9: np.ndarray, perm: np.ndarray, sign: np.ndarray) -> np.ndarray:
+    """Lower band (12, 6(n+1)) of the global Hessian (see :func:`_assemble`)."""
+    ndof = 6 * (h9.shape[0] + 1)
+    return _assemble(np.ascontiguousarray(h9), perm, sign, ndof, np.empty((12, ndof)))
+
+
+def band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``H v`` for symmetric H in lower band storage (see :func:`_band_matvec`)."""
+    return _band_matvec(np.ascontiguousarray(ab), np.ascontiguousarray(v, dtype=float),
+                        np.empty(v.shape[0]))

@@ -153,6 +153,7 @@ class _Newton:
         self.neutral = False
         self.shift = 0.0
         self.full_band: np.ndarray | None = None
+        self.lin: ScaledHessian | None = None   # scaled free-dof Hessian of full_band
         self.pd_here: bool | None = None   # Hessian positive definite at the iterate?
 
     def _failure(self, r: np.ndarray, reason: str, residual: float, energy: float,
@@ -171,7 +172,8 @@ class _Newton:
                  ) -> StaticResult:
         w_a, w_b = self.prob.wrenches(r, ev)
         state = RodState(r, ev.x)
-        state.cache = (self.clamps.copy(), np.array(self.loads, dtype=float), r.copy(), ev)
+        state.cache = (self.clamps.copy(), np.array(self.loads, dtype=float), r.copy(), ev,
+                       self.full_band, self.lin)
         return StaticResult(
             converged=True, reason="", residual=residual, iterations=self.iterations,
             state=state, energy=energy, wrench_a=w_a, wrench_b=w_b, stable=True,
@@ -210,7 +212,7 @@ class _Newton:
                     energy, ev)
             self.iterations += 1
             self.full_band = full_hessian(self.disc, r, ev, opt)
-            lin = ScaledHessian(sub_band(self.full_band, prob.lo, prob.hi))
+            lin = self.lin = ScaledHessian(sub_band(self.full_band, prob.lo, prob.hi))
             pd = lin.positive_definite
             self.pd_here = pd
             if res <= tol and ev.gap is None and (

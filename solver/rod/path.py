@@ -21,6 +21,7 @@ import numpy as np
 
 from solver.errors import Cancelled, InputError
 
+from . import kernels
 from .energy import GeometryError
 from .geometry import expm, jl, logm, project_so3, rotation_angle, slerp
 from .model import Discretization, RodProperties
@@ -136,9 +137,12 @@ def predict_frames(frames: np.ndarray, ra_old: np.ndarray, ra_new: np.ndarray,
     return out
 
 
-def curvature_at_nodes(disc: Discretization, frames: np.ndarray) -> np.ndarray:
-    """|bending curvature| (N+1,), 1/m: element values averaged onto the nodes."""
-    phi = logm(np.swapaxes(frames[:-1], 1, 2) @ frames[1:])
+def curvature_at_nodes(disc: Discretization, frames: np.ndarray,
+                       phi: np.ndarray | None = None) -> np.ndarray:
+    """|bending curvature| (N+1,), 1/m: element values averaged onto the nodes. ``phi``:
+    the relative rotations ``log(R_e^T R_e+1)`` (N,3) if known."""
+    if phi is None:
+        phi = logm(np.swapaxes(frames[:-1], 1, 2) @ frames[1:])
     kap = np.linalg.norm(phi[:, :2], axis=1) / disc.h
     out = np.empty(disc.n + 1)
     out[0] = kap[0]
@@ -147,10 +151,23 @@ def curvature_at_nodes(disc: Discretization, frames: np.ndarray) -> np.ndarray:
     return out
 
 
-def mid_frames(frames: np.ndarray) -> np.ndarray:
-    """Element mid-frames ``R_e expm(phi_e/2)`` (N,3,3)."""
-    phi = logm(np.swapaxes(frames[:-1], 1, 2) @ frames[1:])
+def mid_frames(frames: np.ndarray, phi: np.ndarray | None = None) -> np.ndarray:
+    """Element mid-frames ``R_e expm(phi_e/2)`` (N,3,3); ``phi`` as in
+    :func:`curvature_at_nodes`."""
+    if phi is None:
+        phi = logm(np.swapaxes(frames[:-1], 1, 2) @ frames[1:])
+    if kernels.COMPILED:
+        return kernels.rotate(frames, slice(0, frames.shape[0] - 1), phi, 0.5)[:-1]
     return frames[:-1] @ expm(0.5 * phi)
+
+
+def _relative_rotations(res: StaticResult) -> np.ndarray | None:
+    """``log(R_e^T R_e+1)`` of a solve's final frames from its chord data (None if the
+    state carries no evaluation at exactly these frames)."""
+    cache = res.state.cache
+    if cache is None or cache[3].ct is None or not np.array_equal(cache[2], res.state.frames):
+        return None
+    return cache[3].ct[4]
 
 
 @dataclass
@@ -664,6 +681,7 @@ def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
             band = res.hessian_band
             last = res
             cur_a, cur_b = a1, b1
+            phi = _relative_rotations(res)
             strain = float(np.abs(res.section_forces).max()) / props.EA
             if strain > 0.01 and not over:
                 warnings.append(f"large axial strain {strain:.3g}")
@@ -672,8 +690,8 @@ def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
                 substeps=steps, snap_through=snap, overstretch=over,
                 wrench_a=res.wrench_a, wrench_b=res.wrench_b,
                 centerline=res.state.positions.copy(),
-                curvature=curvature_at_nodes(disc, res.state.frames),
-                frames=mid_frames(res.state.frames), energy=res.energy, warnings=warnings,
+                curvature=curvature_at_nodes(disc, res.state.frames, phi),
+                frames=mid_frames(res.state.frames, phi), energy=res.energy, warnings=warnings,
                 stable=res.stable, node_frames=res.state.frames.copy(),
                 section_forces=res.section_forces.copy(), flags=flags))
         if progress is not None:

@@ -8,7 +8,7 @@ from .banded import ScaledHessian, sub_band
 from .geometry import logm
 from .model import Discretization
 from .newton import SolverOptions, full_hessian
-from .problem import Clamps, Problem, RodState, cached_evaluation, linear_step
+from .problem import Clamps, Problem, RodState, cached_evaluation, cached_hessian, linear_step
 from .threads import single_blas_thread
 
 
@@ -48,7 +48,9 @@ def predict(disc: Discretization, loads: np.ndarray, state: RodState,
         zc[-6:-3] = new.p_b - old.p_b
         zc[-3:] = logm(old.r_b.T @ new.r_b)
     g_all = np.concatenate([ev.g_x, ev.g_w], axis=1).ravel()
-    lin = ScaledHessian(sub_band(full_band, prob.lo, prob.hi))
+    lin = cached_hessian(state, full_band, prob)    # its factor is already computed
+    if lin is None:
+        lin = ScaledHessian(sub_band(full_band, prob.lo, prob.hi))
     step = linear_step(full_band, lin, prob, g_all, zc)
     out = r.copy()
     force = None

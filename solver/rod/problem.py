@@ -44,7 +44,8 @@ class RodState:
     frames: np.ndarray
     positions: np.ndarray
     # evaluation at these frames from the solve that produced the state (clamps, loads,
-    # frames, Evaluation), reused by the tangent predictor when everything still matches
+    # frames, Evaluation, its last Hessian band, that band's ScaledHessian), reused by the
+    # tangent predictor when everything still matches
     cache: tuple | None = field(default=None, repr=False, compare=False)
 
     def copy(self) -> RodState:
@@ -217,9 +218,21 @@ def cached_evaluation(state: RodState, clamps: Clamps, loads: np.ndarray) -> Eva
     loads and (unchanged) frames, else None."""
     if state.cache is None:
         return None
-    c, ld, frames, ev = state.cache
+    c, ld, frames, ev = state.cache[:4]
     if not (same_pose(c.p_a, clamps.p_a) and same_pose(c.r_a, clamps.r_a)
             and same_pose(c.p_b, clamps.p_b) and same_pose(c.r_b, clamps.r_b)
             and np.array_equal(ld, loads) and np.array_equal(frames, state.frames)):
         return None
     return ev
+
+
+def cached_hessian(state: RodState, full_band: np.ndarray, prob: Problem):
+    """The :class:`banded.ScaledHessian` (with its factors) that the solve producing
+    ``state`` built from ``full_band`` (the same array object) on ``prob``'s free dofs,
+    else None."""
+    if state.cache is None or len(state.cache) < 6:
+        return None
+    band, lin = state.cache[4:6]
+    if band is not full_band or lin is None or lin.band.shape[1] != prob.hi - prob.lo:
+        return None
+    return lin
