@@ -90,6 +90,11 @@ def main(argv: list[str] | None = None) -> int:
     scene_r = RenderCounter(w.scene.plotter)
     plug_r = RenderCounter(w.plug_view.plotter)
     rows: list[tuple[str, str]] = [("start-up (window shown)", f"{t_ready - t_start:.2f} s")]
+    from desktop.main_window import preload_solver
+
+    preload_solver().join()  # what a user does in the first seconds: choose a file
+    t_loaded = time.perf_counter() - t_start
+    rows.append(("solver stack loaded in the background by", f"{t_loaded:.2f} s after start"))
 
     t0 = time.perf_counter()
     if not w.open_file(args.scenario):

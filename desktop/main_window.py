@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 from pathlib import Path
 
@@ -51,6 +52,28 @@ def export_folder(chosen: Path, stem: str) -> Path:
     if not chosen.exists() or (chosen / MARKER).exists() or not any(chosen.iterdir()):
         return chosen
     return chosen / f"{stem} results"
+
+
+#: What opening a scenario imports (trimesh and SciPy's spatial stack, ~1–3 s): loaded in
+#: the background once the first window is up, so that the user's first "Open" does not
+#: wait for it (an open during the preload waits only for its rest: Python's import lock).
+PRELOAD = ("solver.contact", "solver.study", "solver.validation")
+_preload: threading.Thread | None = None
+
+
+def preload_solver() -> threading.Thread:
+    """Start importing :data:`PRELOAD` in a daemon thread (once per process)."""
+    global _preload
+    if _preload is None:
+        def run() -> None:
+            import importlib
+
+            for name in PRELOAD:
+                importlib.import_module(name)
+
+        _preload = threading.Thread(target=run, name="preload solver", daemon=True)
+        _preload.start()
+    return _preload
 
 
 def same_physics(a: Scenario | None, b: Scenario | None) -> bool:
@@ -148,6 +171,7 @@ class MainWindow(QMainWindow):
         if self.doc.scenario is not None:
             self._scenario_changed(self.doc.scenario)
         self._update_title()
+        preload_solver()
 
     # ------------------------------------------------------------------ menus
     def _build_menus(self) -> None:
