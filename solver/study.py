@@ -280,16 +280,21 @@ def clamp_poses(sc: Scenario, cable: Cable, poses_ec: dict[str, list[Pose]]
     second list is None when end B is free (no ``"b"`` poses)."""
     ca = cci_in_ec(sc.plug(cable.plug_a))
     cb = cci_in_ec(sc.plug(cable.plug_b))
-    out_a, out_b = [], []
-    for k, pa in enumerate(poses_ec["a"]):
-        A = pa @ ca
-        out_a.append((A.position.copy(), A.rotation.copy()))
-        if "b" in poses_ec:
-            B = poses_ec["b"][k] @ cb @ ROT_X_PI
-            out_b.append((B.position.copy(), B.rotation.copy()))
-    if "b" in poses_ec and len(poses_ec["b"]) != len(out_a):
+
+    def frames(poses: list[Pose], *then: Pose) -> list[tuple[np.ndarray, np.ndarray]]:
+        out = []
+        for frame in poses:
+            for f in then:  # left to right, as the convention reads
+                frame = frame @ f
+            out.append((frame.position.copy(), frame.rotation.copy()))
+        return out
+
+    out_a = frames(poses_ec["a"], ca)
+    if "b" not in poses_ec:
+        return out_a, None
+    if len(poses_ec["b"]) != len(out_a):
         raise ValueError("end A and end B have different numbers of poses")
-    return out_a, (out_b if "b" in poses_ec else None)
+    return out_a, frames(poses_ec["b"], cb, ROT_X_PI)
 
 
 def world_to_cci(w_world: np.ndarray, cci_world: Pose) -> np.ndarray:
@@ -613,7 +618,11 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
             from solver.verify import check_discretisation
 
             t_v = time.perf_counter()
-            check = check_discretisation(sc, cab, plan, rod, step, cancel)
+            check = check_discretisation(
+                cab, sc.settings.elements, rod,
+                lambda n_el, options, step_: _solve_rod(sc, cab, plan, step_, cancel,
+                                                        elements=n_el, options=options),
+                step)
             status = check.merged_status(status)
             timings["verify_s"] = time.perf_counter() - t_v
     else:
@@ -686,10 +695,9 @@ def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel, *,
 
     ca, cb = plan.clamps
     try:
-        extra = {} if options is None else {"options": options}
         return solve_path(props, elements or sc.settings.elements, ca, cb,
                           gravity=sc.settings.gravity, progress=rod_progress, cancel=cancel,
-                          **extra)
+                          options=options)
     except CableGraspError:
         raise
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
@@ -721,14 +729,12 @@ def waypoint_status(sol, EA: float) -> str:
 
 
 def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn | None = None,
-              method: str | None = None,
-              on_cable: Callable[[CableResult], None] | None = None) -> StudyResult:
+              method: str | None = None) -> StudyResult:
     """Solve the whole study: :func:`prepare`, then :func:`solve_cable` for every cable.
 
     ``progress(fraction, message)``: fraction of the work units (contact models built,
     rod waypoints solved, grasp-force evaluations made) done; ``cancel()`` → True stops
-    with :class:`~solver.errors.Cancelled`; ``on_cable(result)`` is called with each
-    cable's result as soon as it is solved (e.g. to start writing its outputs).
+    with :class:`~solver.errors.Cancelled`.
     """
     progress = _clamped(progress)
     t0 = time.perf_counter()
@@ -751,8 +757,6 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     for i, cable in enumerate(sc.cables):
         _check(cancel)
         results.append(solve_cable(prep, cable.name, progress=sub(i + 1), cancel=cancel))
-        if on_cable is not None:
-            on_cable(results[-1])
     timings = dict(prep.timings)
     timings["rod_s"] = sum(c.timings["rod_s"] for c in results)
     timings["grasp_force_s"] = sum(c.timings["grasp_force_s"] for c in results)

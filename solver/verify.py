@@ -163,33 +163,30 @@ def compare_solutions(coarse: list, fine: list, grippers: tuple[str, ...], lengt
     return change, flags
 
 
-def check_discretisation(sc, cab, plan, rod: list, step=None, cancel=None
+def check_discretisation(cab, elements: int, rod: list, solve, step=None
                          ) -> DiscretisationCheck:
     """Solve the cable's rod again, refined, and compare with ``rod`` (the study's
-    solutions along ``plan.clamps``). ``step(units, message)``: the study's progress, one
-    unit per refined waypoint."""
-    from solver.study import _solve_rod
-
+    solutions at ``elements`` rod elements). ``solve(elements, options, step)`` solves the
+    rod along the study's clamps (the study passes its own rod stage);
+    ``step(units, message)``: the study's progress, one unit per refined waypoint."""
     p = cab.parameters
     length = cab.length
     floor = FLOOR_FRACTION * max(p["EI1"], p["EI2"], p["GJ"]) / length**2
-    n = sc.settings.elements
-    n_fine = REFINEMENT * n
+    n_fine = REFINEMENT * elements
 
     def fine_step(units: int, msg: str) -> None:
         if step is not None:
             step(units, f"discretisation check ({n_fine} elements): {msg}")
 
     try:
-        fine = _solve_rod(sc, cab, plan, fine_step, cancel, elements=n_fine,
-                          options=refined_options())
+        fine = solve(n_fine, refined_options(), fine_step)
     except SolveError as exc:
         why = f"{FLAG_PREFIX}not checked, the solve at {REFINEMENT}× elements failed " \
               f"({exc.what})"
         nan = {g: np.full(len(rod), np.nan) for g in cab.grippers}
-        return DiscretisationCheck(n, n_fine, REFINEMENT, THRESHOLD, nan,
+        return DiscretisationCheck(elements, n_fine, REFINEMENT, THRESHOLD, nan,
                                    [why if s.converged else "" for s in rod], floor)
     change, flags = compare_solutions(rod, fine, cab.grippers, length, floor)
-    return DiscretisationCheck(n, n_fine, REFINEMENT, THRESHOLD, change, flags, floor,
+    return DiscretisationCheck(elements, n_fine, REFINEMENT, THRESHOLD, change, flags, floor,
                                [int(s.substeps) for s in rod],
                                [int(s.substeps) for s in fine])
