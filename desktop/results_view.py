@@ -37,6 +37,9 @@ CURVE_MARGINS_PX = (68, 10, 40, 26, 68)
 NARROW_PANEL_PX = 300  # narrower panels get the short titles and labels
 NARROW_BOTTOM_PX = 24  # their bottom margin: waypoint labels only, no x label
 WAYPOINT_LABEL_PX = 20  # width one waypoint label needs at 8 pt
+MAX_LABEL_GID = "governing-max"  # the label of the circled governing maximum
+MAX_LABEL_GAP_PT = 9.0  # its offset from the circle, beside it, pt
+MAX_LABEL_ABOVE_PT = 13.0  # ... and above or below it where neither side fits, pt
 
 
 class ResultsView(QWidget):
@@ -244,6 +247,10 @@ class ResultsView(QWidget):
             ax.tick_params(axis="y", labelsize=8 if narrow else 10)
             for text in ax.texts:  # the maximum and safety-factor marks
                 text.set_fontsize(7 if narrow else 8)
+                if text.get_gid() == MAX_LABEL_GID:
+                    text.set_text(max_label_text(governing(self.summaries, cable, gripper),
+                                                 narrow))
+            _keep_max_label_inside(ax, self.canvas.get_renderer())
             legend = ax.get_legend()
             if legend is not None and narrow:
                 if i > 0:  # the same pairs and colours as the first panel
@@ -308,10 +315,9 @@ class ResultsView(QWidget):
         color = SF_COLOR if s.valid else INVALID_TEXT
         ax.plot([x], [s.max_force], marker="o", ms=13, mfc="none", mec=color, mew=1.6,
                 ls="none")
-        ax.annotate(f"max {eng(s.max_force, 'N', 3)} ({s.surface_pair})"
-                    + ("" if s.valid else f" [{s.status}]"), (x, s.max_force),
-                    textcoords="offset points", xytext=(-8, 9), ha="right", fontsize=8,
-                    color=color)
+        ax.annotate(max_label_text(s, narrow=False), (x, s.max_force),
+                    textcoords="offset points", ha="right", fontsize=8, color=color,
+                    xytext=(-MAX_LABEL_GAP_PT, MAX_LABEL_GAP_PT), gid=MAX_LABEL_GID)
         sf = self.summary.sf.value()
         ax.axhline(sf * s.max_force, color=SF_COLOR, lw=1.2, ls="-.")
         ax.text(0.01, sf * s.max_force, f" S = {sf:g}: {eng(sf * s.max_force, 'N', 3)}",
@@ -506,6 +512,47 @@ class ResultsView(QWidget):
                 out.append((f"−load/f, gripper {g}, WP {k + 1}", -w / f,
                             "#d62728" if g == "a" else "#ff7f0e"))
         return out
+
+
+def max_label_text(s, narrow: bool) -> str:
+    """Label of the circled governing maximum of :class:`solver.governing.PairSummary`
+    ``s``: force and surface pair, and for a value outside the model's validity the first
+    reason of its status ("WP 3: bifurcation"; the whole status is in the table); in a
+    narrow panel the reason alone on a second line."""
+    text = f"max {eng(s.max_force, 'N', 3)} ({s.surface_pair})"
+    if s.valid:
+        return text
+    where, _, reason = s.status.partition(": ")
+    reason = reason.split("; ")[0].split(":")[0].removesuffix(f" at {where}")
+    if narrow:  # the circle is at that waypoint
+        return f"{text}\n[{reason}]"
+    return f"{text} [{where}: {reason}]"
+
+
+def _keep_max_label_inside(ax, renderer) -> None:
+    """Place the governing-maximum label of ``ax`` where it fits in the panel: left of
+    its circle, else right of it, else above or below it, shifted sideways into the
+    panel (narrow windows)."""
+    labels = [t for t in ax.texts if t.get_gid() == MAX_LABEL_GID]
+    if not labels:
+        return
+    label = labels[0]
+    panel = ax.get_window_extent(renderer)
+    x, y = ax.transData.transform(label.xy)
+    pt = ax.figure.dpi / 72.0                      # pixels per point
+    box = label.get_window_extent(renderer)
+    width, height = box.width, box.height
+    gap, above = MAX_LABEL_GAP_PT * pt, MAX_LABEL_ABOVE_PT * pt
+    centred = min(max(x - 0.5 * width, panel.x0), max(panel.x1 - width, panel.x0))
+    places = [(x - gap - width, y + gap), (x + gap, y + gap),
+              (centred, y + above), (centred, y - above - height)]
+    label.set_horizontalalignment("left")
+    label.set_verticalalignment("bottom")
+    for left, bottom in places:
+        if (panel.x0 <= left and left + width <= panel.x1
+                and panel.y0 <= bottom and bottom + height <= panel.y1):
+            break
+    label.xyann = ((left - x) / pt, (bottom - y) / pt)
 
 
 def _clear_curves(ax) -> None:
