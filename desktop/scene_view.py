@@ -235,10 +235,10 @@ class SceneView(QWidget):
             mapper = self._any_tube_mapper()
             if self.result is not None and self._curv_max > 0 and mapper is not None:
                 self._add_scalar_bar(mapper)
-            p.add_text("gripper a", position="upper_left", font_size=9,
-                       color=GRIPPER_COLORS["a"])
-            p.add_text("\ngripper b", position="upper_left", font_size=9,
-                       color=GRIPPER_COLORS["b"])
+            used = {g for cable in sc.cables for g in cable.grippers}
+            for row, g in enumerate(g for g in ("a", "b") if g in used):
+                p.add_text("\n" * row + f"gripper {g}", position="upper_left", font_size=9,
+                           color=GRIPPER_COLORS[g], name=f"legend gripper {g}")
             if camera is None:
                 p.view_isometric(render=False)
                 p.reset_camera(render=False)

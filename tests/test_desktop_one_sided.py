@@ -1,0 +1,68 @@
+"""The desktop with a one-sided grasp (end B free, samples/one_sided/): the study runs from
+the keyboard (F5), the curves, summary and table show gripper a only, the scene draws the
+hanging cable and names only the gripper that exists."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("QT_API", "pyside6")
+pytest.importorskip("pyvistaqt")
+
+from PySide6.QtCore import QStandardPaths, Qt  # noqa: E402
+from PySide6.QtTest import QTest  # noqa: E402
+
+pytestmark = pytest.mark.gui
+
+SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "one_sided"
+
+
+@pytest.fixture
+def window(qtbot, tmp_path, monkeypatch):
+    from desktop.document import ScenarioDocument
+    from desktop.main_window import MainWindow
+
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
+    QStandardPaths.setTestModeEnabled(True)
+    w = MainWindow(ScenarioDocument(), ask=False)
+    qtbot.addWidget(w)
+    w.resize(1400, 900)
+    w.show()
+    assert w.open_file(SAMPLE / "one_sided_cu.toml"), w.status.text()
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow)
+    yield w
+    w.cancel_study()
+    for t in list(w._draining):
+        t.wait(60_000)
+    w.doc.discard_autosave()
+
+
+def test_one_sided_study_in_the_desktop(window, qtbot):
+    w = window
+    cable = w.doc.scenario.cables[0]
+    assert cable.free_end_b and set(cable.grippers) == {"a"}
+    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+        QTest.keyClick(w, Qt.Key.Key_F5)
+    qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
+    res = w.result.cables[0]
+    assert set(res.grippers) == {"a"}
+    assert all(s == "ok" for s in res.status)
+    axes = w.results.figure.axes
+    assert len(axes) == 1 and axes[0].get_title().endswith("gripper a") and axes[0].lines
+    strip = w.results.summary.label.text()
+    assert "<b>a</b>:" in strip and "<b>b</b>" not in strip
+    actors = w.scene._actors[cable.name]
+    assert set(actors.glyphs) == {"a"} and actors.tube_scalars == "curvature [1/m]"
+    names = set(w.scene.plotter.actors)
+    assert "legend gripper a" in names and "legend gripper b" not in names
+    w.results.fill_table()
+    table = w.results.table
+    assert table.rowCount() == len(res.labels()) + 1          # 1 ... N, N+1*, mating only
+    headers = [table.horizontalHeaderItem(c).text() for c in range(table.columnCount())]
+    assert any(h.startswith("a: |F|") for h in headers)
+    assert not any(h.startswith("b:") for h in headers)
