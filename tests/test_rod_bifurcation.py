@@ -12,6 +12,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from solver.rod import RodProperties, solve_path
+from solver.rod.path import NEUTRAL_FLAG, RULE_SYMMETRY
 from tests.test_rod_elastica import clamped
 
 ZERO_G = (0.0, 0.0, 0.0)
@@ -20,6 +21,13 @@ L = 0.5
 # soft bending about d1 (EI1 < EI2): a compressed column buckles along +-d2 (world y)
 COLUMN = RodProperties(EA=1e6, EI1=1.0, EI2=3.0, GJ=0.7, rho_L=0.0, length=L)
 SYMMETRY = "branch chosen by the symmetry rule"
+
+
+
+def bifurcation(k: int) -> str:
+    """Status of waypoint ``k`` (from 1) where the symmetry rule chose the branch, on a
+    neutral family."""
+    return f"bifurcation at WP {k}: branch chosen by {RULE_SYMMETRY}; {NEUTRAL_FLAG}"
 
 
 def column(props: RodProperties, n: int, distances: list[float]):
@@ -98,15 +106,96 @@ def test_stiff_plane_tilt_buckles_sideways_by_the_symmetry_rule():
     assert res.energy == pytest.approx(sols[1].energy, rel=1e-9)
 
 
-def test_stiff_compression_out_of_plane_transition_flagged():
+def _ulps(value: float, k: int) -> float:
+    """``value`` moved by ``k`` units in the last place."""
+    for _ in range(abs(k)):
+        value = float(np.nextafter(value, np.inf if k > 0 else -np.inf))
+    return value
+
+
+@pytest.mark.parametrize("ulps", [-1, 0, 1, 2])
+def test_stiff_compression_out_of_plane_transition_flagged(ulps):
     """Failure 5 (EA = 1e7, EI1 = EI2): the planar buckled column leaves its plane between
-    D/L = 0.5 and 0.3; that second bifurcation is marked too, not followed silently."""
-    props = RodProperties(EA=1e7, EI1=1.0, EI2=1.0, GJ=0.7, rho_L=0.0, length=L)
+    D/L = 0.5 and 0.3; that second bifurcation is marked too, not followed silently. The
+    isotropic column between clamps on its axis is a neutral family (it can turn about
+    the axis at no energy cost): every bent waypoint is flagged neutral and reported as
+    the family's representative (mid-span towards +x = +d1 of clamp A), whatever the
+    round-off: EA moved by a few ulps used to flip WP 4 between "bifurcation", "neutral"
+    and "ok" (WP 3 used to read "ok")."""
+    props = RodProperties(EA=_ulps(1e7, ulps), EI1=1.0, EI2=1.0, GJ=0.7, rho_L=0.0, length=L)
     sols = column(props, 20, [1.0, 0.9, 0.5, 0.3])
     assert all(s.converged and s.stable for s in sols)
-    assert SYMMETRY in sols[1].status and "WP 2" in sols[1].status
-    assert sols[2].status == "ok"
-    assert "bifurcation at WP 4" in sols[3].status
+    assert sols[0].status == "ok"
+    assert sols[1].status == bifurcation(2)
+    assert sols[2].status == NEUTRAL_FLAG
+    assert sols[3].status == bifurcation(4)
+    for sol in sols[1:3]:                 # planar: in the x-z plane, mid-span towards +x
+        assert np.abs(sol.centerline[:, 1]).max() < 1e-9 * L
+        assert sol.centerline[10, 0] > 0.05 * L
+    # out of plane at WP 4: the side by the rule (quarter span towards +d2 = +y)
+    assert sols[3].centerline[10, 0] > 0.05 * L and abs(sols[3].centerline[10, 1]) < 1e-9 * L
+    assert sols[3].centerline[5, 1] > 0.01 * L
+
+
+def test_stiff_column_ea_1e9_followed_fast_with_flags():
+    """Failure 5 at EA = 1e9 (critical strain 1.6e-7: every sub-step of the end approach is
+    far past the buckling load): followed over D/L = 1 ... 0.1, converged and stable, the
+    two symmetric bifurcations (buckling at WP 2, leaving the plane at WP 5) flagged, every
+    bent state flagged neutral (the family of turns about the axis). It took 802 Newton
+    iterations at D/L = 0.9 and 458 s on the loaded machine; now ~30 iterations, ~10 s for
+    the whole path (see docs/rod.md, case 5). The planar post-buckled force against the
+    inextensible elastica (independent BVP solution) within the N = 20 discretisation error
+    (measured 8.3e-3, 2.1e-3 at N = 40: second order) and against the same path at EA = 1e7
+    within 2 P/EA (the extensibility and shear corrections, O(P/EA))."""
+    props = RodProperties(EA=1e9, EI1=1.0, EI2=1.0, GJ=0.7, rho_L=0.0, length=L)
+    distances = [1.0, 0.9, 0.7, 0.5, 0.4, 0.3, 0.2, 0.1]
+    sols = column(props, 20, distances)
+    assert all(s.converged and s.stable for s in sols)
+    statuses = [s.status for s in sols]
+    assert statuses[0] == "ok"
+    assert statuses[1] == bifurcation(2)
+    assert statuses[4] == bifurcation(5)
+    assert [statuses[k] for k in (2, 3, 5, 6, 7)] == [NEUTRAL_FLAG] * 5
+    assert sols[1].iterations < 100
+    for sol in sols[1:4]:                 # planar, in the x-z plane
+        assert np.abs(sol.centerline[:, 1]).max() < 1e-9 * L
+    assert np.abs(sols[4].centerline[:, 1]).max() > 0.05 * L    # out of plane
+    ref = clamped(1.0, L, (0.9 * L, 0.0, 0.0), 0.0,
+                  lambda s: 2 * np.sqrt(0.1) * L * np.sin(2 * np.pi * s / L),
+                  guess_force=(-40.0 / L**2, 0.0))
+    force = float(np.linalg.norm(sols[1].wrench_a[:3]))
+    assert force == pytest.approx(float(np.linalg.norm(ref["force"])), rel=1e-2)
+    assert float(np.linalg.norm(sols[1].wrench_a[3:])) == pytest.approx(
+        abs(ref["moment0"]), rel=1e-2)
+    soft = column(RodProperties(EA=1e7, EI1=1.0, EI2=1.0, GJ=0.7, rho_L=0.0, length=L), 20,
+                  distances[:2])[1]
+    assert force == pytest.approx(float(np.linalg.norm(soft.wrench_a[:3])),
+                                  rel=2.0 * force / 1e7)
+
+
+def test_stiff_anisotropic_column_ea_1e9_converges_to_the_end():
+    """Failure 5 with EI2 = 3 EI1 (no rotation family) at EA = 1e9: the column used to be
+    NaN at D/L = 0.2 and 0.1 ("no equilibrium found", 46 s CPU for the path); now every
+    waypoint converges (~8 s), planar (buckled along y, the soft direction) down to
+    D/L = 0.3 with the force of the planar elastica (within the N = 20 discretisation
+    error, measured 8.6e-3 at D/L = 0.5), out of plane at 0.2 with that bifurcation flagged.
+    The same states are reached with 8 waypoints (0.9, 0.7, 0.5, 0.4, 0.3, 0.2, 0.1;
+    measured identical to 4 digits)."""
+    props = RodProperties(EA=1e9, EI1=1.0, EI2=3.0, GJ=0.7, rho_L=0.0, length=L)
+    sols = column(props, 20, [1.0, 0.9, 0.5, 0.3, 0.2, 0.1])
+    assert all(s.converged and s.stable for s in sols)
+    assert [s.status for s in sols[2:4]] == ["ok", "ok"]
+    assert sols[1].status.startswith("bifurcation at WP 2: " + SYMMETRY)
+    assert sols[4].status.startswith("bifurcation at WP 5: " + SYMMETRY)
+    for sol in sols[1:4]:
+        assert np.abs(sol.centerline[:, 0]).max() < 1e-9 * L
+        assert sol.centerline[10, 1] > 0.05 * L
+    assert np.abs(sols[4].centerline[:, 0]).max() > 0.05 * L
+    ref = clamped(1.0, L, (0.5 * L, 0.0, 0.0), 0.0,
+                  lambda s: 2 * np.sqrt(0.5) * L * np.sin(2 * np.pi * s / L),
+                  guess_force=(-40.0 / L**2, 0.0))
+    assert float(np.linalg.norm(sols[2].wrench_a[:3])) == pytest.approx(
+        float(np.linalg.norm(ref["force"])), rel=1e-2)
 
 
 def test_coincident_clamps_no_runtime_warning():

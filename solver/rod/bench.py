@@ -142,7 +142,53 @@ def run(report: Callable[[str], None] = print,
                      f"({entry['baseline_iterations']:.0f} it, {baseline_waypoints} waypoints)"
                      f" -> {entry['speedup']:.1f}x")
         report(line)
+    report("cost of the issue-17 path checks on this smooth path (PathOptions(checks=False) "
+           "vs on, alternated, CPU time, best of 5):")
+    results["checks_cost"] = checks_cost(report)
     return results
+
+
+def _cpu_per_waypoint(n: int, options: PathOptions) -> tuple[float, list]:
+    """Median CPU time (s) per steady waypoint of the U-bend at ``n`` elements (after
+    :data:`WARMUP`), and the solutions."""
+    a, b = ubend_path()
+    t_wp: list[float] = []
+    last = [time.process_time()]
+
+    def progress(done: int, total: int) -> None:
+        now = time.process_time()
+        t_wp.append(now - last[0])
+        last[0] = now
+
+    sols = solve_path(PROPS, n, a, b, GRAVITY, progress=progress, options=options)
+    return float(np.median(t_wp[WARMUP:])), sols
+
+
+def checks_cost(report: Callable[[str], None] = print, sizes: tuple[int, ...] = (25, 100, 400),
+                repeats: int = 5) -> dict:
+    """Cost of issue 17's per-sub-step path checks on a smooth path (the U-bend: no
+    restart, no bifurcation): the same path with ``PathOptions(checks=False)`` and with
+    the checks on, alternated in this process, CPU time per steady waypoint (median over
+    the waypoints, best of ``repeats``). Also checks that both give the same wrenches
+    (on a smooth path the checks only look)."""
+    out: dict = {}
+    for n in sizes:
+        best = {True: math.inf, False: math.inf}
+        same = True
+        for _ in range(repeats):
+            wrenches = {}
+            for checks in (False, True):
+                t, sols = _cpu_per_waypoint(n, PathOptions(checks=checks))
+                best[checks] = min(best[checks], t)
+                wrenches[checks] = np.array([s.wrench_a for s in sols])
+            same = same and bool(np.array_equal(wrenches[True], wrenches[False]))
+        ratio = best[True] / best[False]
+        out[n] = {"ms_per_waypoint_checks": 1e3 * best[True],
+                  "ms_per_waypoint_no_checks": 1e3 * best[False], "ratio": ratio,
+                  "same_wrenches": same}
+        report(f"  N={n:4d}: checks on {1e3 * best[True]:7.2f} ms CPU/waypoint, off "
+               f"{1e3 * best[False]:7.2f} ms -> ratio {ratio:.3f}; same wrenches: {same}")
+    return out
 
 
 def observed_orders(changes: Sequence[float], refinement: float = 2.0) -> list[float]:

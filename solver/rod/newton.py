@@ -24,11 +24,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import energy as en
-from .banded import ScaledHessian, sub_band
+from .banded import ScaledHessian, sparse_band_matvec, sub_band
 from .model import Discretization
 from .problem import Clamps, Evaluation, Problem, RodState, linear_step
-from .stability import reduced_lowest_eigenvalue
+from .stability import condense, condensed_lowest_eigenvalue, reduced_lowest_eigenvalue
 from .steps import Corrector, damped_step, escape_step
+from .symmetry import family_pin, pin_family
 from .threads import single_blas_thread
 
 #: energy round-off allowance (multiples of 1e-13 (|E| + scale L)) within which a full
@@ -49,6 +50,12 @@ class SolverOptions:
     mixed: bool = True                  # keep the end force as a Newton unknown (clamped B)
     line_search_min: float = 1.0 / 256
     max_negative_steps: int | None = None   # give up after this many escape steps (None: no)
+    fitted_force: bool = True           # globalise at the fitted force (Problem.fitted_evaluation)
+    # stability of a converged state: "band" (Cholesky of the full [x, w] band), "condensed"
+    # (lowest eigenvalue of the condensed reduced Hessian, accurate at high stiffness
+    # contrast, one Lanczos solve per converged state), "auto" (condensed where the band's
+    # condition estimate exceeds CONDENSED_ABOVE)
+    stability: str = "auto"
 
 
 @dataclass
@@ -89,12 +96,32 @@ def full_hessian(disc: Discretization, r: np.ndarray, ev: Evaluation, opt: Solve
     return en.assemble_band(disc, element_hessians(disc, r, ev.x, ev.et, opt))
 
 
+#: negative-curvature steps of a solve after which globalised steps start from the fitted
+#: force (:meth:`_Newton._restart`)
+FIT_AFTER_NEGATIVE_STEPS = 1
 #: shift (of the Jacobi-scaled Hessian, diagonal 1) regularising the Newton step at a
 #: neutral equilibrium (:meth:`_Newton._neutral_step`)
 NEUTRAL_SHIFT = 1e-9
 #: smallest eigenvalue of the reduced Hessian still counted as zero, relative to the
 #: stiffness of the softest smooth mode (:func:`mode_stiffness`)
 NEUTRAL_RTOL = 1e-5
+
+
+#: values of ``SolverOptions.stability``
+STABILITY_TESTS = ("auto", "band", "condensed")
+#: :func:`band_condition` above which ``SolverOptions(stability="auto")`` decides the
+#: stability of converged states on the condensed reduced Hessian: the band's error in
+#: the lowest eigenvalue, measured ~1.5e-3 eps x the condition (docs/rod.md, failure 9),
+#: is then above ~3e-7 of it
+CONDENSED_ABOVE = 1e12
+
+
+def band_condition(disc: Discretization) -> float:
+    """Condition estimate of the Jacobi-scaled full [x, w] Hessian band:
+    ``max(EA, GA) L^2 / min(EI) N^2`` (axial and shear entries ~EA/h against the softest
+    mode's eigenvalue ~EI h / L^2)."""
+    p = disc.props
+    return float(disc.axial.max() * p.length**2 / disc.bend[:2].min() * disc.n**2)
 
 
 def mode_stiffness(disc: Discretization) -> float:
@@ -145,6 +172,9 @@ class _Newton:
         self.disc = disc
         self.clamps = clamps
         self.loads = loads
+        if opt.stability not in STABILITY_TESTS:
+            raise ValueError(f"SolverOptions.stability must be one of {STABILITY_TESTS}, "
+                             f"got {opt.stability!r}")
         self.opt = opt
         self.prob = Problem(disc, clamps, loads)
         self.iterations = 0
@@ -155,6 +185,9 @@ class _Newton:
         self.full_band: np.ndarray | None = None
         self.lin: ScaledHessian | None = None   # scaled free-dof Hessian of full_band
         self.pd_here: bool | None = None   # Hessian positive definite at the iterate?
+        # (evaluation, lowest eigenvalue of the condensed reduced Hessian there)
+        self.condensed_lambda: tuple[Evaluation, float] | None = None
+        self.ev_now: Evaluation | None = None   # the iterate of the current Hessian
 
     def _failure(self, r: np.ndarray, reason: str, residual: float, energy: float,
                  ev: Evaluation | None) -> StaticResult:
@@ -203,7 +236,10 @@ class _Newton:
                 return self._failure(r, "non-finite residual", res, energy, ev)
             if res <= tol and self.pd_here:
                 if ev.gap is None:
-                    return self._success(r, res, energy, ev)
+                    if not self._condensed_test() or self._condensed_lowest(r, ev) > 0.0:
+                        return self._success(r, res, energy, ev)
+                    self.pd_here = False   # unstable after all: leave it (escape steps)
+                    continue
                 ev = prob.evaluate(r, None, ev.ct)   # close the gap exactly, then re-check
                 continue
             if self.iterations >= opt.max_iterations:
@@ -211,12 +247,19 @@ class _Newton:
                     r, f"no convergence in {opt.max_iterations} Newton iterations", res,
                     energy, ev)
             self.iterations += 1
-            self.full_band = full_hessian(self.disc, r, ev, opt)
-            lin = self.lin = ScaledHessian(sub_band(self.full_band, prob.lo, prob.hi))
+            h9 = element_hessians(self.disc, r, ev.x, ev.et, opt)
+            self.ev_now = ev
+            self.full_band = en.assemble_band(self.disc, h9)
+            lin = self.lin = ScaledHessian(pin_family(
+                self.disc, self.clamps, self.loads, ev.x,
+                sub_band(self.full_band, prob.lo, prob.hi)))
             pd = lin.positive_definite
+            if res <= tol and ev.gap is None and self._condensed_test():
+                # the stability of the converged state, decided accurately
+                pd = self._condensed_lowest(r, ev, h9) > 0.0
             self.pd_here = pd
             if res <= tol and ev.gap is None and (
-                    pd or (self.neutral and is_neutral(self.disc, lin))):
+                    pd or (self.neutral and self._is_neutral(lin))):
                 if not pd:
                     return self._success(r, res, energy, ev)
                 continue
@@ -226,12 +269,13 @@ class _Newton:
                 if moved is not None:
                     r, ev, energy = moved
                     continue
-            if ev.gap is not None:
-                # fall back to the exact elimination at the same frames
-                ev = prob.evaluate(r, None, ev.ct)
+            if ev.gap is not None and ev.exact_g_red is None:
+                # globalise at the exact elimination at the same frames (or, if its force is
+                # a closure error, at the fitted mixed state)
+                ev = self._restart(r, ev.ct)
                 self.pd_here = None
                 continue
-            g_full = g_all.reshape(-1, 6)[prob.free].ravel()
+            g_full, g_red = self._step_gradients(ev, g_all, g_red)
             corr = None if self.clamps.free_b else Corrector(self.full_band, ev.t[0])
             if pd:
                 out = damped_step(prob, lin, r, g_full, g_red, energy,
@@ -253,7 +297,7 @@ class _Newton:
             if not out.accepted:
                 if res <= 10.0 * tol and pd:
                     return self._success(r, res, energy, ev)
-                if res <= 10.0 * tol and is_neutral(self.disc, lin):
+                if res <= 10.0 * tol and self._is_neutral(lin):
                     self.neutral = True
                     return self._success(r, res, energy, ev)
                 return self._failure(r, f"no descent step found (residual {res:.3e} N*m)",
@@ -261,8 +305,59 @@ class _Newton:
             self.pd_here = False
             self.shift = 0.0 if out.shift < 1e-9 else out.shift / 8.0
             r = out.frames
-            ev = prob.evaluate(r, None)
+            ev = self._restart(r, None)
             energy = out.energy
+
+    def _condensed_lowest(self, r: np.ndarray, ev: Evaluation, h9: np.ndarray | None = None
+                          ) -> float:
+        """Lowest eigenvalue (N*m/rad) of the condensed reduced Hessian at the iterate
+        ``(r, ev)`` (:func:`stability.condense`; ``h9``: its element Hessians if known),
+        computed once per iterate."""
+        if self.condensed_lambda is None or self.condensed_lambda[0] is not ev:
+            if h9 is None:
+                h9 = element_hessians(self.disc, r, ev.x, ev.et, self.opt)
+            pin = family_pin(self.disc, self.clamps, self.loads, ev.x)
+            lam = condensed_lowest_eigenvalue(condense(h9, self.clamps.free_b, pin))
+            self.condensed_lambda = (ev, lam)
+        return self.condensed_lambda[1]
+
+    def _is_neutral(self, lin: ScaledHessian) -> bool:
+        """:func:`is_neutral` at this iterate, on the condensed lowest eigenvalue where
+        that decided the stability (:meth:`_condensed_test`)."""
+        if self.condensed_lambda is not None and self.condensed_lambda[0] is self.ev_now:
+            return self.condensed_lambda[1] >= -NEUTRAL_RTOL * mode_stiffness(self.disc)
+        return is_neutral(self.disc, lin)
+
+    def _condensed_test(self) -> bool:
+        """Decide the stability of converged states on the condensed reduced Hessian
+        (:func:`stability.condense`) instead of the full band's Cholesky:
+        ``SolverOptions.stability`` "condensed", or "auto" where the band's round-off
+        would blur the lowest eigenvalue (:func:`band_condition` above
+        :data:`CONDENSED_ABOVE`). A rotation family's mode is pinned there as in the band
+        (:func:`symmetry.family_pin`)."""
+        mode = self.opt.stability
+        return mode == "condensed" or (mode == "auto"
+                                       and band_condition(self.disc) > CONDENSED_ABOVE)
+
+    def _restart(self, r: np.ndarray, ct: tuple | None) -> Evaluation:
+        """The state a globalised step starts from (:meth:`Problem.fitted_evaluation`);
+        the plain exact elimination with ``SolverOptions(fitted_force=False)``."""
+        if not (self.opt.mixed and self.opt.fitted_force) or \
+                self.negative_steps < FIT_AFTER_NEGATIVE_STEPS:
+            return self.prob.evaluate(r, None, ct)
+        return self.prob.fitted_evaluation(r, ct)
+
+    def _step_gradients(self, ev: Evaluation, g_all: np.ndarray, g_red: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Right-hand side of the globalised steps on the free dofs and the reduced
+        gradient (of the exact reduced energy). At a mixed state the right-hand side
+        includes the linearised response to closing the end-B gap (as in the undamped
+        step), so the step stays on the closure to first order."""
+        prob = self.prob
+        if ev.gap is None:
+            return g_all.reshape(-1, 6)[prob.free].ravel(), g_red
+        rhs = g_all + sparse_band_matvec(self.full_band, prob.clamp_increments(ev.gap))
+        return rhs[prob.lo:prob.hi], ev.exact_g_red
 
     def _neutral_step(self, r: np.ndarray, ev: Evaluation, lin: ScaledHessian,
                       g_full: np.ndarray, energy: float, roundoff: float
@@ -272,7 +367,7 @@ class _Newton:
         accepted if it halves the residual without raising the energy beyond round-off.
         Near such states the energy decrease of a step is below round-off, so the energy
         alone cannot accept it (and the escape finds no descent)."""
-        if not is_neutral(self.disc, lin):
+        if not self._is_neutral(lin):
             return None
         d = lin.solve(-g_full, 10.0 * NEUTRAL_SHIFT)
         if d is None:

@@ -30,7 +30,7 @@ from .newton import solve as solve_newton
 from .predictor import predict
 from .problem import Clamps, RodState, straight_state
 from .shape import hermite_frames, total_twist
-from .symmetry import KEPT, rule_image
+from .symmetry import BROKEN, NO_REFLECTION, canonical, family_distance, rotation_axis, rule_image
 from .threads import single_blas_thread
 
 
@@ -52,6 +52,10 @@ class PathOptions:
     predictor_negative_steps: int = 2        # ... and its budget of negative-curvature steps
     connect_tol: float = 1e-6                # confirmation: position match, of L
     confirm_fraction: float = 1.0 / 256  # confirmation: first part of the step, forward
+    # the per-sub-step checks of issue 17 (symmetry rule and neutral-family representative,
+    # jump test, fold probe); False ONLY to measure their cost (bench rod): branch
+    # choices, jumps and snap-throughs then pass unflagged
+    checks: bool = True
 
 
 @dataclass
@@ -325,10 +329,10 @@ class _Tracker:
                     # the continuation met a symmetric unstable state in this step (or the
                     # confirmation did): the branch is the symmetry rule's (the guess lifts
                     # towards the same side, see shape.py)
-                    if (sym_first or shaped.symmetric_escapes) and not leg.bifurcation:
-                        res, chosen = self._rule_image(res, cur, new_clamps)
-                        if chosen:
-                            leg.bifurcation = RULE_SYMMETRY
+                    res, chosen = self._rule_image(
+                        res, cur, new_clamps, bool(sym_first or shaped.symmetric_escapes))
+                    if chosen and not leg.bifurcation:
+                        leg.bifurcation = RULE_SYMMETRY
                 else:
                     # not confirmed: not again until the sub-step is 4x smaller (at most one
                     # attempt per two halvings: bounded extra cost), and the continuation
@@ -342,10 +346,16 @@ class _Tracker:
                                            force)
                         leg.iterations += res.iterations
             chosen = False
-            if continued and res.converged and res.symmetric_escapes:
-                res, chosen = self._rule_image(res, cur, new_clamps)
+            if continued and res.converged and o.checks:
+                if res.negative_curvature_steps:
+                    res, chosen = self._rule_image(res, cur, new_clamps,
+                                                   res.symmetric_escapes > 0)
+                else:
+                    # Newton stayed on positive definite Hessians from the predictor: a
+                    # symmetry of the previous state is kept (no branch to choose)
+                    res = self._canonical(res, new_clamps)
             if res.converged:
-                jump = self._jump(cur, res.state, cur_a, cur_b, na, nb)
+                jump = o.checks and self._jump(cur, res.state, cur_a, cur_b, na, nb)
                 # stability lost at a symmetric state: Newton from the predictor had to leave
                 # an indefinite Hessian along a mode the motion does not favour, and the
                 # symmetry rule picked the branch. Not bisected: just past the bifurcation
@@ -358,7 +368,7 @@ class _Tracker:
                 # per halving; at a snap-through it stays (the energy jump between the
                 # branches): then the sub-step is halved down to the smallest like a jump.
                 released = 0.0
-                if (continued and not lost and res.negative_curvature_steps > 0
+                if (o.checks and continued and not lost and res.negative_curvature_steps > 0
                         and prev is not None and self._change(cur, res.state)
                         > o.jump_min * self.disc.props.length):
                     released = self._released(prev, res, cur_a, cur_b, na, nb)
@@ -417,9 +427,7 @@ class _Tracker:
                     leg.reason = (f"no equilibrium found at interpolation t={tn:.4f} with the "
                                   f"smallest sub-step ({res.reason})")
                     return leg
-                chosen = False
-                if res.symmetric_escapes:
-                    res, chosen = self._rule_image(res, cur, new_clamps)
+                res, chosen = self._rule_image(res, cur, new_clamps, res.symmetric_escapes > 0)
                 if self._jump(cur, res.state, cur_a, cur_b, na, nb):
                     # no nearby equilibrium at the smallest sub-step: the jump persists
                     snap(tn, res, "no nearby equilibrium at the smallest sub-step")
@@ -430,16 +438,50 @@ class _Tracker:
             dt *= 0.5
         return leg
 
-    def _rule_image(self, res: StaticResult, before: RodState, clamps: Clamps
-                    ) -> tuple[StaticResult, bool]:
+    def _axis(self, clamps: Clamps):
+        """The rotation symmetry of the problem at ``clamps`` (:func:`symmetry.rotation_axis`)
+        or None."""
+        p = self.disc.props
+        return rotation_axis(p.EI1, p.EI2, clamps, self.loads, p.length)
+
+    def _canonical(self, res: StaticResult, clamps: Clamps) -> StaticResult:
+        """An equilibrium of a problem with the rotation symmetry of an isotropic rod between
+        clamps on one axis is one of a continuous family (it can turn about the axis at no
+        energy cost): the family's representative (:func:`symmetry.canonical`, mid-span
+        towards +d1 of clamp A), marked neutral. Deterministic: which member Newton reached
+        depends on round-off (issue 17, docs/rod.md "Neutral equilibria"). Other states
+        unchanged."""
+        axis = self._axis(clamps)
+        rep = None if axis is None else canonical(axis, res.state, self.disc.props.length)
+        if rep is None:
+            return res
+        state, q = rep
+
+        def wrench(w: np.ndarray | None) -> np.ndarray | None:
+            return None if w is None else np.concatenate([q @ w[:3], q @ w[3:]])
+
+        # exact images of the equilibrium (same energy); the Hessian band is not carried
+        # over (body-frame dofs): the predictor rebuilds it
+        return replace(res, state=state, wrench_a=wrench(res.wrench_a),
+                       wrench_b=wrench(res.wrench_b), section_forces=res.section_forces @ q.T,
+                       hessian_band=None, neutral=True)
+
+    def _rule_image(self, res: StaticResult, before: RodState, clamps: Clamps,
+                    escaped: bool) -> tuple[StaticResult, bool]:
         """The symmetry rule applied to an equilibrium that Newton reached from ``before``
-        through a symmetric escape (:func:`symmetry.rule_image`): its mirror image if that
-        is the rule's side (re-solved there, one or two Newton iterations), else ``res``;
-        and whether a branch was chosen (False if the result keeps every reflection
-        symmetry of ``before``: Newton only passed a symmetric saddle)."""
+        (:func:`symmetry.rule_image`), after turning it to its family's representative in a
+        rotation-symmetric problem (:meth:`_canonical`): its mirror image if that is the
+        rule's side (re-solved there, one or two Newton iterations), else ``res``; and
+        whether a branch was chosen: the result breaks a reflection symmetry of ``before``
+        and the problem (whatever steps Newton took: no imperfection selected the side), or,
+        without such a reflection, Newton left ``before`` through a symmetric escape
+        (``escaped``; e.g. a straight twisted rod, which is chiral). Not chosen if the
+        result keeps every reflection symmetry of ``before`` (Newton only passed a
+        symmetric saddle)."""
+        res = self._canonical(res, clamps)
         image, verdict = rule_image(before, clamps, self.loads, res.state,
                                     self.disc.props.length)
-        chosen = verdict != KEPT
+        chosen = verdict == BROKEN or (verdict == NO_REFLECTION and escaped)
         if image is None:
             return res, chosen
         out = solve_newton(self.disc, clamps, self.loads, image.frames, self.opts.newton)
@@ -448,7 +490,7 @@ class _Tracker:
         out.iterations += res.iterations
         out.symmetric_escapes += res.symmetric_escapes
         out.negative_curvature_steps += res.negative_curvature_steps
-        return out, chosen
+        return self._canonical(out, clamps), chosen
 
     def _shape_step(self, cur: RodState, band: np.ndarray | None, a_old: Pose, b_old: Pose,
                     a_new: Pose, b_new: Pose
@@ -499,7 +541,14 @@ class _Tracker:
         its += ret.iterations
         if not ret.converged:
             return None, its, res
-        dev = float(np.abs(ret.state.positions - fwd.state.positions).max())
+        # a problem with the rotation symmetry (isotropic rod, clamps on one axis): the same
+        # state up to turning about the axis (the guess and the continuation may leave the
+        # straight rod in different planes, all equivalent)
+        axis = self._axis(self._clamps(ma, mb))
+        if axis is None:
+            dev = float(np.abs(ret.state.positions - fwd.state.positions).max())
+        else:
+            dev = family_distance(axis, ret.state, fwd.state, disc.props.length)
         if dev > o.connect_tol * disc.props.length:
             return None, its, res
         # the forward continuation left a symmetric unstable state: the branch is the one

@@ -9,6 +9,7 @@ from .geometry import logm
 from .model import Discretization
 from .newton import SolverOptions, full_hessian
 from .problem import Clamps, Problem, RodState, cached_evaluation, cached_hessian, linear_step
+from .symmetry import pin_family
 from .threads import single_blas_thread
 
 
@@ -50,7 +51,8 @@ def predict(disc: Discretization, loads: np.ndarray, state: RodState,
     g_all = np.concatenate([ev.g_x, ev.g_w], axis=1).ravel()
     lin = cached_hessian(state, full_band, prob)    # its factor is already computed
     if lin is None:
-        lin = ScaledHessian(sub_band(full_band, prob.lo, prob.hi))
+        lin = ScaledHessian(pin_family(disc, old, loads, ev.x,
+                                       sub_band(full_band, prob.lo, prob.hi)))
     step = linear_step(full_band, lin, prob, g_all, zc)
     out = r.copy()
     force = None

@@ -71,6 +71,9 @@ class Evaluation:
     g_w: np.ndarray
     et: en.ElementTerms
     ct: tuple | None = None   # chord data at the same frames (energy.chord_terms)
+    # mixed state at the fitted force (Problem.fitted_evaluation): the rotation gradient
+    # of the exact elimination at the same frames (free nodes), i.e. of the reduced energy
+    exact_g_red: np.ndarray | None = None
 
 
 class Problem:
@@ -108,6 +111,53 @@ class Problem:
             gap = c.p_b - x[-1]
         g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig, ct[4], ct[5])
         return Evaluation(x, t, sig, gap, g_x, g_w, et, ct)
+
+    def fitted_force(self, r: np.ndarray, ct: tuple, t_ref: np.ndarray) -> np.ndarray:
+        """Sectional force ``t_0`` of the first element (N, world) that best balances the
+        bending moments of the frames ``r``: least squares of the free-node rotation
+        gradient of the mixed state (positions summed from clamp A at that force), which is
+        affine in ``t_0`` up to the axial strain. Directions the moments do not determine
+        (the axial force of a straight rod) keep ``t_ref`` (regularised least squares)."""
+        base = en.positions_from_chords(self.disc, ct, self.clamps.p_a, t_ref)
+        g0 = self._mixed_rotation_gradient(r, ct, base)
+        step = max(float(np.abs(t_ref).max()), self.scale / self.disc.props.length) * 1e-3
+        cols = []
+        for k in range(3):
+            t = t_ref.copy()
+            t[k] += step
+            xk = en.positions_from_chords(self.disc, ct, self.clamps.p_a, t)
+            cols.append((self._mixed_rotation_gradient(r, ct, xk) - g0) / step)
+        jac = np.stack(cols, axis=1)
+        reg = 1e-8 * float(np.linalg.norm(jac))
+        lhs = jac.T @ jac + reg**2 * np.eye(3)
+        return t_ref + np.linalg.solve(lhs, -jac.T @ g0)
+
+    def _mixed_rotation_gradient(self, r: np.ndarray, ct: tuple, xts: tuple) -> np.ndarray:
+        x, _, sig = xts
+        g_w = en.gradient(self.disc, r, x, self.loads, sig, ct[4], ct[5])[1]
+        return g_w[self.free].ravel()
+
+    def fitted_evaluation(self, r: np.ndarray, ct: tuple | None = None,
+                          rtol: float = 0.5) -> Evaluation:
+        """The state at frames ``r`` on which to build a globalised (damped or escape)
+        step: the exact elimination, unless its sectional force is dominated by the
+        closure error of the frames (a frame error d costs a force ~ EA d / L: with a
+        stiff EA far beyond the physical force, whose geometric stiffness then makes the
+        Hessian falsely indefinite), i.e. differs from the :meth:`fitted_force` by more
+        than ``rtol`` x (|fitted force| + the force scale ``scale / L``); then the mixed
+        state at the fitted force (the Lagrange-multiplier estimate of SQP), with the
+        exact reduced gradient attached (``exact_g_red``)."""
+        ev = self.evaluate(r, None, ct)
+        if self.clamps.free_b:
+            return ev
+        t_fit = self.fitted_force(r, ev.ct, ev.t[0])
+        scale = self.scale / self.disc.props.length
+        if float(np.linalg.norm(ev.t[0] - t_fit)) <= rtol * (float(np.linalg.norm(t_fit))
+                                                            + scale):
+            return ev
+        out = self.evaluate(r, t_fit, ev.ct)
+        out.exact_g_red = self.free_rotation_gradient(ev.g_w).copy()
+        return out
 
     def energy_at(self, ev: Evaluation) -> float:
         """Exact reduced energy at the frames of ``ev`` (from its chord data)."""

@@ -115,6 +115,25 @@ def _oriented(prob: Problem, r: np.ndarray, mode: np.ndarray, g_red: np.ndarray
     return (-mode if key < 0.0 else mode), True
 
 
+#: escape: shift floor of the Newton step, of the softest smooth mode's stiffness
+ESCAPE_SHIFT_RTOL = 1e-3
+
+
+def smallest_shift(prob: Problem, lin: ScaledHessian) -> float:
+    """Shift (of the Jacobi-scaled Hessian) from which the escape step searches one making
+    it positive definite: 1e-8, or less if that would add more than
+    :data:`ESCAPE_SHIFT_RTOL` x the softest smooth mode's stiffness (``mode_stiffness``,
+    N*m/rad) to a rotation dof. The scaled shift ``s`` adds ``s D_ii`` to dof i, and the
+    rotation diagonal is dominated by the shear penalty (~GA h): with a stiff EA the
+    default 1e-8 damped the bending modes by ~25 % and Newton converged only linearly
+    (issue 17 case 5: ~3x per iteration near the buckled column)."""
+    disc = prob.disc
+    stiff = float(disc.bend.min() * np.pi**2 * disc.h / disc.props.length**2)
+    rot = (np.arange(lin.band.shape[1]) % 6) >= 3
+    diag = float(np.abs(lin.band[0][rot]).max())
+    return min(1e-8, ESCAPE_SHIFT_RTOL * stiff / max(diag, 1e-300))
+
+
 def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.ndarray,
                 g_red: np.ndarray, energy: float, shift: float, max_rotation: float,
                 corr: Corrector | None = None) -> StepOutcome:
@@ -126,7 +145,7 @@ def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
     scan finds the mode amplitude that absorbs the end shortening in one step, instead of
     many small escape steps. Ties (equal energies of +-v, symmetric states) keep the first
     tried, +v."""
-    lam, vec, tau = lowest_scaled_eigenpair(lin)
+    lam, vec, tau = lowest_scaled_eigenpair(lin, smallest_shift(prob, lin))
     shift = max(shift / 4.0, tau, 1.5 * max(-lam, 0.0) + 1e-10)
     best_e, best_r = energy, r
     best_alpha = 0.0

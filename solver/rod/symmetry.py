@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .model import Discretization
 from .problem import Clamps, RodState
 
 #: positions (of L) / frames within which a state counts as mirror-symmetric
@@ -105,8 +106,155 @@ def rule_image(before: RodState, clamps: Clamps, loads: np.ndarray, after: RodSt
             verdict = KEPT     # this reflection is not broken: the next axis decides
             continue
         shift = float((after.positions[mid] - before.positions[mid]) @ normal)
+        if abs(shift) <= BROKEN_TOL * length:
+            # the mid-span stays in the plane (e.g. a family turned to it, see canonical):
+            # the node at a quarter span decides
+            quarter = before.positions.shape[0] // 4
+            shift = float((after.positions[quarter] - before.positions[quarter]) @ normal)
         if shift >= 0.0:
             return None, BROKEN
         return (RodState(mirror.frames(after.frames), mirror.positions(after.positions)),
                 BROKEN)
     return None, verdict
+
+
+# --- the continuous symmetry: an isotropic rod between clamps on one axis -----------------
+
+#: relative tolerance of the isotropy EI1 = EI2 and of the clamps / loads lying on the axis
+AXIS_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Axis:
+    """Rotation symmetry of a problem: the axis through clamp A's point along its d3
+    (world), ``frame`` = clamp A's rotation. Turning a state by an angle ``a`` about it,
+    positions ``x -> p + Q (x - p)`` and frames ``R -> Q R Rz(-a)`` with
+    ``Q = frame Rz(a) frame^T`` (``Rz(-a)`` turns the cross-section back about d3, which
+    EI1 = EI2 and the equal shear stiffnesses make free), keeps both clamps and the energy:
+    every bent equilibrium is one of a continuous family (a neutral mode)."""
+
+    point: np.ndarray
+    frame: np.ndarray
+
+    @property
+    def direction(self) -> np.ndarray:
+        return self.frame[:, 2]
+
+    def lateral(self, x: np.ndarray) -> np.ndarray:
+        """Offsets (world, m) of the points ``x`` (k,3) from the axis."""
+        rel = x - self.point
+        return rel - np.outer(rel @ self.direction, self.direction)
+
+    def world_rotation(self, angle: float) -> np.ndarray:
+        return self.frame @ _rz(angle) @ self.frame.T
+
+    def turn(self, state: RodState, angle: float) -> RodState:
+        q = self.world_rotation(angle)
+        return RodState(q @ state.frames @ _rz(-angle),
+                        self.point + (state.positions - self.point) @ q.T)
+
+
+def _rz(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_axis(ei1: float, ei2: float, clamps: Clamps, loads: np.ndarray, length: float
+                  ) -> Axis | None:
+    """The rotation symmetry of the problem, or None: an isotropic rod (EI1 = EI2), clamp B
+    on clamp A's d3 axis with its frame turned about that axis only, loads along it."""
+    if clamps.p_b is None or abs(ei1 - ei2) > AXIS_TOL * max(ei1, ei2):
+        return None
+    axis = Axis(np.asarray(clamps.p_a, dtype=float), np.asarray(clamps.r_a, dtype=float))
+    e = axis.direction
+    if float(np.linalg.norm(axis.lateral(clamps.p_b[None])[0])) > AXIS_TOL * length:
+        return None
+    if float(np.linalg.norm(clamps.r_b[:, 2] - e)) > AXIS_TOL:
+        return None
+    scale = float(np.abs(loads).max())
+    if scale > 0.0 and float(np.abs(loads - np.outer(loads @ e, e)).max()) > AXIS_TOL * scale:
+        return None
+    return axis
+
+
+def canonical(axis: Axis, state: RodState, length: float
+              ) -> tuple[RodState, np.ndarray] | None:
+    """The representative of ``state``'s family (turned about ``axis``) whose mid-span node
+    lies towards +d1 of clamp A (the node farthest from the axis if the mid-span is on it):
+    the symmetry rule of docs/rod.md made exact for the continuous family. Only turned,
+    never mirrored: the turn is a continuous motion (same twist, same branch), a mirror
+    image is another branch (the opposite twist of a twisted rod) that only the rule at a
+    symmetric bifurcation may pick (:func:`rule_image`). Returns (representative, Q) with Q
+    the world rotation applied (positions ``p + Q (x - p)``, forces and torques ``Q v``),
+    None if the centre line lies on the axis (no family: e.g. a straight, twisted rod)."""
+    off = axis.lateral(state.positions)
+    dist = np.linalg.norm(off, axis=1)
+    if float(dist.max()) <= BROKEN_TOL * length:
+        return None
+    n = state.positions.shape[0] - 1
+    ref = n // 2 if dist[n // 2] > BROKEN_TOL * length else int(np.argmax(dist))
+    d1, d2 = axis.frame[:, 0], axis.frame[:, 1]
+    angle = -float(np.arctan2(off[ref] @ d2, off[ref] @ d1))
+    return axis.turn(state, angle), axis.world_rotation(angle)
+
+
+def family_distance(axis: Axis, a: RodState, b: RodState, length: float) -> float:
+    """Largest node distance (m) between the canonical representatives of two states of
+    a problem with the rotation symmetry ``axis`` (their plain distance if either lies on
+    the axis)."""
+    ca, cb = canonical(axis, a, length), canonical(axis, b, length)
+    if ca is None or cb is None:
+        return float(np.abs(a.positions - b.positions).max())
+    return float(np.abs(ca[0].positions - cb[0].positions).max())
+
+
+@dataclass(frozen=True)
+class Pin:
+    """A spring ``k (c . dx_node)^2 / 2`` on one node's position increment (world, k in
+    N/m), pinning the neutral mode of a rotation family (:func:`family_pin`)."""
+
+    node: int
+    direction: np.ndarray
+    stiffness: float
+
+
+def family_pin(disc: Discretization, clamps: Clamps, loads: np.ndarray,
+               positions: np.ndarray) -> Pin | None:
+    """Where the problem has the symmetry of :func:`rotation_axis` and the iterate
+    ``positions`` (N+1,3) is off the axis, turning about the axis costs no energy: the
+    Hessian is singular and its Cholesky decides by round-off (Newton then crawls through
+    escape steps). The pin: a spring on the mid-span node's motion along that turn
+    (direction c of the turn there, k = min(EI) / (L r^2), r the node's distance from the
+    axis: the family's angle gets a bending-sized stiffness). It removes that mode from
+    the Newton step and the stability test without touching the energy or the gradient
+    (the family direction carries no gradient); a rank-one positive term lifts at most one
+    eigenvalue, so a genuine instability besides the family still shows. None if there is
+    no such family."""
+    n = disc.n
+    ei1, ei2, length = disc.props.EI1, disc.props.EI2, disc.props.length
+    axis = rotation_axis(ei1, ei2, clamps, loads, length)
+    if axis is None or n < 2:
+        return None
+    mid = n // 2
+    off = axis.lateral(positions[mid][None])[0]
+    r = float(np.linalg.norm(off))
+    if r <= BROKEN_TOL * length:
+        return None
+    return Pin(mid, np.cross(axis.direction, off) / r, min(ei1, ei2) / (length * r * r))
+
+
+def pin_family(disc: Discretization, clamps: Clamps, loads: np.ndarray,
+               positions: np.ndarray, band: np.ndarray) -> np.ndarray:
+    """The free-dof Hessian ``band`` (node order ``[x_i, w_i]`` from node 1, lower band
+    storage) with the :func:`family_pin` spring added to the pinned node's position
+    dofs; ``band`` itself if there is no rotation family."""
+    pin = family_pin(disc, clamps, loads, positions)
+    if pin is None:
+        return band
+    c, k = pin.direction, pin.stiffness
+    out = band.copy()
+    j0 = 6 * (pin.node - 1)
+    for a in range(3):
+        for b in range(a, 3):
+            out[b - a, j0 + a] += k * c[b] * c[a]
+    return out
