@@ -231,8 +231,17 @@ def lean(analysis) -> None:
 # files, they import from _internal/solver/contact/ and cache next to themselves (or in
 # the user's cache folder when the bundle is read-only, solver/jit.py), so the
 # compile time is paid once per installation.
-KERNELS = {"solver.contact._exact_kernel": "py", "solver.contact._lp_kernel": "py",
-           "solver.rod.kernels": "py", "solver.jit": "py"}
+def compiled_modules(root: Path) -> dict[str, str]:
+    """Every solver module with cached numba kernels (they ask ``solver.jit.cache_enabled``
+    whether their cache folder is writable), and solver.jit itself, collected as .py."""
+    out = {"solver.jit": "py"}
+    for path in sorted((root / "solver").rglob("*.py")):
+        if "from solver.jit import cache_enabled" in path.read_text(encoding="utf-8"):
+            out[".".join(path.relative_to(root).with_suffix("").parts)] = "py"
+    return out
+
+
+KERNELS = compiled_modules(ROOT)
 
 COMMON = dict(
     pathex=[str(ROOT)],

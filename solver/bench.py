@@ -98,8 +98,10 @@ from solver.cli import main
 rc = main(["run", sys.argv[1], "--out", sys.argv[2], "--quiet"])
 t2 = time.perf_counter()
 workers = resource.getrusage(resource.RUSAGE_CHILDREN)
+own = resource.getrusage(resource.RUSAGE_SELF)
 print("STAGES " + json.dumps({"rc": rc, "imports": [t1 - t0, c1 - c0],
                               "stages": solver.runner.STAGES, "inside": t2 - t0,
+                              "cpu": own.ru_utime + own.ru_stime,
                               "workers_cpu": workers.ru_utime + workers.ru_stime}))
 """
 
@@ -114,16 +116,24 @@ def python_speed() -> float:
     return 5 * (time.perf_counter() - t)
 
 
-#: the two ways `bench_run` compares (CABLEGRASP_PLOT_WORKERS): PNGs drawn in the main
-#: process, or by two plot workers (solver/outputs/plot_workers.py)
-RUN_MODES = {"plots in-process": "0", "2 plot workers": "2"}
+#: the ways `bench_run` compares, as the environment of the run: the study in one thread
+#: or with each cable's grasp forces beside the next cable's rod (CABLEGRASP_STUDY_THREADS,
+#: solver.study.study_threads), the PNGs drawn in the main process or by two plot workers
+#: (CABLEGRASP_PLOT_WORKERS, solver/outputs/plot_workers.py). The first is the reference of
+#: the ratios.
+RUN_MODES = {
+    "1 thread, plots in-process": {"CABLEGRASP_STUDY_THREADS": "1",
+                                   "CABLEGRASP_PLOT_WORKERS": "0"},
+    "2 threads, plots in-process": {"CABLEGRASP_STUDY_THREADS": "2",
+                                    "CABLEGRASP_PLOT_WORKERS": "0"},
+    "2 threads, 2 plot workers": {"CABLEGRASP_STUDY_THREADS": "2",
+                                  "CABLEGRASP_PLOT_WORKERS": "2"},
+}
 
 
-def _timed_run(scenario: Path, out: Path, workers: str) -> tuple[float, dict]:
-    env = dict(os.environ)
-    env.pop("CABLEGRASP_PLOT_WORKERS", None)
-    if workers:
-        env["CABLEGRASP_PLOT_WORKERS"] = workers
+def _timed_run(scenario: Path, out: Path, mode_env: dict[str, str]) -> tuple[float, dict]:
+    env = {k: v for k, v in os.environ.items() if k not in RUN_MODES_KEYS}
+    env.update(mode_env)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", _TIMED_RUN, str(scenario), str(out)],
                           capture_output=True, text=True, check=False, env=env)
@@ -135,35 +145,46 @@ def _timed_run(scenario: Path, out: Path, workers: str) -> tuple[float, dict]:
     return wall, json.loads(line.removeprefix("STAGES "))
 
 
+#: the environment variables RUN_MODES set (removed from the runs' environment otherwise)
+RUN_MODES_KEYS = frozenset(k for env in RUN_MODES.values() for k in env)
+
+
 def bench_run(report=print, repeats: int = 3, scenario: Path = REFERENCE) -> dict:
     """The CLI ``python -m solver run`` of the reference study, a fresh process each time
     (imports, numba's cache loading, the study, every output file, the plot workers):
-    best and median wall time of ``repeats`` runs per :data:`RUN_MODES` (alternating, so
-    that both see the same load) after one warm-up run (disk cache), the stages of the
-    fastest run, the load average, :func:`python_speed` and what a run would choose now
-    (:func:`solver.outputs.plot_workers.worker_count`)."""
+    best and median wall time and the CPU time (the run's process and its plot workers,
+    user + system) of ``repeats`` runs per :data:`RUN_MODES` (in turn, so that all see the
+    same load) after one warm-up run (disk cache), each mode's best as a ratio to the
+    first mode's, the stages of the fastest run, the load average, :func:`python_speed`
+    and what a run would choose now (:func:`solver.outputs.plot_workers.worker_count`,
+    :func:`solver.study.study_threads`)."""
     from solver.outputs.plot_workers import worker_count
+    from solver.study import study_threads
 
     load0 = os.getloadavg() if hasattr(os, "getloadavg") else None
     speed = python_speed()
     walls: dict[str, list[float]] = {m: [] for m in RUN_MODES}
     runs: dict[str, list[dict]] = {m: [] for m in RUN_MODES}
     default = worker_count(3)
+    first = next(iter(RUN_MODES))
     with tempfile.TemporaryDirectory(prefix="cablegrasp-bench-run-") as tmp:
-        _timed_run(scenario, Path(tmp) / "warm-up", "0")
+        _timed_run(scenario, Path(tmp) / "warm-up", RUN_MODES[first])
         for k in range(repeats):
-            for mode, workers in RUN_MODES.items():
-                wall, stages = _timed_run(scenario, Path(tmp) / f"out{k}", workers)
+            for mode, mode_env in RUN_MODES.items():
+                wall, stages = _timed_run(scenario, Path(tmp) / f"out{k}", mode_env)
                 walls[mode].append(wall)
                 runs[mode].append(stages)
     load1 = os.getloadavg() if hasattr(os, "getloadavg") else None
     load = "" if load0 is None else f"load average {load0[0]:.2f} → {load1[0]:.2f} on " \
         f"{os.cpu_count()} cores, "
     report(f"CLI run of {scenario.name}, a fresh process each ({load}pure-Python 1e7 loop "
-           f"{speed:.2f} s; a run now would start {default} plot workers):")
+           f"{speed:.2f} s; a run now would use {study_threads()} study thread(s) and start "
+           f"{default} plot workers):")
+    cpus = {m: [r["cpu"] + r["workers_cpu"] for r in rs] for m, rs in runs.items()}
     for mode, w in walls.items():
-        report(f"  {mode:<24} best {min(w):6.2f} s, median {statistics.median(w):6.2f} s "
-               f"wall over {repeats} runs")
+        report(f"  {mode:<28} wall best {min(w):6.2f} s, median {statistics.median(w):6.2f} s"
+               f" ({min(w) / min(walls[first]):.2f}×); CPU best {min(cpus[mode]):6.2f} s "
+               f"({min(cpus[mode]) / min(cpus[first]):.2f}×) over {repeats} runs")
     mode = min(walls, key=lambda m: min(walls[m]))
     i = walls[mode].index(min(walls[mode]))
     best = runs[mode][i]
@@ -173,10 +194,11 @@ def bench_run(report=print, repeats: int = 3, scenario: Path = REFERENCE) -> dic
            f"workers' CPU, {best['workers_cpu']:.2f} s, runs beside them):")
     for name, (wall, cpu) in stages.items():
         report(f"    {name:<54} {wall:6.2f} s" + ("" if cpu is None else f" / {cpu:5.2f} s"))
-    return {"modes": {m: {"best_s": min(w), "median_s": statistics.median(w), "runs_s": w}
+    return {"modes": {m: {"best_s": min(w), "median_s": statistics.median(w), "runs_s": w,
+                          "cpu_s": cpus[m], "environment": RUN_MODES[m]}
                       for m, w in walls.items()},
             "best_s": min(walls[mode]), "fastest_mode": mode, "stages_best_s": stages,
-            "default_workers": default,
+            "default_workers": default, "default_study_threads": study_threads(),
             "workers_cpu_s": best["workers_cpu"], "load_average": [load0, load1],
             "python_loop_1e7_s": speed}
 

@@ -7,6 +7,8 @@ reason on stderr), 1 internal error.
 from __future__ import annotations
 
 import argparse
+import atexit
+import gc
 import os
 import sys
 import traceback
@@ -76,7 +78,23 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+_exit_prepared = [False]
+
+
+def _prepare_exit() -> None:
+    """Make leaving the process cheap: at exit, before the interpreter tears its modules
+    down, move every object to the collector's permanent generation (``gc.freeze``), so
+    that the final garbage collections do not walk them all again (after a ``run``:
+    0.6 s of CPU on the 2-core benchmark machine, 0.07 s frozen). Nothing is lost: the
+    handlers registered before this one still run, and every file a command writes is
+    closed before it returns; the memory goes back to the system with the process."""
+    if not _exit_prepared[0]:
+        atexit.register(gc.freeze)
+        _exit_prepared[0] = True
+
+
 def main(argv: list[str] | None = None) -> int:
+    _prepare_exit()
     args = _parser().parse_args(argv)
     if args.command is None:
         _parser().print_help()

@@ -11,13 +11,11 @@ import io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from solver.plot_data import (  # noqa: E402
+from solver.plot_data import (
     PlotCable,
     PlotGripper,
     PlotPair,
@@ -80,17 +78,17 @@ def render_png(cab: PlotCable) -> bytes:
     """The PNG file of one cable's figure (one panel per gripper with surface pairs)."""
     grs = cab.grippers
     width = 6.5 * len(grs)
-    fig, axes = plt.subplots(1, len(grs), figsize=(width, FIG_HEIGHT_IN), squeeze=False)
-    try:
-        for ax, gr in zip(axes[0], grs, strict=True):
-            plot_gripper(ax, cab, gr)
-        # fixed margins (inches) instead of tight_layout, which draws the figure an
-        # extra time to measure it (a third of the plotting time)
-        fig.subplots_adjust(left=MARGINS_IN[0] / width, right=1 - MARGINS_IN[1] / width,
-                            bottom=MARGINS_IN[2] / FIG_HEIGHT_IN,
-                            top=1 - MARGINS_IN[3] / FIG_HEIGHT_IN, wspace=0.18)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110)
-        return buf.getvalue()
-    finally:
-        plt.close(fig)
+    # a bare Figure on the Agg canvas: no pyplot (its import and figure managers) needed
+    fig = Figure(figsize=(width, FIG_HEIGHT_IN))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(grs), squeeze=False)
+    for ax, gr in zip(axes[0], grs, strict=True):
+        plot_gripper(ax, cab, gr)
+    # fixed margins (inches) instead of tight_layout, which draws the figure an
+    # extra time to measure it (a third of the plotting time)
+    fig.subplots_adjust(left=MARGINS_IN[0] / width, right=1 - MARGINS_IN[1] / width,
+                        bottom=MARGINS_IN[2] / FIG_HEIGHT_IN,
+                        top=1 - MARGINS_IN[3] / FIG_HEIGHT_IN, wspace=0.18)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()

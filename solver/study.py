@@ -61,6 +61,10 @@ OK = "ok"
 MAX_AXIAL_STRAIN = 0.01
 #: Contact models kept for reuse across variants (each a few MB at most).
 MODEL_CACHE_SIZE = 32
+#: ``CABLEGRASP_STUDY_THREADS=1`` makes :func:`run_study` solve one cable after the other
+#: in the calling thread, ``2`` solves a cable's grasp forces beside the next cable's rod
+#: (:func:`study_threads`; ``python -m solver bench run`` compares both)
+THREADS_ENV = "CABLEGRASP_STUDY_THREADS"
 
 ProgressFn = Callable[[float, str], None]  # (fraction 0..1, message)
 CancelFn = Callable[[], bool]
@@ -404,10 +408,10 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
             models[(plug.name, sp.name)] = hit
             continue
         i = sc.plugs.index(plug)
-        if plug.name not in meshes:
+        if plug.name not in meshes and not _patches_cached(sc, plug, sp):
             meshes[plug.name] = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
         try:
-            pa, pb = load_pair_patches(sc, plug, sp, meshes[plug.name])
+            pa, pb = load_pair_patches(sc, plug, sp, meshes.get(plug.name))
             mu_a, mu_b = pair_friction(sc, sp)
             model = SurfacePairModel.build(
                 pa, pb, mu=mu_a, mu_b=mu_b, pressure=s.pressure,
@@ -447,21 +451,32 @@ def load_pair_patches(sc: Scenario, plug: Plug, sp: SurfacePair, mesh=None):
     ``mesh``: the plug mesh if already loaded (metres). Patches of unchanged files (name,
     size, mtime) come from a small in-process cache.
     """
-    i = sc.plugs.index(plug)
-    j = plug.surface_pairs.index(sp)
-    where = f"plugs[{i}].surface_pairs[{j}]"
-    key = (where, _file_key(plug.mesh), plug.mesh_scale, _file_key(sp.jaw_a),
-           _file_key(sp.jaw_b), sp.jaw_a_faces, sp.jaw_b_faces)
+    key = _patch_key(sc, plug, sp)
     with _MODELS_LOCK:
         if key in _PATCHES:
             _PATCHES.move_to_end(key)
             return list(_PATCHES[key])
-    patches = _load_pair_patches(plug, sp, where, i, mesh)
+    i = sc.plugs.index(plug)
+    patches = _load_pair_patches(plug, sp, key[0], i, mesh)
     with _MODELS_LOCK:
         _PATCHES[key] = patches
         while len(_PATCHES) > PATCH_CACHE_SIZE:
             _PATCHES.popitem(last=False)
     return list(patches)
+
+
+def _patch_key(sc: Scenario, plug: Plug, sp: SurfacePair) -> tuple:
+    """The jaw-patch cache key of a pair: its key path, then every input of its patches."""
+    where = f"plugs[{sc.plugs.index(plug)}].surface_pairs[{plug.surface_pairs.index(sp)}]"
+    return (where, _file_key(plug.mesh), plug.mesh_scale, _file_key(sp.jaw_a),
+            _file_key(sp.jaw_b), sp.jaw_a_faces, sp.jaw_b_faces)
+
+
+def _patches_cached(sc: Scenario, plug: Plug, sp: SurfacePair) -> bool:
+    """Whether :func:`load_pair_patches` has the pair's patches without the plug mesh (the
+    geometry check of the same run read them)."""
+    with _MODELS_LOCK:
+        return _patch_key(sc, plug, sp) in _PATCHES
 
 
 def _load_pair_patches(plug: Plug, sp: SurfacePair, where: str, i: int, mesh) -> list:
@@ -581,15 +596,39 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
     NaN; for searches that only need the selected method). Progress: rod waypoints solved
     plus grasp-force evaluations made, of their total for this cable.
     """
+    return _grasp_stage(_rod_stage(prepared, cable, progress, cancel, method, six_dls))
+
+
+@dataclass
+class _RodStage:
+    """A cable after its rod statics, before its grasp forces (the two halves of
+    :func:`solve_cable`; :func:`run_study` overlaps one cable's grasp forces with the next
+    cable's rod)."""
+
+    prepared: Prepared
+    plan: CablePlan
+    method: str
+    six_dls: bool
+    cancel: CancelFn | None
+    step: Callable[[int, str], None]
+    rod: list | None
+    check: object | None
+    wrench_cci: dict[str, np.ndarray]
+    status: list[str]
+    timings: dict[str, float]
+
+
+def _rod_stage(prepared: Prepared, cable: str | Cable, progress: ProgressFn | None,
+               cancel: CancelFn | None, method: str | None, six_dls: bool) -> _RodStage:
+    """The first half of :func:`solve_cable`: the cable wrenches (CCI frame) per gripper
+    from the rod along the trajectory, or from the wrench table."""
     progress = _clamped(progress)
     plan = prepared.plan(cable)
     cab = plan.cable
     sc = prepared.scenario
     method = method or prepared.method
-    pairs_of = {g: _pairs(sc, cab, g) for g in cab.grippers}
     n = _plan_size(plan)[0]
-    per_wrench = _evaluations(method, six_dls)
-    total = max(_plan_units(sc, plan, per_wrench), 1)
+    total = max(_plan_units(sc, plan, _evaluations(method, six_dls)), 1)
     done = [0]
 
     def step(units: int, msg: str) -> None:
@@ -630,10 +669,21 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
             if any(k[1] == g for k in plan.table):
                 wrench_cci[g] = np.array([plan.table[(i + 1, g)] for i in range(n)])
         status = [OK] * n
+    timings["rod_s"] = time.perf_counter() - t0
+    return _RodStage(prepared, plan, method, six_dls, cancel, step, rod, check, wrench_cci,
+                     status, timings)
+
+
+def _grasp_stage(stage: _RodStage) -> CableResult:
+    """The second half of :func:`solve_cable`: the required grasp forces of every surface
+    pair at each gripper for the stage's cable wrenches (+ plug weight, mating wrench)."""
+    plan, cancel, method = stage.plan, stage.cancel, stage.method
+    cab = plan.cable
+    sc = stage.prepared.scenario
+    per_wrench = _evaluations(method, stage.six_dls)
     t1 = time.perf_counter()
-    timings["rod_s"] = t1 - t0
     grippers: dict[str, GripperResult] = {}
-    for g, W in wrench_cci.items():
+    for g, W in stage.wrench_cci.items():
         _check(cancel)
         plug_name = cab.plug_a if g == "a" else cab.plug_b
         plug = sc.plug(plug_name)
@@ -646,31 +696,27 @@ def solve_cable(prepared: Prepared, cable: str | Cable, *, progress: ProgressFn 
             gr.weight_ec = plug_weight(sc, plug, plan.poses_ec, g)
             loads = gr.wrench_ec if gr.weight_ec is None else gr.wrench_ec + gr.weight_ec
             ext = np.vstack([loads, loads[-1] + mating, mating])
-            for sp in pairs_of[g]:
+            for sp in _pairs(sc, cab, g):
                 _check(cancel)
-                model = _fresh(prepared.pair_models[(plug.name, sp.name)])
-                pf = _pair_forces(model, sp.name, ext, method, status, six_dls)
+                model = _fresh(stage.prepared.pair_models[(plug.name, sp.name)])
+                pf = _pair_forces(model, sp.name, ext, method, stage.status, stage.six_dls)
                 gr.pairs.append(pf)
-                step(per_wrench * len(ext), f"grasp forces {g} / {sp.name}")
+                stage.step(per_wrench * len(ext), f"grasp forces {g} / {sp.name}")
         grippers[g] = gr
-    timings["grasp_force_s"] = time.perf_counter() - t1
-    return CableResult(cab.name, n, None if plan.trajectory is None else
+    timings = dict(stage.timings, grasp_force_s=time.perf_counter() - t1)
+    return CableResult(cab.name, _plan_size(plan)[0], None if plan.trajectory is None else
                        np.asarray(plan.trajectory.times, float), cab.trajectory_kind,
-                       grippers, plan.poses_ec, rod, plan.trajectory, status, timings,
-                       check)
+                       grippers, plan.poses_ec, stage.rod, plan.trajectory, stage.status,
+                       timings, stage.check)
 
 
 def _fresh(model):
-    """The model with its solver objects not yet built (they are rebuilt in a few ms).
-
-    The solvers keep state from earlier solves that moves the last digits; a fresh set per
-    cable makes a cable's numbers independent of what was solved before (a re-run, a
-    cached model, another process all give the same bytes).
-    """
-    clone = object.__new__(type(model))
-    clone.__dict__.update(model.__getstate__())
-    clone.build_times = dict(model.build_times)
-    return clone
+    """The model without the state earlier solves left (which moves the last digits), so
+    that a cable's numbers do not depend on what was solved before: a re-run, a cached
+    model, another process all give the same bytes. The stateless solvers are shared
+    (:meth:`solver.contact.SurfacePairModel.fresh`): the exact solver's basis gauges are
+    computed once per model, not once per cable."""
+    return model.fresh()
 
 
 def _pairs(sc: Scenario, cab: Cable, g: str) -> tuple[SurfacePair, ...]:
@@ -743,20 +789,10 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     t_plans = time.perf_counter() - t0
     to_build = sum(model_key(sc, p, sp) not in _MODELS for p, sp in _used_pairs(sc))
     per_wrench = _evaluations(method or sc.settings.contact_method, True)
-    units = [to_build] + [_plan_units(sc, plans[c.name], per_wrench) for c in sc.cables]
-    total = max(sum(units), 1)
-    offsets = np.concatenate([[0], np.cumsum(units)])
-
-    def sub(i: int) -> ProgressFn | None:
-        if progress is None:
-            return None
-        return lambda f, m: progress((offsets[i] + f * units[i]) / total, m)
-
-    prep = _prepare(sc, plans, t_plans, sub(0), cancel, method)
-    results = []
-    for i, cable in enumerate(sc.cables):
-        _check(cancel)
-        results.append(solve_cable(prep, cable.name, progress=sub(i + 1), cancel=cancel))
+    parts = _ProgressParts(progress, [to_build] + [_plan_units(sc, plans[c.name], per_wrench)
+                                                   for c in sc.cables])
+    prep = _prepare(sc, plans, t_plans, parts.part(0), cancel, method)
+    results = _solve_cables(prep, [c.name for c in sc.cables], parts, cancel)
     timings = dict(prep.timings)
     timings["rod_s"] = sum(c.timings["rod_s"] for c in results)
     timings["grasp_force_s"] = sum(c.timings["grasp_force_s"] for c in results)
@@ -764,6 +800,85 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     if progress:
         progress(1.0, "done")
     return StudyResult(sc, prep.method, results, prep.pair_models, timings, prep.inputs)
+
+
+class _ProgressParts:
+    """One progress of several parts that may advance at the same time (from two
+    threads): part i reports the fraction of its ``units[i]`` work units done, the whole
+    reports the sum of all parts' units done of their total (so it never goes back)."""
+
+    def __init__(self, progress: ProgressFn | None, units: list[int]) -> None:
+        self._progress = progress
+        self._units = units
+        self._done = [0.0] * len(units)
+        self._total = max(sum(units), 1)
+        self._lock = threading.Lock()
+
+    def part(self, i: int) -> ProgressFn | None:
+        if self._progress is None:
+            return None
+
+        def report(fraction: float, message: str) -> None:
+            with self._lock:
+                self._done[i] = max(self._done[i], fraction * self._units[i])
+                whole = sum(self._done) / self._total
+            self._progress(whole, message)
+
+        return report
+
+
+def study_threads() -> int:
+    """Threads :func:`run_study` solves in: 2 (one cable's grasp forces beside the next
+    cable's rod) on a machine with two cores or more, else 1; :data:`THREADS_ENV` = 1 or 2
+    sets it. The second thread costs no extra CPU time: the same work, overlapped."""
+    wanted = os.environ.get(THREADS_ENV, "").strip()
+    if wanted:
+        if wanted not in ("1", "2"):
+            raise InputError(f"expected 1 or 2 threads, got {wanted!r}", field=THREADS_ENV)
+        return int(wanted)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        (os.cpu_count() or 1)
+    return 2 if cores >= 2 else 1
+
+
+def _solve_cables(prep: Prepared, cables: list[str], parts: _ProgressParts,
+                  cancel: CancelFn | None) -> list[CableResult]:
+    """:func:`solve_cable` of each cable, in order; with :func:`study_threads` = 2 one
+    cable's grasp forces are solved in a worker thread while this thread solves the next
+    cable's rod.
+
+    The compiled contact kernels release the GIL, so on two cores the two run at the same
+    time. The results are those of solving one cable after the other: each stage depends
+    only on its own inputs (a cable's models are fresh copies, :func:`_fresh`), and only
+    one grasp stage runs at a time. An error is the one the sequential order meets first.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    if study_threads() == 1:
+        out = []
+        for i, name in enumerate(cables):
+            _check(cancel)
+            out.append(solve_cable(prep, name, progress=parts.part(i + 1), cancel=cancel))
+        return out
+    results: list[CableResult] = []
+    pending = None
+    with ThreadPoolExecutor(1, thread_name_prefix="cablegrasp-grasp-forces") as pool:
+        try:
+            for i, name in enumerate(cables):
+                _check(cancel)
+                stage = _rod_stage(prep, name, parts.part(i + 1), cancel, None, True)
+                if pending is not None:
+                    results.append(pending.result())
+                pending = pool.submit(_grasp_stage, stage)
+            if pending is not None:
+                results.append(pending.result())
+                pending = None
+        except BaseException:
+            earlier = None if pending is None else pending.exception()  # waits for it
+            if earlier is not None:
+                raise earlier from None
+            raise
+    return results
 
 
 def _evaluations(method: str, six_dls: bool) -> int:

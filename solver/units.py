@@ -9,14 +9,41 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache, lru_cache
 
-import pint
-
 from solver.errors import InputError
 from solver.jit import user_cache_root
+
+#: optional packages pint imports when they are installed, for features CableGrasp does not
+#: use: dask (our [dask] extra, for sweeps) only gives pint Quantity.compute()/persist()
+#: of dask arrays, and importing dask.base costs 0.1-0.3 s of CPU at every start
+PINT_SKIPS = ("dask",)
+
+
+def _import_pint():
+    """pint, imported without the optional packages in :data:`PINT_SKIPS`.
+
+    While pint is imported, a ``None`` entry in ``sys.modules`` makes those packages look
+    absent (``importlib.util.find_spec`` returns None for them, which is how pint.compat
+    decides); the entries are removed right after, so the packages import as usual later
+    (``python -m solver sweep --dask``). A package already imported is left alone.
+    """
+    blocked = [name for name in PINT_SKIPS if name not in sys.modules]
+    for name in blocked:
+        sys.modules[name] = None
+    try:
+        import pint
+    finally:
+        for name in blocked:
+            if sys.modules.get(name, ...) is None:
+                del sys.modules[name]
+    return pint
+
+
+pint = _import_pint()
 
 
 def _registry() -> pint.UnitRegistry:

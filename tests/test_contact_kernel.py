@@ -118,3 +118,46 @@ def _phys(u, length):
     u = np.array(u, float)
     u[3:] /= length
     return u[None]
+
+
+def _friction_wrenches_numpy(jaw, twists, step):
+    """The numpy formula the compiled 6DLS sampling replaced (solver/contact/_jaw_kernel),
+    ``step`` twists at a time."""
+    jac = jaw.point_velocity_map()
+    out = []
+    for s in range(0, len(twists), step):
+        vel = (twists[s:s + step] @ jac).reshape(-1, jaw.m, 3)
+        n = jaw.n[None]
+        vt = vel - (vel * n).sum(axis=2)[..., None] * n
+        nrm = np.sqrt((vt * vt).sum(axis=2))
+        tiny = 1e-14 * (1.0 + nrm.max())
+        scale = np.where(nrm > tiny, jaw.mu * jaw.c / np.maximum(nrm, tiny), 0.0)
+        out.append(-(vt * scale[..., None]).reshape(len(vel), -1) @ jac.T)
+    return np.concatenate(out)
+
+
+def _slip_support_numpy(jaw, twists):
+    vel = (twists @ jaw.point_velocity_map()).reshape(len(twists), jaw.m, 3)
+    vn = (vel * jaw.n[None]).sum(axis=2)
+    return jaw.mu * np.sqrt(np.clip((vel * vel).sum(axis=2) - vn**2, 0.0, None)) @ jaw.c
+
+
+def test_compiled_6dls_sampling_is_bit_identical_to_numpy():
+    """The compiled element loops of the 6DLS fit give the very bits of the numpy formulas
+    (same operations in the same order), on curved and flat jaws, both pressure models,
+    with a zero twist (no slip anywhere) and pure axis twists among the samples."""
+    from solver.contact.limit_surface import sample_twists
+    from solver.contact.pair import build_jaws
+
+    jaws = []
+    for pa, pb in (shapes.cylinder_pair()[:2], shapes.flat_pair()[:2],
+                   shapes.v_groove_pair()[:2]):
+        for pressure in ("uniform", "hertz"):
+            jaws += build_jaws(pa, pb, 0.4, pressure)[1:]
+    for k, jaw in enumerate(jaws):
+        tw = np.concatenate([sample_twists(jaw, 300, k), np.zeros((1, 6)), np.eye(6)])
+        assert np.array_equal(jaw.friction_wrenches(tw),
+                              _friction_wrenches_numpy(jaw, tw, len(tw)))
+        assert np.array_equal(jaw.friction_wrenches(tw, chunk=40 * jaw.m),
+                              _friction_wrenches_numpy(jaw, tw, 40))
+        assert np.array_equal(jaw.slip_support(tw), _slip_support_numpy(jaw, tw))

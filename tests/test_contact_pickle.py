@@ -15,7 +15,7 @@ def test_pickled_model_gives_the_same_forces():
     before = {m: model.required_forces(w, m) for m in ("exact", "exact-conic", "lp", "socp")}
     model.hull()                                    # Qhull object in the cache: not picklable
     clone = pickle.loads(pickle.dumps(model))
-    assert clone._cache == {}
+    assert clone._cache == {} and clone._shared == {}
     for method, forces in before.items():
         np.testing.assert_allclose(clone.required_forces(w, method), forces, rtol=1e-12)
     assert clone.required_force(w[0], "hull").force == model.required_force(w[0], "hull").force

@@ -217,3 +217,52 @@ def test_summary_gives_no_number_when_a_waypoint_has_none(box_study, tmp_path):
     pf.forces[1] = np.nan  # as for a waypoint whose rod solution did not converge
     s = [x for x in pair_summaries(res) if x.cable == "measured"][0]
     assert math.isnan(s.max_force) and s.unavailable == 1 and not s.recommended
+
+
+def test_study_threads_give_the_same_bytes_and_a_steady_progress(box_study, monkeypatch):
+    """One cable's grasp forces beside the next cable's rod (2 threads) give the bytes of
+    one cable after the other (1 thread); the progress never goes back."""
+    from solver.results_io import csv_text
+    from solver.scenario import load_scenario
+    from solver.study import THREADS_ENV, run_study
+
+    texts = {}
+    for threads in ("1", "2"):
+        monkeypatch.setenv(THREADS_ENV, threads)
+        seen: list[float] = []
+        res = run_study(load_scenario(box_study), progress=lambda f, m, s=seen: s.append(f))
+        texts[threads] = csv_text(res)
+        assert seen == sorted(seen) and seen[-1] == 1.0
+    assert texts["1"] == texts["2"]
+
+
+def test_with_two_threads_the_error_is_the_one_met_first_in_order(box_study, monkeypatch):
+    """The first cable's grasp forces fail in the worker thread while the second cable's
+    rod fails in this one: the first cable's error is raised, as one after the other."""
+    import solver.study as study
+    from solver.errors import SolveError
+    from solver.scenario import load_scenario
+
+    def grasp_fails(stage):
+        raise SolveError("grasp forces failed", cable=stage.plan.cable.name)
+
+    def rod_fails(sc, cab, *args, **kwargs):
+        raise SolveError("rod failed", cable=cab.name)
+
+    monkeypatch.setenv(study.THREADS_ENV, "2")
+    monkeypatch.setattr(study, "_grasp_stage", grasp_fails)
+    monkeypatch.setattr(study, "_solve_rod", rod_fails)
+    with pytest.raises(SolveError, match="grasp forces failed") as err:
+        study.run_study(load_scenario(box_study))
+    assert err.value.cable == "measured"
+
+
+def test_study_threads_setting_is_checked(monkeypatch):
+    from solver.errors import InputError
+    from solver.study import THREADS_ENV, study_threads
+
+    monkeypatch.setenv(THREADS_ENV, "3")
+    with pytest.raises(InputError, match="1 or 2"):
+        study_threads()
+    monkeypatch.delenv(THREADS_ENV)
+    assert study_threads() in (1, 2)

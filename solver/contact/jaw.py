@@ -125,18 +125,18 @@ class JawSurface:
         v + ω × rᵢ (zero where the element does not slip). Torque about the EC origin.
         Vectorised over twists × elements, in chunks of ``chunk`` twist-element pairs.
         """
+        from solver.contact import _jaw_kernel as kernel
+
         twists = np.atleast_2d(np.asarray(twists, float))
         jac = self.point_velocity_map()                        # (6, 3m)
         out = np.empty((len(twists), 6))
         step = max(1, chunk // max(self.m, 1))
-        n = self.n[None]
+        n = np.ascontiguousarray(self.n, dtype=float)
+        muc = self.mu * self.c
         for s in range(0, len(twists), step):
             vel = (twists[s:s + step] @ jac).reshape(-1, self.m, 3)      # v + ω × rᵢ
-            vt = vel - (vel * n).sum(axis=2)[..., None] * n
-            nrm = np.sqrt((vt * vt).sum(axis=2))
-            tiny = 1e-14 * (1.0 + nrm.max())
-            scale = np.where(nrm > tiny, self.mu * self.c / np.maximum(nrm, tiny), 0.0)
-            f = -(vt * scale[..., None]).reshape(len(vel), -1)
+            f = np.empty((len(vel), 3 * self.m))
+            kernel.friction_forces(vel, n, muc, f)                      # −μcᵢ t̂ᵢ
             out[s:s + step] = f @ jac.T                                  # Σ [fᵢ, rᵢ × fᵢ]
         return out
 
@@ -153,8 +153,10 @@ class JawSurface:
 
     def slip_support(self, twists: np.ndarray) -> np.ndarray:
         """μ Σ cᵢ |v_t,i| for twists (k, 6): the dissipation −ξ·w(ξ) of each twist."""
+        from solver.contact import _jaw_kernel as kernel
+
         twists = np.atleast_2d(np.asarray(twists, float))
         vel = (twists @ self.point_velocity_map()).reshape(len(twists), self.m, 3)
-        vn = (vel * self.n[None]).sum(axis=2)
-        vt = np.sqrt(np.clip((vel * vel).sum(axis=2) - vn**2, 0.0, None))
-        return self.mu * vt @ self.c
+        speeds = np.empty((len(twists), self.m))
+        kernel.slip_speeds(vel, np.ascontiguousarray(self.n, dtype=float), self.mu, speeds)
+        return speeds @ self.c

@@ -8,7 +8,12 @@ are converted to metres by the reader, so ``unit_scale`` does not apply to them.
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
+import itertools
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -166,6 +171,61 @@ def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray,
     return out
 
 
+@dataclass(frozen=True)
+class TriangleIndex:
+    """k-d trees over a mesh's triangles for :func:`closest_points` (metres).
+
+    ``tri`` (m, 3, 3) corners, ``cen`` (m, 3) centroids, ``rad`` (m,) bounding radii about
+    them, ``tree`` over all centroids, and ``groups``: (triangle ids, largest radius,
+    tree of their centroids) per radius class (factors of 2).
+    """
+
+    tri: np.ndarray
+    cen: np.ndarray
+    rad: np.ndarray
+    tree: object
+    groups: tuple[tuple[np.ndarray, float, object], ...]
+
+    @classmethod
+    def build(cls, tri: np.ndarray) -> TriangleIndex:
+        from scipy.spatial import cKDTree
+
+        cen = tri.mean(axis=1)
+        rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
+        group = np.floor(np.log2(np.maximum(rad, 1e-300) / max(rad.max(), 1e-300))).clip(-30)
+        groups = []
+        for gval in np.unique(group):
+            ids = np.flatnonzero(group == gval)
+            groups.append((ids, float(rad[ids].max()), cKDTree(cen[ids])))
+        return cls(tri, cen, rad, cKDTree(cen), tuple(groups))
+
+
+#: indexes of the last few meshes searched (the jaw patches of one plug all search it)
+INDEX_CACHE_SIZE = 4
+_INDEXES: OrderedDict[bytes, TriangleIndex] = OrderedDict()
+_INDEXES_LOCK = threading.Lock()
+
+
+def triangle_index(mesh: trimesh.Trimesh) -> TriangleIndex:
+    """The :class:`TriangleIndex` of ``mesh``, reused while its triangles are unchanged
+    (keyed by a digest of their coordinates)."""
+    tri = np.ascontiguousarray(mesh.triangles, dtype=float)
+    digest = hashlib.blake2b(repr(tri.shape).encode(), digest_size=16)
+    digest.update(tri.data)
+    key = digest.digest()
+    with _INDEXES_LOCK:
+        index = _INDEXES.get(key)
+        if index is not None:
+            _INDEXES.move_to_end(key)
+            return index
+    index = TriangleIndex.build(tri)
+    with _INDEXES_LOCK:
+        _INDEXES[key] = index
+        while len(_INDEXES) > INDEX_CACHE_SIZE:
+            _INDEXES.popitem(last=False)
+    return index
+
+
 def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest points on ``mesh`` to ``points`` (k, 3): (closest, distance, triangle id).
@@ -174,32 +234,28 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
     bound ``ub`` from the nearest few triangles; then every triangle whose bounding sphere
     could beat it (|p − c| − r ≤ ub) is evaluated exactly. Triangles are grouped by
     bounding radius (factors of 2) with one tree per group, so big triangles do not widen
-    the search around every point.
+    the search around every point (:func:`triangle_index`, built once per mesh).
     """
-    from scipy.spatial import cKDTree
-
-    tri = np.asarray(mesh.triangles)
-    cen = tri.mean(axis=1)
-    rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
+    index = triangle_index(mesh)
+    tri = index.tri
     points = np.atleast_2d(np.asarray(points, float))
     n = len(points)
     k = min(8, len(tri))
-    _, near = cKDTree(cen).query(points, k=k)
+    _, near = index.tree.query(points, k=k)
     near = near.reshape(n, k)
     pi = np.repeat(np.arange(n), k)
     q = _closest_on_triangles(points[pi], *(tri[near.ravel(), j] for j in range(3)))
     ub = np.linalg.norm(q - points[pi], axis=1).reshape(n, k).min(axis=1)
-    group = np.floor(np.log2(np.maximum(rad, 1e-300) / max(rad.max(), 1e-300))).clip(-30)
     pis, tis = [], []
-    for gval in np.unique(group):
-        ids = np.flatnonzero(group == gval)
-        r_max = rad[ids].max()
-        balls = cKDTree(cen[ids]).query_ball_point(points, ub + r_max * (1 + 1e-12) + 1e-15)
+    for ids, r_max, tree in index.groups:
+        balls = tree.query_ball_point(points, ub + r_max * (1 + 1e-12) + 1e-15)
         counts = np.fromiter(map(len, balls), dtype=np.int64, count=n)
-        if counts.sum() == 0:
+        total = int(counts.sum())
+        if total == 0:
             continue
         pis.append(np.repeat(np.arange(n), counts))
-        tis.append(ids[np.concatenate([np.asarray(b, dtype=np.int64) for b in balls])])
+        tis.append(ids[np.fromiter(itertools.chain.from_iterable(balls), dtype=np.int64,
+                                   count=total)])
     pi = np.concatenate(pis)
     ti = np.concatenate(tis)
     q = _closest_on_triangles(points[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])

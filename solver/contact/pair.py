@@ -48,6 +48,11 @@ from solver.contact.patches import Patch
 from solver.errors import InputError
 
 METHODS = ("exact", "exact-conic", "lp", "lp-clarabel", "lp-highs", "socp", "hull")
+#: lazily built parts of a model that keep nothing from one solve to the next (each solve
+#: starts from its own inputs; what they cache is a pure function of the jaws): copies made
+#: by :meth:`SurfacePairModel.fresh` share them instead of building them again — the
+#: compiled exact solver with its basis gauges, the 6DLS vertices and their simplex LP
+STATELESS_PARTS = ("dual", "vertices", "lp")
 PAPER_VERTICES = 728       # vertices per linearised 6DLS ellipsoid in the methodology paper
 DISPLAY_HULL_VERTICES = 40  # a 6-D hull the plots can afford (~1 s, ~60 000 facets)
 
@@ -158,6 +163,8 @@ class SurfacePairModel:
     mu_b: float | None = None     # jaw B's Coulomb coefficient when it differs from jaw A's
     fallbacks: int = 0            # exact solves the fast dual left to the conic solver
     _cache: dict = field(default_factory=dict, repr=False)
+    #: the built STATELESS_PARTS, one dict shared with every copy made by fresh()
+    _shared: dict = field(default_factory=dict, repr=False)
     _last_dual: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
@@ -203,15 +210,29 @@ class SurfacePairModel:
         kernels) are rebuilt lazily after unpickling (they are not picklable)."""
         state = dict(self.__dict__)
         state["_cache"] = {}
+        state["_shared"] = {}
         state["_last_dual"] = None
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        self.__dict__.setdefault("_shared", {})
+
+    def fresh(self) -> SurfacePairModel:
+        """A copy without the state solves leave behind (the last dual optimum, the conic
+        and hull solvers), sharing the :data:`STATELESS_PARTS` already built: its numbers
+        do not depend on what was solved before, whoever solved it (a re-run, a cached
+        model, another process give the same bytes)."""
+        clone = object.__new__(type(self))
+        clone.__dict__.update(self.__getstate__())
+        clone._shared = self._shared
+        clone.build_times = dict(self.build_times)
+        return clone
 
     # ------------------------------------------------------------------ lazy parts
     def _get(self, key: str):
-        if key not in self._cache:
+        store = self._shared if key in STATELESS_PARTS else self._cache
+        if key not in store:
             t0 = time.perf_counter()
             if key == "dual":
                 obj = DualExactSolver(self.jaws, self.length)
@@ -239,9 +260,9 @@ class SurfacePairModel:
                                     tuple(ls.shape for ls in self.limit_surfaces), self.length)
             else:
                 raise KeyError(key)
-            self._cache[key] = obj
+            store[key] = obj
             self.build_times[f"{key}_s"] = time.perf_counter() - t0
-        return self._cache[key]
+        return store[key]
 
     def vertices(self) -> tuple[np.ndarray, np.ndarray]:
         """Vertices (n, 6) of each jaw's linearised 6DLS at 1 N (EC frame, N and N·m)."""
