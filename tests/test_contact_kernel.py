@@ -7,7 +7,7 @@ import pytest
 
 from solver.contact import cases, shapes
 from solver.contact.exact import ConicExactSolver, DualExactSolver, characteristic_length
-from solver.contact.pair import SurfacePairModel
+from solver.contact.pair import SurfacePairModel, build_jaws
 
 PER_CASE = 7          # 10 geometries x 3 friction values x 7 loads = 210 wrenches
 
@@ -161,3 +161,44 @@ def test_compiled_6dls_sampling_is_bit_identical_to_numpy():
         assert np.array_equal(jaw.friction_wrenches(tw, chunk=40 * jaw.m),
                               _friction_wrenches_numpy(jaw, tw, 40))
         assert np.array_equal(jaw.slip_support(tw), _slip_support_numpy(jaw, tw))
+
+
+@pytest.mark.parametrize("along_axis", [0.0, 1e-5])
+def test_flat_parallel_jaws_take_the_warm_start_directly(along_axis):
+    """Two parallel flat jaws, both at the full force: their dual objective is linear along
+    a direction of the constraint plane (the translation along the jaw normal, beside u
+    itself). With no load along the grasp axis (a planar load) the dual optima form a
+    segment and the active-set Newton's matrix is singular; with a small load along it
+    the optimum is the segment's end, one jaw at its kink. Either way the active-set
+    Newton converges from the previous waypoint's optimum (it used to fail there, and
+    every warm start fell back to the smoothing continuation), and the answers are
+    clarabel's."""
+    from solver.contact import _exact_kernel as kernel
+    from solver.contact.bench import _study_batch
+    from solver.contact.conic import scaled
+
+    _, ja, jb = build_jaws(*shapes.flat_pair(b=0.016, na=10, nb=8), 0.5, "uniform")
+    dual = DualExactSolver((ja, jb))
+    conic = ConicExactSolver((ja, jb), dual.length, tol=1e-12)
+    ext = _study_batch(0)[4:-2]                      # the waypoints: no load along x
+    ext[:, 0] = along_axis * np.linalg.norm(ext[:, :3], axis=1)
+    sols = dual.solve_batch(-ext)
+    assert all(s.certified for s in sols)
+    for s, w in zip(sols, ext, strict=True):
+        rel = s.force / conic.solve(-w).force - 1
+        assert -1e-9 <= rel <= 1e-8, (w, s.force, rel)
+    xs = scaled(-ext, dual.length)
+    unit = xs / np.linalg.norm(xs, axis=1)[:, None]
+    work = kernel.workspace(dual.m)
+    accepted = 0
+    for k in range(1, len(ext)):
+        prev = sols[k - 1]
+        zb = np.empty((6, 5))
+        kernel._complement_basis(unit[k], zb)
+        u0 = prev.dual / (prev.dual @ unit[k])
+        out_u, out_jw, info = np.zeros(6), np.zeros((2, 6)), np.zeros(8)
+        accepted += kernel._polish(unit[k], zb, u0, prev.jaw_forces / prev.force,
+                                   dual._params[kernel.P_DELTA_POLISH], dual._params,
+                                   dual.normals, dual._kb, dual.muc, dual.ma, work[1],
+                                   out_u, out_jw, info)
+    assert accepted == len(ext) - 1

@@ -203,6 +203,11 @@ def test_bench_smoke():
     row = next(iter(out["sizes"].values()))
     assert row["hull_vs_lp_max_rel"] < 1e-6
     assert abs(out["cases"]["cylinder 2x60 deg, 75 N axial"]["exact_vs_analytic"]) < 5e-3
+    pattern = out["study_pattern"]
+    assert set(pattern) == {"flat 20x16 mm", "cylinder 2x60 deg"}
+    for row in pattern.values():
+        assert row["solves"] == 17 and row["fallbacks"] == 0
+        assert set(row["iterations"]) == {"noise", "waypoints", "N+1*", "mating-only"}
 
 
 def test_exact_gws_boundary_points_need_one_newton(cylinder, flat):

@@ -538,6 +538,147 @@ def _solve_dense(a, rhs, n, out):
     return True
 
 
+#: a pivot of the active-set Newton matrix below this fraction of its largest diagonal
+#: entry marks it singular (rounding level: a flat direction of the dual, see
+#: :func:`_newton_step`)
+SINGULAR_PIVOT = 1e-10
+#: shift (relative to the trace) of a singular Newton matrix in its Cholesky solves
+SINGULAR_SHIFT = 1e-10
+# results of _newton_step
+STEP_FAILED = 0
+STEP_OK = 1
+STEP_FLAT_SLOPE = 2
+
+
+@njit(**_JIT)
+def _cholesky_shifted(a, n, shift):
+    """In place: the lower Cholesky factor of a[:n, :n] + shift·I; False if not PD."""
+    for j in range(n):
+        d = a[j, j] + shift
+        for k in range(j):
+            d -= a[j, k] * a[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        a[j, j] = d
+        for i in range(j + 1, n):
+            v = a[i, j]
+            for k in range(j):
+                v -= a[i, k] * a[j, k]
+            a[i, j] = v / d
+    return True
+
+
+@njit(**_JIT)
+def _cholesky_solve(low, rhs, n, out):
+    """out[:n] = (L Lᵀ)⁻¹ rhs[:n] with L the lower triangle of ``low``."""
+    for i in range(n):
+        v = rhs[i]
+        for k in range(i):
+            v -= low[i, k] * out[k]
+        out[i] = v / low[i, i]
+    for i in range(n - 1, -1, -1):
+        v = out[i]
+        for k in range(i + 1, n):
+            v -= low[k, i] * out[k]
+        out[i] = v / low[i, i]
+
+
+@njit(**_JIT)
+def _newton_step(a, rhs, n, flat_tol, a_copy, rhs_copy, out, flat):
+    """The active-set Newton step out[:n] = a⁻¹ rhs (a, rhs overwritten).
+
+    Returns STEP_OK, STEP_FAILED (no step), or STEP_FLAT_SLOPE with ``flat`` (5,) the
+    flat direction described below.
+
+    Without kink jaws (n = 5: every weighted jaw full) ZᵀH_L Z can be singular: the jaws'
+    support functions are positively homogeneous (u is a null vector of every Hessian),
+    and two parallel flat jaws add the translation along their normal (no element slips
+    then). On the constraint plane that leaves a direction along which the dual objective
+    is linear, as long as both jaws stay full. Detected by a pivot of the elimination
+    below :data:`SINGULAR_PIVOT` of the largest diagonal entry; the direction v (unit) by
+    two steps of inverse iteration with the matrix shifted by :data:`SINGULAR_SHIFT`
+    times its trace (Cholesky: the matrix is positive semi-definite). Then:
+
+    - the slope v·rhs is within ``flat_tol`` (rounding level: the load has no component
+      along the grasp axis, a planar load or a symmetric routing; every point of the
+      segment is optimal): the step is the shifted Newton step without its component
+      along v (it stays where it is along the flat direction; the others converge as
+      before);
+    - otherwise the optimum is at the segment's end where one jaw's support value
+      reaches 0 (that jaw is at its kink): STEP_FLAT_SLOPE, the caller changes the
+      active set.
+
+    Any other matrix is solved as it is.
+    """
+    for r in range(n):
+        rhs_copy[r] = rhs[r]
+        for c in range(n):
+            a_copy[r, c] = a[r, c]
+    ok = _solve_dense(a, rhs, n, out)
+    if n != 5:
+        return STEP_OK if ok else STEP_FAILED
+    big = 0.0
+    tr = 0.0
+    for r in range(5):
+        big = max(big, abs(a_copy[r, r]))
+        tr += a_copy[r, r]
+    small = math.inf
+    for r in range(5):
+        small = min(small, abs(a[r, r]))
+    if ok and small >= SINGULAR_PIVOT * big:
+        return STEP_OK
+    if not tr > 0.0 or not _cholesky_shifted(a_copy, 5, SINGULAR_SHIFT * tr):
+        return STEP_FAILED
+    # the flat direction: inverse iteration from a fixed generic vector
+    for i in range(5):
+        a[0, i] = 1.0 + 0.1 * i * i
+    for _ in range(2):
+        _cholesky_solve(a_copy, a[0], 5, flat)
+        nrm = 0.0
+        for i in range(5):
+            nrm += flat[i] * flat[i]
+        nrm = math.sqrt(nrm)
+        for i in range(5):
+            a[0, i] = flat[i] / nrm
+    for i in range(5):
+        flat[i] = a[0, i]
+    slope = 0.0
+    for i in range(5):
+        slope += flat[i] * rhs_copy[i]
+    if abs(slope) > flat_tol:
+        return STEP_FLAT_SLOPE
+    _cholesky_solve(a_copy, rhs_copy, 5, out)
+    along = 0.0
+    for i in range(5):
+        along += flat[i] * out[i]
+    for i in range(5):
+        out[i] -= along * flat[i]
+    return STEP_OK
+
+@njit(**_JIT)
+def _falling_jaw(zb, gh, flat, res):
+    """The jaw whose support value falls fastest along the descent direction of a flat
+    direction ``flat`` (5,) (reduced coordinates, slope flat·res)."""
+    slope = 0.0
+    for c in range(5):
+        slope += flat[c] * res[c]
+    best = 0
+    best_rate = math.inf
+    for j in range(2):
+        rate = 0.0
+        for k in range(6):
+            dz = 0.0
+            for c in range(5):
+                dz += zb[k, c] * flat[c]
+            rate += gh[j, k] * dz
+        rate = -rate if slope > 0 else rate      # along −slope·flat
+        if rate < best_rate:
+            best_rate = rate
+            best = j
+    return best
+
+
 @njit(**_JIT)
 def _jaw_terms(u, dd, normals, b, muc, ma, wd, hval, gh, hu):
     """Each jaw's smoothed support value hⱼ (2,), gradient gh (2, 6) and the upper
@@ -607,6 +748,9 @@ def _polish(xh, zb, u0, d0, delta_rel, params, normals, b, muc, ma, wd, out_u, o
     res_t = np.empty(7)
     a = np.empty((7, 7))
     rhs = np.empty(7)
+    a_copy = np.empty((7, 7))
+    rhs_copy = np.empty(7)
+    flat = np.empty(5)
     step = np.empty(7)
     hl = np.empty((6, 6))
     tmp = np.empty(6)
@@ -630,6 +774,7 @@ def _polish(xh, zb, u0, d0, delta_rel, params, normals, b, muc, ma, wd, out_u, o
             if state[j] != 0:
                 scale = max(scale, _norm6(gh[j]))
         converged = False
+        to_kink = False
         while it < max_it:
             if rn <= 1e-12 * scale:
                 converged = True
@@ -669,8 +814,17 @@ def _polish(xh, zb, u0, d0, delta_rel, params, normals, b, muc, ma, wd, out_u, o
             n = 5 + nk
             for r in range(n):
                 rhs[r] = -res[r]
-            if not _solve_dense(a, rhs, n, step):
+            code = _newton_step(a, rhs, n, 1e-12 * scale, a_copy, rhs_copy, step, flat)
+            if code == STEP_FAILED:
                 return False
+            if code == STEP_FLAT_SLOPE:
+                # both jaws full on a flat direction with a slope: descending along it,
+                # the support value of one jaw falls to 0 — that jaw is at its kink
+                kink = _falling_jaw(zb, gh, flat, res)
+                state[kink] = 1
+                d[kink] = 1.0
+                to_kink = True
+                break
             # step in u (trust radius 0.5 |u|), then backtrack on the KKT residual
             snorm = 0.0
             for k in range(6):
@@ -709,6 +863,11 @@ def _polish(xh, zb, u0, d0, delta_rel, params, normals, b, muc, ma, wd, out_u, o
             for r in range(7):
                 res[r] = res_t[r]
             rn = rn_t
+        if to_kink:
+            changes += 1
+            if changes > 3:
+                return False
+            continue
         if not converged:
             return False
         # active-set consistency: kink weights in [0, 1], full jaws hⱼ ≥ 0, off jaws ≤ 0

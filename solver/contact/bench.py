@@ -11,6 +11,10 @@ One run measures, on analytic jaw geometries (cylindrical jaws R = 10 mm, 2 × 6
   medians per evaluation (best of ``repeats`` per wrench), ratios, Newton iterations,
   conic fallbacks, agreement; the 6DLS routes (vertex LP by simplex at 728 vertices,
   the clarabel LP, SOCP, and at the middle size the 40-vertex 6-D hull = LP);
+- the reference study's real pattern per gripper and pair (rounding-level wrenches of an
+  unloaded cable, waypoints with no load along the grasp axis, N+1*, mating-only; one
+  warm batch) on parallel flat jaws and on the cylinders at the study's element counts
+  (:func:`study_pattern`);
 - the per-row marginal cost of a wrench-table row in a run (exact + 6DLS LP at 728
   vertices + the CSV output) over 400 rows at 1 600 elements per jaw;
 - deviation of every method from the exact answer, and of the exact answer from the
@@ -290,6 +294,76 @@ def per_row_cost(report=print, elements: int = 1600, rows: int = 400,
     return out
 
 
+def _study_batch(axis: int, waypoints: int = 11, seed: int = 3) -> np.ndarray:
+    """External wrenches in the order and shape of one grasp-force batch of the reference
+    study (one gripper and surface pair): 4 rounding-level wrenches (an unloaded cable
+    at its first waypoints: 1e-9 N along the plug axis z, 1e-14 noise), ``waypoints``
+    smooth loads in the plane perpendicular to the grasp axis ``axis`` (0, 1, 2) — no
+    component along it, as for the planar routing of two of the three reference cables —
+    then N+1* (the last load + the 75 N mating push along −z) and the mating push alone."""
+    rng = np.random.default_rng(seed)
+    noise = 1e-14 * rng.standard_normal((4, 6))
+    noise[:, 2] += 3.7e-9
+    t = np.linspace(0, 1, waypoints)[:, None]
+    w = np.zeros((waypoints, 6))
+    lateral = 1 if axis == 0 else 0              # in the plane of z and the load
+    w[:, lateral] = (-20 - 80 * np.sin(2.5 * t)).ravel()
+    w[:, 2] = (190 - 260 * t).ravel()
+    w[:, 3 + axis] = (5 + 6 * np.sin(3 * t)).ravel()      # torsion about the grasp axis
+    mating = np.array([0, 0, -75.0, 0, 0, 0])
+    return np.vstack([noise, w, w[-1] + mating, mating])
+
+
+def study_pattern(report=print, repeats: int = 3, flat_grid: tuple[int, int] = (20, 16),
+                  cylinder_elements: int = 700) -> dict:
+    """The exact solver on the reference study's real pattern (one batch per gripper and
+    pair, :func:`_study_batch`) at the study's element counts, on two parallel flat jaws
+    (like SP1/SP3 of the HV50 plug, 20 x 16 mm, 640 elements each) and on the benchmark's
+    cylindrical jaws (~700 elements each): CPU per solve of the whole batch (best of
+    ``repeats``), Newton iterations per kind of row, conic fallbacks, and the 6DLS LP
+    companion on the same rows. Flat parallel jaws under a load with no component along
+    the grasp axis have a segment of dual optima (both jaws at the full force): the
+    active-set Newton's flat direction (``_exact_kernel._newton_step``). ``flat_grid``:
+    the flat jaws' grid (2 triangles per cell), ``cylinder_elements``: per cylinder jaw
+    (smaller for a smoke run)."""
+    out = {}
+    n_theta, n_len = _cylinder_grid(cylinder_elements)
+    cases = (("flat 20x16 mm", shapes.flat_pair(b=0.016, na=flat_grid[0], nb=flat_grid[1])),
+             ("cylinder 2x60 deg", shapes.cylinder_pair(n_theta=n_theta, n_len=n_len)))
+    report("study pattern (per gripper and pair: 4 rounding-level wrenches, 11 waypoints "
+           "with no load along the grasp axis, N+1*, mating-only; one warm batch):")
+    for name, (pa, pb) in cases:
+        model = SurfacePairModel.build(pa, pb, MU, max_edge=None, n_twists=200)
+        ext = _study_batch(int(np.argmax(np.abs(model.grasp_axis))))
+        dual = model._get("dual")
+        dual.solve_batch(-ext[:2])
+        model.required_forces(ext[:2], "lp")
+        cpu = math.inf
+        for _ in range(max(repeats, 1)):
+            c0 = time.process_time()
+            sols = dual.solve_batch(-ext)
+            cpu = min(cpu, time.process_time() - c0)
+        cpu_lp = math.inf
+        for _ in range(max(repeats, 1)):
+            c0 = time.process_time()
+            model.required_forces(ext, "lp")
+            cpu_lp = min(cpu_lp, time.process_time() - c0)
+        it = np.array([s.iterations for s in sols])
+        kinds = {"noise": it[:4], "waypoints": it[4:-2], "N+1*": it[-2:-1],
+                 "mating-only": it[-1:]}
+        row = {"elements_per_surface": model.jaws[0].m, "solves": len(ext),
+               "cpu_s_per_solve": cpu / len(ext), "lp_cpu_s_per_solve": cpu_lp / len(ext),
+               "iterations": {k: float(v.mean()) for k, v in kinds.items()},
+               "fallbacks": int(sum(not s.certified for s in sols))}
+        out[name] = row
+        report(f"  {name} ({row['elements_per_surface']} elements/jaw): exact CPU "
+               f"{row['cpu_s_per_solve'] * 1e3:.3f} ms/solve, 6DLS LP "
+               f"{row['lp_cpu_s_per_solve'] * 1e3:.3f} ms; mean iterations "
+               + ", ".join(f"{k} {v:.1f}" for k, v in row["iterations"].items())
+               + f"; conic fallbacks {row['fallbacks']}/{len(ext)}")
+    return out
+
+
 def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
         n_wrenches: int = 20, repeats: int = 3, compile_time: bool | None = None) -> dict:
     """Run the benchmark; ``report`` receives human-readable lines. Returns all figures."""
@@ -307,6 +381,8 @@ def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
         row = _size_row(size, wrenches, repeats, report,
                         with_hull=k == min(1, len(sizes) - 1))
         out["sizes"][str(row["elements_per_surface"])] = row
+    out["study_pattern"] = study_pattern(report, repeats=repeats) if len(sizes) > 1 else \
+        study_pattern(report, repeats=repeats, flat_grid=(6, 5), cylinder_elements=120)
     if len(sizes) > 1:
         out["per_row"] = per_row_cost(report, repeats=repeats)
     out["cases"] = deviation_table(report)
