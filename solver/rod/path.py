@@ -326,11 +326,12 @@ class _Tracker:
                 if shaped is not None:
                     res = shaped
                     continued = False
-                    # the continuation met a symmetric unstable state in this step (or the
-                    # confirmation did): the branch is the symmetry rule's (the guess lifts
-                    # towards the same side, see shape.py)
+                    # the continuation from the previous state met a symmetric unstable
+                    # state in this step (or the confirmation's did): the branch is the
+                    # symmetry rule's (the guess lifts towards the same side, see shape.py)
                     res, chosen = self._rule_image(
-                        res, cur, new_clamps, bool(sym_first or shaped.symmetric_escapes))
+                        res, cur, self._clamps(cur_a, cur_b), new_clamps,
+                        bool(sym_first or shaped.symmetric_escapes))
                     if chosen and not leg.bifurcation:
                         leg.bifurcation = RULE_SYMMETRY
                 else:
@@ -348,8 +349,8 @@ class _Tracker:
             chosen = False
             if continued and res.converged and o.checks:
                 if res.negative_curvature_steps:
-                    res, chosen = self._rule_image(res, cur, new_clamps,
-                                                   res.symmetric_escapes > 0)
+                    res, chosen = self._rule_image(res, cur, self._clamps(cur_a, cur_b),
+                                                   new_clamps, res.symmetric_escapes > 0)
                 else:
                     # Newton stayed on positive definite Hessians from the predictor: a
                     # symmetry of the previous state is kept (no branch to choose)
@@ -427,7 +428,8 @@ class _Tracker:
                     leg.reason = (f"no equilibrium found at interpolation t={tn:.4f} with the "
                                   f"smallest sub-step ({res.reason})")
                     return leg
-                res, chosen = self._rule_image(res, cur, new_clamps, res.symmetric_escapes > 0)
+                res, chosen = self._rule_image(res, cur, self._clamps(cur_a, cur_b),
+                                               new_clamps, res.symmetric_escapes > 0)
                 if self._jump(cur, res.state, cur_a, cur_b, na, nb):
                     # no nearby equilibrium at the smallest sub-step: the jump persists
                     snap(tn, res, "no nearby equilibrium at the smallest sub-step")
@@ -466,21 +468,23 @@ class _Tracker:
                        wrench_b=wrench(res.wrench_b), section_forces=res.section_forces @ q.T,
                        hessian_band=None, neutral=True)
 
-    def _rule_image(self, res: StaticResult, before: RodState, clamps: Clamps,
-                    escaped: bool) -> tuple[StaticResult, bool]:
-        """The symmetry rule applied to an equilibrium that Newton reached from ``before``
-        (:func:`symmetry.rule_image`), after turning it to its family's representative in a
-        rotation-symmetric problem (:meth:`_canonical`): its mirror image if that is the
-        rule's side (re-solved there, one or two Newton iterations), else ``res``; and
-        whether a branch was chosen: the result breaks a reflection symmetry of ``before``
-        and the problem (whatever steps Newton took: no imperfection selected the side), or,
-        without such a reflection, Newton left ``before`` through a symmetric escape
-        (``escaped``; e.g. a straight twisted rod, which is chiral). Not chosen if the
-        result keeps every reflection symmetry of ``before`` (Newton only passed a
-        symmetric saddle)."""
+    def _rule_image(self, res: StaticResult, before: RodState, before_clamps: Clamps,
+                    clamps: Clamps, escaped: bool) -> tuple[StaticResult, bool]:
+        """The symmetry rule applied to an equilibrium at ``clamps`` that Newton reached
+        from ``before``, the equilibrium at ``before_clamps`` (:func:`symmetry.rule_image`:
+        each state against the mirror plane of its own clamps), after turning it to its
+        family's representative in a rotation-symmetric problem (:meth:`_canonical`): its
+        mirror image if that is the rule's side (re-solved there, one or two Newton
+        iterations), else ``res``; and whether a branch was chosen: the result breaks a
+        reflection symmetry of ``before`` and the problem (whatever steps Newton took: no
+        imperfection selected the side), or, without such a reflection, Newton left
+        ``before`` through a symmetric escape (``escaped``; e.g. a straight twisted rod,
+        which is chiral). Not chosen if the result keeps every reflection symmetry of
+        ``before`` (Newton only passed a symmetric saddle, or took a zero-slope escape
+        step inside a sub-step that ends on the symmetric state)."""
         res = self._canonical(res, clamps)
         image, verdict = rule_image(before, clamps, self.loads, res.state,
-                                    self.disc.props.length)
+                                    self.disc.props.length, before_clamps)
         chosen = verdict == BROKEN or (verdict == NO_REFLECTION and escaped)
         if image is None:
             return res, chosen
@@ -551,9 +555,13 @@ class _Tracker:
             dev = family_distance(axis, ret.state, fwd.state, disc.props.length)
         if dev > o.connect_tol * disc.props.length:
             return None, its, res
-        # the forward continuation left a symmetric unstable state: the branch is the one
-        # the symmetry rule picks (reported by the caller)
-        res.symmetric_escapes += fwd.symmetric_escapes
+        # whether the forward continuation left a symmetric unstable state (then the branch
+        # is the one the symmetry rule picks, reported by the caller). Only its escapes
+        # count, not those of Newton from the guess: the guess is no state of the path, and
+        # whether Newton from it meets an indefinite iterate whose lowest mode has zero
+        # slope (e.g. out of the plane of a planar guess that it returns to) depends on
+        # the element count (cable 2 of the reference study, docs/rod.md "Bifurcations")
+        res.symmetric_escapes = fwd.symmetric_escapes
         return res, its, None
 
     @staticmethod

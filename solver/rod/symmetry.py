@@ -5,10 +5,18 @@ equilibrium Newton reaches and its mirror image are equally valid. The escape st
 side (:func:`steps._oriented`), but from a state far past the bifurcation (a large sub-step,
 many unstable modes) the descent can wander and end on either image, so the side would
 depend on the element count and the waypoint spacing. :func:`rule_image` therefore applies
-the rule to the result: of the two images it returns the one whose mid-span node is
-displaced (from the symmetric state) towards ``+n``, with ``n`` = d1 of clamp A if the
-reflection across the plane through clamp A normal to d1 is a symmetry that the result
-breaks, else the same with d2.
+the rule to the result: of the two images it returns the one whose mid-span node lies on
+the ``+n`` side of the mirror plane (where the symmetric state lies), with ``n`` = d1 of
+clamp A if the reflection across the plane through clamp A normal to d1 is a symmetry
+that the result breaks, else the same with d2.
+
+The mirror plane moves with clamp A: over a sub-step whose clamps translate or turn, the
+previous state is tested against the plane of the previous clamps and the result against
+that of the new clamps. (Testing the previous state against the new plane took a planar
+arch whose clamps moved along the plane's normal for a state without any reflection
+symmetry; a Newton-internal event, whether an escape step happened to run along a
+zero-slope mode, then decided the flag, at some element counts only: cable 2 of the
+reference study, docs/rod.md "Bifurcations".)
 
 Reflection ``M = I - 2 n n^T`` across the plane through clamp A's point with normal
 ``n = d_k`` of clamp A: positions ``x -> p_A + M (x - p_A)``, frames ``R -> M R D_k``
@@ -53,6 +61,11 @@ class Mirror:
     def vector(self, v: np.ndarray) -> np.ndarray:
         return v - 2.0 * (v @ self.normal) * self.normal
 
+    def side(self, x: np.ndarray) -> float:
+        """Signed distance (m) of the point ``x`` from the plane, positive on the side
+        ``normal`` points to."""
+        return float((x - self.point) @ self.normal)
+
 
 def _close(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     return float(np.abs(a - b).max()) <= tol
@@ -83,39 +96,55 @@ BROKEN, KEPT, NO_REFLECTION = "broken", "kept", "no reflection"
 
 
 def rule_image(before: RodState, clamps: Clamps, loads: np.ndarray, after: RodState,
-               length: float) -> tuple[RodState | None, str]:
-    """Apply the symmetry rule to ``after``, reached from ``before`` for ``clamps`` and
+               length: float, before_clamps: Clamps | None = None
+               ) -> tuple[RodState | None, str]:
+    """Apply the symmetry rule to ``after``, the equilibrium at ``clamps`` reached from
+    ``before``, the equilibrium at ``before_clamps`` (default: ``clamps``), both under
     ``loads``.
 
-    Returns (the mirror image of ``after`` if the rule picks it, else None; verdict):
-    :data:`BROKEN` if ``after`` breaks a reflection symmetry of ``before`` and the
-    problem (the rule chose the side), :data:`KEPT` if ``before`` has such symmetries and
+    For each reflection (the plane through clamp A's point normal to its d1, then d2) that
+    maps the problem onto itself at both clamp sets and ``before`` onto itself (in the
+    plane of ``before_clamps``): if ``after`` breaks it (in the plane of ``clamps``), the
+    rule picks the image whose mid-span node lies on the +d_k side of that plane (the node
+    at a quarter span if the mid-span is in it). Returns (the mirror image of ``after`` if
+    the rule picks it, else None; verdict): :data:`BROKEN` if ``after`` breaks such a
+    reflection (the rule chose the side), :data:`KEPT` if there are such reflections and
     ``after`` keeps them all (no branch was chosen: e.g. Newton passed a symmetric saddle
-    and came back to the symmetric state), :data:`NO_REFLECTION` if there is none (e.g. a
-    twisted straight rod: the escape's orientation rule stands alone)."""
+    and came back to the symmetric state, or the clamps only moved the symmetric state),
+    :data:`NO_REFLECTION` if there is none (e.g. a twisted straight rod: the escape's
+    orientation rule stands alone)."""
+    old = clamps if before_clamps is None else before_clamps
     mid = before.positions.shape[0] // 2
     verdict = NO_REFLECTION
     for axis in (0, 1):
-        normal = clamps.r_a[:, axis]
-        mirror = Mirror(np.asarray(clamps.p_a, dtype=float), normal, axis)
+        mirror = _mirror(clamps, axis)
         if not _invariant_problem(mirror, clamps, loads, length):
             continue
-        if not _invariant_state(mirror, before, length, SYMMETRIC_TOL):
+        old_mirror = mirror if old is clamps else _mirror(old, axis)
+        if old is not clamps and not _invariant_problem(old_mirror, old, loads, length):
+            continue
+        if not _invariant_state(old_mirror, before, length, SYMMETRIC_TOL):
             continue
         if _invariant_state(mirror, after, length, BROKEN_TOL):
             verdict = KEPT     # this reflection is not broken: the next axis decides
             continue
-        shift = float((after.positions[mid] - before.positions[mid]) @ normal)
+        # the side: signed distance from the mirror plane (where the symmetric state lies;
+        # not the displacement from ``before``, which contains the clamps' own motion)
+        shift = mirror.side(after.positions[mid])
         if abs(shift) <= BROKEN_TOL * length:
             # the mid-span stays in the plane (e.g. a family turned to it, see canonical):
             # the node at a quarter span decides
-            quarter = before.positions.shape[0] // 4
-            shift = float((after.positions[quarter] - before.positions[quarter]) @ normal)
+            shift = mirror.side(after.positions[before.positions.shape[0] // 4])
         if shift >= 0.0:
             return None, BROKEN
         return (RodState(mirror.frames(after.frames), mirror.positions(after.positions)),
                 BROKEN)
     return None, verdict
+
+
+def _mirror(clamps: Clamps, axis: int) -> Mirror:
+    """The reflection across the plane through clamp A's point normal to its d_``axis``."""
+    return Mirror(np.asarray(clamps.p_a, dtype=float), clamps.r_a[:, axis], axis)
 
 
 # --- the continuous symmetry: an isotropic rod between clamps on one axis -----------------
