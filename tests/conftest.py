@@ -1,13 +1,146 @@
-"""Shared fixtures: small scenario folders written into tmp_path."""
+"""Shared fixtures (small scenario folders written into tmp_path) and how the suite runs in
+parallel.
+
+``python -m pytest`` runs on ``-n auto`` pytest-xdist workers (pyproject addopts): one per
+core, at most :data:`MAX_WORKERS`. A run naming test files or test ids (a developer's
+``python -m pytest tests/test_x.py``) stays in one process; ``-n 2`` forces workers, ``-n 0``
+forbids them. Shared state of parallel workers, and why it is safe:
+
+- numba's cache (``solver/*/__pycache__``, :mod:`solver.jit`): in a fresh checkout two
+  workers may compile the same kernel at once; numba writes each cache file to a unique
+  temporary file and renames it, and tolerates missing entries, so both end up with the
+  same machine code (the product's sweep workers rely on the same). So that they do not
+  both compile everything, :func:`_compiled_kernels` shares the compile out.
+- pint's unit cache (``~/.cache/cablegrasp/pint``): solver.units survives a half-written one.
+- Qt's test-mode settings (``~/.qttest``, the recent-files list of the main window): one
+  folder per test session, see :func:`_private_qt_settings`.
+- X displays: pytest-xvfb starts one Xvfb per worker (``-displayfd``, a free display each).
+- Result folders, locks, autosaves, scratch files: below ``tmp_path`` (one base per worker).
+- Dask LocalClusters: random scheduler ports, no dashboard (solver.sweep.executor).
+
+Tests of one module that share a module-scoped fixture (a solved study, a built wheel)
+run on one worker, so that fixture is computed once: :func:`pytest_collection_modifyitems`.
+"""
 
 from __future__ import annotations
 
+import os
+import sys
 import textwrap
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+
+#: Most xdist workers ``-n auto`` starts (each compiles the numba kernels in a fresh
+#: checkout and some tests start 2-process pools of their own).
+MAX_WORKERS = 4
+
+
+def _names_test_files(config: pytest.Config) -> bool:
+    """Whether the command line names test files or test ids (not folders)."""
+    if config.args_source != pytest.Config.ArgsSource.ARGS:
+        return False  # testpaths: the whole suite
+    paths = [a.split("::")[0] for a in config.args]
+    return bool(paths) and all(Path(p).suffix == ".py" for p in paths)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    """``-n auto``: no workers when test files are named (starting workers costs more than
+    it saves there), else one per usable core, at most :data:`MAX_WORKERS`."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None  # xdist's own rule reads it
+    if _names_test_files(config):
+        return 0
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(cores or 1, MAX_WORKERS))
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Keep the tests of a module that share a module- or class-scoped fixture on one xdist
+    worker (``--dist loadgroup``), so the fixture is built once per run."""
+    for item in items:
+        info, module = getattr(item, "_fixtureinfo", None), getattr(item, "module", None)
+        if info is None or module is None:
+            continue
+        shared = any(d.scope in ("module", "class", "package")
+                     for defs in info.name2fixturedefs.values() for d in defs)
+        if shared and not item.get_closest_marker("xdist_group"):
+            item.add_marker(pytest.mark.xdist_group(module.__name__))
+
+
+def _compile_exact_kernel() -> None:
+    """The exact contact solver's compiled kernel (solver/contact/_exact_kernel.py)."""
+    import numpy as np
+
+    from solver.contact import shapes
+    from solver.contact.exact import DualExactSolver
+    from solver.contact.pair import build_jaws
+
+    _, ja, jb = build_jaws(*shapes.flat_pair(na=4, nb=2), 0.5, "uniform")
+    DualExactSolver((ja, jb)).solve(np.array([0.0, 0.0, 75.0, 0.0, 0.0, 0.0]))
+
+
+def _compile_rod_and_lp_kernels(folder: Path) -> None:
+    """The rod's and the 6DLS LP's compiled kernels (solver/rod/kernels.py,
+    solver/contact/_lp_kernel.py): the tiny sweep scenario solved with the LP route."""
+    from test_sweep_fixtures import TINY_SCENARIO
+
+    from solver.scenario import load_scenario
+    from solver.study import run_study
+
+    write_box_plug(folder)
+    (folder / "study.toml").write_text(textwrap.dedent(TINY_SCENARIO))
+    run_study(load_scenario(folder / "study.toml"), method="lp")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels(tmp_path_factory):
+    """In an xdist worker, compile (or load from numba's cache) the kernels before the first
+    test, the workers sharing out the work.
+
+    In a fresh checkout every worker would otherwise compile every kernel itself when its
+    first test needs it (about 90 s of CPU here each). Here the kernels come in two parts
+    (exact solver; rod + LP) of similar compile time; worker k starts with part k, holding
+    that part's file lock while it compiles, and then takes the other part's lock, which the
+    other worker holds while it compiles that part: it then loads the cache that worker
+    wrote. Run in one process (``-n 0``, a test file named), nothing happens here. Any
+    error is left to the tests that use the kernel to report."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if not worker.startswith("gw") or sys.platform == "win32":
+        yield
+        return
+    import fcntl
+
+    shared = tmp_path_factory.getbasetemp().parent  # one folder for the workers of a run
+    scratch = tmp_path_factory.mktemp("warm")
+    parts = [("exact", _compile_exact_kernel),
+             ("rod-lp", lambda: _compile_rod_and_lp_kernels(scratch))]
+    k = int(worker[2:]) % len(parts)
+    for name, compile_part in parts[k:] + parts[:k]:
+        with open(shared / f"compile-{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            try:
+                compile_part()
+            except Exception:  # noqa: BLE001 - the tests that use the kernel report it
+                pass
+    yield
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_qt_settings(tmp_path_factory):
+    """The desktop's QSettings (recent files, in Qt's test mode below ``~/.qttest``) go to a
+    folder of this test session: parallel workers, and earlier runs, cannot change the
+    recent-files list a test reads back."""
+    if "PySide6" in sys.modules:
+        from PySide6.QtCore import QSettings
+
+        folder = str(tmp_path_factory.mktemp("qsettings"))
+        for fmt in (QSettings.Format.NativeFormat, QSettings.Format.IniFormat):
+            QSettings.setPath(fmt, QSettings.Scope.UserScope, folder)
+    yield
 
 
 def write_box_stl(path: Path, extents=(30.0, 20.0, 50.0), center_z=-25.0) -> Path:

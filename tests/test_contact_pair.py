@@ -198,7 +198,7 @@ def test_bench_smoke():
     from solver.contact import bench
 
     lines = []
-    out = bench.run(report=lines.append, sizes=(120,), n_wrenches=3)
+    out = bench.run(report=lines.append, sizes=(120,), n_wrenches=3, repeats=1)
     assert out["sizes"] and out["cases"] and lines
     row = next(iter(out["sizes"].values()))
     assert row["hull_vs_lp_max_rel"] < 1e-6

@@ -97,7 +97,9 @@ def test_outputs_and_round_trip(optimised):
         forces = [float(r["required_force_N"]) for r in theirs
                   if r["gripper"] == row.gripper and r["surface_pair"] == row.surface_pair
                   and r["waypoint"].isdigit()]
-        assert max(forces) == pytest.approx(row.after, rel=1e-9)
+        # the CSV holds 9 significant digits (solver.formats.csv_number): half a unit of the
+        # 9th digit is at most 5e-9 of the value
+        assert max(forces) == pytest.approx(row.after, rel=6e-9)
 
 
 def test_cancel(tmp_path):

@@ -107,7 +107,8 @@ def test_variants_equal_plain_runs(reference, tmp_path):
 def test_workers_2_and_dask_local_give_identical_sweep_csv(reference, tmp_path):
     path, out, _ = reference
     want = (out / "sweep.csv").read_text()
-    r = _cli("sweep", path, "--out", tmp_path / "pool", "--workers", 2)
+    # --no-plots: the plots are not what is compared (the CLI draws them in the resume test)
+    r = _cli("sweep", path, "--out", tmp_path / "pool", "--workers", 2, "--no-plots")
     assert r.returncode == 0, r.stderr
     assert "sweep: 100 %" in r.stderr  # one line per 10 % when not on a terminal
     assert (tmp_path / "pool" / "sweep.csv").read_text() == want
