@@ -364,7 +364,8 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
                      "scenario"])
         if p.mass:
             held = any(gr.plug == p.name and gr.weight_ec is not None
-                       for cab in res.cables for gr in cab.grippers.values())
+                       for cab in res.cables for gr in cab.grippers.values()) or any(
+                cab.hanging_plug == p.name and any(s.gravity) for cab in res.cables)
             rows.append([f"plug {p.name}: mass", p.mass, "kg",
                          "scenario; its weight is IN the required forces" if held else
                          "scenario; weight not in the required forces (no gravity or no "
@@ -391,7 +392,9 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
                 "*", "·"), src])
         rows.append([f"{c.name}: trajectory", c.trajectory_kind, "", "scenario"])
         if c.free_end_b:
-            rows.append([f"{c.name}: end b", "free (hangs from end a, no gripper b)", "",
+            rows.append([f"{c.name}: end b", "free (hangs from end a, no gripper b)"
+                         + (f"; carries plug {c.plug_b}: its weight hangs on the cable end "
+                            "and is IN gripper a's cable wrench" if c.plug_b else ""), "",
                          "scenario"])
         for dl in c.delays:
             rows.append([f"{c.name}: delay gripper {dl.gripper}, WP {dl.from_waypoint}–"

@@ -107,6 +107,8 @@ def _cable_json(cab: CableResult, res: StudyResult) -> dict:
             "centerline_m": _arr(s.centerline, 7),
             "curvature_1_per_m": _arr(s.curvature, 6),
         } for k, s in enumerate(cab.rod)]
+    if cab.hanging_plug:  # end B free, carrying plug B (a dead load)
+        d["end_b_carries_plug"] = cab.hanging_plug
     check = getattr(cab, "discretisation", None)
     if check is not None:  # settings.verify (solver.verify)
         d["discretisation"] = check.to_json()

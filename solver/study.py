@@ -156,6 +156,10 @@ class CableResult(PlainPickle):
     #: settings.verify: the rod re-solved at 2× elements and sub-steps
     #: (:class:`solver.verify.DiscretisationCheck`), else None
     discretisation: object | None = None
+    #: a free end B carrying a plug (``end_b = "free"`` with ``plug_b``): that plug's name;
+    #: its weight hangs on the rod's end (:func:`hanging_plug_load`) and so is in gripper
+    #: a's cable wrench (and required forces). None otherwise.
+    hanging_plug: str | None = None
 
     def labels(self) -> list[str]:
         return [str(i + 1) for i in range(self.n_waypoints)] + [f"{self.n_waypoints + 1}*"]
@@ -256,7 +260,8 @@ def cable_trajectory(sc: Scenario, cable: Cable) -> tuple[Trajectory | None,
     free (``cable.free_end_b``) only end A's, and the trajectory has no plug B."""
     if cable.trajectory_kind == "automatic":
         geometry = CableGeometry(cable.length, cci_in_ec(sc.plug(cable.plug_a)),
-                                 cci_in_ec(sc.plug(cable.plug_b)))
+                                 cci_in_ec(sc.plug(None if cable.free_end_b
+                                                   else cable.plug_b)))
         # a free end B: plug A's motion, synchronised with itself (its own durations)
         end_b = cable.end_a if cable.free_end_b else cable.end_b
         traj = automatic_trajectory(cable.end_a.motion(), end_b.motion(),
@@ -283,7 +288,6 @@ def clamp_poses(sc: Scenario, cable: Cable, poses_ec: dict[str, list[Pose]]
     """Rod material frames at s = 0 and s = L (SPEC section 3 clamping convention); the
     second list is None when end B is free (no ``"b"`` poses)."""
     ca = cci_in_ec(sc.plug(cable.plug_a))
-    cb = cci_in_ec(sc.plug(cable.plug_b))
 
     def frames(poses: list[Pose], *then: Pose) -> list[tuple[np.ndarray, np.ndarray]]:
         out = []
@@ -298,7 +302,7 @@ def clamp_poses(sc: Scenario, cable: Cable, poses_ec: dict[str, list[Pose]]
         return out_a, None
     if len(poses_ec["b"]) != len(out_a):
         raise ValueError("end A and end B have different numbers of poses")
-    return out_a, frames(poses_ec["b"], cb, ROT_X_PI)
+    return out_a, frames(poses_ec["b"], cci_in_ec(sc.plug(cable.plug_b)), ROT_X_PI)
 
 
 def world_to_cci(w_world: np.ndarray, cci_world: Pose) -> np.ndarray:
@@ -380,7 +384,9 @@ def pair_friction(sc: Scenario, sp: SurfacePair) -> tuple[float, float]:
 
 
 def _used_pairs(sc: Scenario) -> list[tuple[Plug, SurfacePair]]:
-    used = {n for c in sc.cables for n in (c.plug_a, c.plug_b) if n is not None}
+    # plugs a gripper holds (a plug dangling on a free end B needs no contact model)
+    used = {n for c in sc.cables for n in (c.plug_a, None if c.free_end_b else c.plug_b)
+            if n is not None}
     return [(p, sp) for p in sc.plugs if p.name in used for sp in p.surface_pairs]
 
 
@@ -549,6 +555,40 @@ def resolve_mesh_defaults(sc: Scenario) -> Scenario:
     return dataclasses.replace(sc, plugs=tuple(plugs))
 
 
+def hanging_plug_load(sc: Scenario, cable: Cable) -> tuple[float, np.ndarray] | None:
+    """Plug B of a cable whose end B is free (``end_b = "free"`` with ``plug_b``) as a dead
+    load on the rod's end: (mass kg, centre of mass offset c (m) from the cable end in the
+    rod's material frame at s = L), else None. ``sc`` must have its mesh defaults resolved
+    (:func:`resolve_mesh_defaults`: the CCI and the centre of mass).
+
+    Frames (SPEC section 3): the plug's CCI frame sits on the cable end, the rod's material
+    frame there is ``R_N = R_CCI_B Rot_x(pi)`` (d1 = x, d2 = -y, d3 = -z of CCI_B, so d3
+    points from the cable into the plug). With the CCI pose (R_cci, p_cci) in the EC frame
+    and the centre of mass c_EC (EC frame): ``c_CCI = R_cci^T (c_EC - p_cci)`` and
+    ``c = Rot_x(pi) c_CCI = (c_x, -c_y, -c_z)``; the weight m g acts at ``x_N + R_N c``."""
+    if not cable.free_end_b or cable.plug_b is None:
+        return None
+    plug = sc.plug(cable.plug_b)
+    if not plug.mass or plug.center_of_mass is None:
+        raise InputError("plug on a free end B needs its mass and centre of mass "
+                         "(resolve_mesh_defaults)", field=f"cable {cable.name!r}.plug_b")
+    cci = plug.cci_pose()
+    c_cci = cci.rotation.T @ (np.asarray(plug.center_of_mass, float) - cci.position)
+    return float(plug.mass), ROT_X_PI.rotation.T @ c_cci
+
+
+def hanging_plug_pose(sc: Scenario, cable: Cable, sol) -> Pose | None:
+    """World pose of the EC frame of plug B dangling on a free end B at the rod solution
+    ``sol`` (:class:`solver.rod.WaypointSolution`), None without such a plug or solution.
+    The rod's end node frame (x_N, R_N) is ``CCI_B Rot_x(pi)`` (SPEC section 3), so
+    ``EC_B = (x_N, R_N) Rot_x(pi) CCI^-1`` (for drawing plug B where it hangs)."""
+    if not cable.free_end_b or cable.plug_b is None or sol is None or not sol.converged \
+            or sol.node_frames is None:
+        return None
+    end = Pose(sol.node_frames[-1], sol.centerline[-1])
+    return end @ ROT_X_PI @ sc.plug(cable.plug_b).cci_pose().inverse()
+
+
 def plug_weight(sc: Scenario, plug: Plug, poses_ec: dict[str, list[Pose]] | None,
                 gripper: str) -> np.ndarray | None:
     """The plug's weight m·g at its centre of mass per waypoint, (N, 6) on the plug in the
@@ -707,7 +747,8 @@ def _grasp_stage(stage: _RodStage) -> CableResult:
     return CableResult(cab.name, _plan_size(plan)[0], None if plan.trajectory is None else
                        np.asarray(plan.trajectory.times, float), cab.trajectory_kind,
                        grippers, plan.poses_ec, stage.rod, plan.trajectory, stage.status,
-                       timings, stage.check)
+                       timings, stage.check,
+                       cab.plug_b if cab.free_end_b and stage.rod is not None else None)
 
 
 def _fresh(model):
@@ -740,10 +781,13 @@ def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel, *,
         last[0] = k
 
     ca, cb = plan.clamps
+    tip = hanging_plug_load(sc, cab) if cb is None else None
+    # plug B dangling on a free end B: a tip body (its keywords only then)
+    extra = {} if tip is None else {"tip_mass": tip[0], "tip_offset": tip[1]}
     try:
         return solve_path(props, elements or sc.settings.elements, ca, cb,
                           gravity=sc.settings.gravity, progress=rod_progress, cancel=cancel,
-                          options=options)
+                          options=options, **extra)
     except CableGraspError:
         raise
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:

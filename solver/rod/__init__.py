@@ -8,9 +8,9 @@ Wrenches are exerted BY the cable ON the clamp, world components, torque about t
 point.
 """
 
-from .model import RodProperties
+from .model import RodProperties, TipBody
 from .path import Cancelled, PathOptions, WaypointSolution, solve_path
 from .statics import RodState, SolverOptions, StaticResult, solve_static
 
 __all__ = ["Cancelled", "PathOptions", "RodProperties", "RodState", "SolverOptions",
-           "StaticResult", "WaypointSolution", "solve_path", "solve_static"]
+           "StaticResult", "TipBody", "WaypointSolution", "solve_path", "solve_static"]

@@ -82,3 +82,55 @@ class Discretization:
     def moment_scale(self) -> float:
         """A moment scale max(EI)/L, N*m, for tolerances."""
         return float(self.bend.max() / self.props.length)
+
+
+@dataclass(frozen=True)
+class TipBody:
+    """A rigid body hanging on a free end B (plug B of a one-sided grasp): a dead load.
+
+    ``weight``: its weight m g (N, world components) and ``offset``: c, its centre of mass
+    relative to the rod's end node N (m, components in the rod's material frame R_N at
+    s = L: d1, d2, d3). Its potential is ``-W . (x_N + R_N c)``: the force part ``-W . x_N``
+    is a node load on node N (:meth:`Discretization.node_loads` ``tip_force``), the
+    frame-dependent part ``-W . R_N c`` is this class (energy, gradient, Hessian w.r.t. the
+    body increment ``R_N <- R_N expm(w)`` of node N's frame).
+
+    With ``G = R_N^T W`` (the weight in material components):
+    ``E(w) = -G . expm(w) c = -G.c - w.(c x G) - 1/2 G.(w x (w x c)) + O(w^3)``, so the
+    gradient is ``dE/dw = G x c`` (minus the weight's moment about node N, material) and
+    the Hessian ``(G.c) I - (G c^T + c G^T) / 2`` (symmetric, exact at w = 0).
+    """
+
+    weight: np.ndarray   # (3,) N, world
+    offset: np.ndarray   # (3,) m, material frame of node N
+
+    def energy(self, r_n: np.ndarray) -> float:
+        """Frame-dependent potential ``-W . R_N c`` (J)."""
+        return -float(self.weight @ (r_n @ self.offset))
+
+    def gradient(self, r_n: np.ndarray) -> np.ndarray:
+        """``dE/dw`` at node N (N*m, material components)."""
+        return np.cross(r_n.T @ self.weight, self.offset)
+
+    def hessian(self, r_n: np.ndarray) -> np.ndarray:
+        """``d2E/dw2`` at node N (3, 3), N*m/rad."""
+        g = r_n.T @ self.weight
+        c = self.offset
+        return float(g @ c) * np.eye(3) - 0.5 * (np.outer(g, c) + np.outer(c, g))
+
+    def scaled(self, factor: float) -> TipBody:
+        """The same body with its weight times ``factor`` (load ramps)."""
+        return TipBody(factor * np.asarray(self.weight, dtype=float),
+                       np.asarray(self.offset, dtype=float))
+
+    @classmethod
+    def build(cls, mass: float, gravity: np.ndarray, offset: np.ndarray) -> TipBody:
+        """From the mass (kg), gravity (m/s^2, world) and the offset (m, material frame)."""
+        m = float(mass)
+        if not np.isfinite(m) or m < 0.0:
+            raise InputError(f"must be a non-negative finite number, got {mass!r}",
+                             field="tip_mass")
+        c = np.asarray(offset, dtype=float).reshape(3)
+        if not np.all(np.isfinite(c)):
+            raise InputError(f"must be finite, got {offset!r}", field="tip_offset")
+        return cls(m * np.asarray(gravity, dtype=float).reshape(3), c)

@@ -249,7 +249,7 @@ class _Newton:
             self.iterations += 1
             h9 = element_hessians(self.disc, r, ev.x, ev.et, opt)
             self.ev_now = ev
-            self.full_band = en.assemble_band(self.disc, h9)
+            self.full_band = prob.add_tip_hessian(en.assemble_band(self.disc, h9), r)
             lin = self.lin = ScaledHessian(pin_family(
                 self.disc, self.clamps, self.loads, ev.x,
                 sub_band(self.full_band, prob.lo, prob.hi)))
@@ -317,7 +317,10 @@ class _Newton:
             if h9 is None:
                 h9 = element_hessians(self.disc, r, ev.x, ev.et, self.opt)
             pin = family_pin(self.disc, self.clamps, self.loads, ev.x)
-            lam = condensed_lowest_eigenvalue(condense(h9, self.clamps.free_b, pin))
+            tip = self.clamps.tip
+            lam = condensed_lowest_eigenvalue(condense(
+                h9, self.clamps.free_b, pin,
+                None if tip is None else tip.hessian(r[-1])))
             self.condensed_lambda = (ev, lam)
         return self.condensed_lambda[1]
 

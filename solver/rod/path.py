@@ -24,7 +24,7 @@ from solver.errors import Cancelled, InputError
 from . import kernels
 from .energy import GeometryError
 from .geometry import expm, jl, logm, project_so3, rotation_angle, slerp
-from .model import Discretization, RodProperties
+from .model import Discretization, RodProperties, TipBody
 from .newton import SolverOptions, StaticResult
 from .newton import solve as solve_newton
 from .predictor import predict
@@ -200,15 +200,16 @@ class _Tracker:
     """Continuation between two clamp configurations with adaptive sub-steps."""
 
     def __init__(self, disc: Discretization, loads: np.ndarray, opts: PathOptions,
-                 cancel: Callable[[], bool] | None):
+                 cancel: Callable[[], bool] | None, tip: TipBody | None = None):
         self.disc = disc
         self.loads = loads
+        self.tip = tip   # a body hanging on the free end B (Clamps.tip)
         self.opts = opts
         self.cancel = cancel
 
     def _clamps(self, a: Pose, b: Pose | None) -> Clamps:
         if b is None:
-            return Clamps(a[0], a[1], None, None)
+            return Clamps(a[0], a[1], None, None, self.tip)
         return Clamps(a[0], a[1], b[0], b[1])
 
     def _predict(self, cur: RodState, band: np.ndarray | None, cur_a: Pose, cur_b: Pose | None,
@@ -234,7 +235,8 @@ class _Tracker:
             return res, its
         cur = state
         for fac in 2.0 ** np.arange(-6, 1):
-            res = solve_newton(self.disc, clamps, fac * self.loads, cur.frames, self.opts.newton)
+            res = solve_newton(self.disc, clamps.scaled(fac), fac * self.loads, cur.frames,
+                               self.opts.newton)
             its += res.iterations
             if not res.converged:
                 return res, its
@@ -628,7 +630,10 @@ def solve_path(props: RodProperties, n_elements: int,
                gravity: Sequence[float] | np.ndarray = (0.0, 0.0, -9.81),
                progress: Callable[[int, int], None] | None = None,
                cancel: Callable[[], bool] | None = None,
-               options: PathOptions | None = None) -> list[WaypointSolution]:
+               options: PathOptions | None = None,
+               tip_mass: float = 0.0,
+               tip_offset: Sequence[float] | np.ndarray | None = None
+               ) -> list[WaypointSolution]:
     """Quasi-static rod solution at every waypoint.
 
     ``clamp_a[k]``/``clamp_b[k]``: (position (3,) m, rotation (3,3)) world at waypoint k;
@@ -636,16 +641,23 @@ def solve_path(props: RodProperties, n_elements: int,
     both ends). ``clamp_b=None``: end B free. ``gravity``: m/s^2, world. Non-converged
     waypoints carry ``converged=False``, a reason and NaN numbers; the next waypoint is
     then approached from the last converged one.
+
+    ``tip_mass`` (kg) and ``tip_offset`` (m, components in the rod's material frame at
+    s = L, default 0): a rigid body (plug B) hanging on the free end B, its centre of mass
+    at ``x_N + R_N tip_offset`` (:class:`model.TipBody`); only with ``clamp_b=None``. Its
+    weight reaches clamp A through the rod (``wrench_a``).
     """
     with single_blas_thread():
         return _solve_path(props, n_elements, clamp_a, clamp_b, gravity, progress, cancel,
-                           options)
+                           options, tip_mass, tip_offset)
 
 
 def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
                 clamp_b: Sequence[Pose] | None, gravity: Sequence[float] | np.ndarray,
                 progress: Callable[[int, int], None] | None,
-                cancel: Callable[[], bool] | None, options: PathOptions | None
+                cancel: Callable[[], bool] | None, options: PathOptions | None,
+                tip_mass: float = 0.0,
+                tip_offset: Sequence[float] | np.ndarray | None = None
                 ) -> list[WaypointSolution]:
     """:func:`solve_path` with BLAS limited to one thread by the caller."""
     disc = Discretization.build(props, n_elements)
@@ -662,9 +674,15 @@ def _solve_path(props: RodProperties, n_elements: int, clamp_a: Sequence[Pose],
         if len(poses_b) != len(poses_a):
             raise InputError(f"{len(poses_b)} poses for end B but {len(poses_a)} for end A",
                              field="clamp_b")
-    loads = disc.node_loads(g)
+    tip = None
+    if tip_mass or tip_offset is not None:
+        if clamp_b is not None:
+            raise InputError("a tip body hangs on a free end B only (clamp_b=None)",
+                             field="tip_mass")
+        tip = TipBody.build(tip_mass, g, np.zeros(3) if tip_offset is None else tip_offset)
+    loads = disc.node_loads(g, None if tip is None else tip.weight)
     L = props.length
-    tracker = _Tracker(disc, loads, opts, cancel)
+    tracker = _Tracker(disc, loads, opts, cancel, tip)
     state = straight_state(disc, *poses_a[0])
     band = None
     last: StaticResult | None = None     # the solve that produced ``state``

@@ -41,7 +41,8 @@ def predict(disc: Discretization, loads: np.ndarray, state: RodState,
     ev = cached_evaluation(state, old, loads)
     if ev is None:
         ev = prob.evaluate(r, None)
-    full_band = band if band is not None else full_hessian(disc, r, ev, opt)
+    full_band = band if band is not None else prob.add_tip_hessian(
+        full_hessian(disc, r, ev, opt), r)
     zc = np.zeros(6 * (disc.n + 1))
     zc[0:3] = new.p_a - old.p_a
     zc[3:6] = logm(old.r_a.T @ new.r_a)

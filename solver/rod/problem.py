@@ -16,17 +16,24 @@ from . import energy as en
 from . import kernels
 from .banded import band_matvec, sparse_band_matvec
 from .geometry import expm
-from .model import Discretization
+from .model import Discretization, TipBody
 
 
 @dataclass
 class Clamps:
-    """End conditions: clamp A (position (3,), rotation (3,3)); clamp B or None (free)."""
+    """End conditions: clamp A (position (3,), rotation (3,3)); clamp B or None (free).
+
+    ``tip``: a rigid body hanging on a free end B (:class:`model.TipBody`: plug B's weight
+    at its centre of mass, fixed in the end frame), or None. Its force on node N is in the
+    node loads; the frame-dependent part (the moment of the offset) is added here to the
+    energy, gradient and Hessian (:meth:`Problem.evaluate`, :meth:`Problem.add_tip_hessian`).
+    """
 
     p_a: np.ndarray
     r_a: np.ndarray
     p_b: np.ndarray | None
     r_b: np.ndarray | None
+    tip: TipBody | None = None
 
     @property
     def free_b(self) -> bool:
@@ -34,7 +41,13 @@ class Clamps:
 
     def copy(self) -> Clamps:
         return Clamps(*(None if v is None else np.array(v, dtype=float) for v in
-                        (self.p_a, self.r_a, self.p_b, self.r_b)))
+                        (self.p_a, self.r_a, self.p_b, self.r_b)), tip=self.tip)
+
+    def scaled(self, factor: float) -> Clamps:
+        """The same clamps with the tip body's weight times ``factor`` (load ramps)."""
+        if self.tip is None:
+            return self
+        return Clamps(self.p_a, self.r_a, self.p_b, self.r_b, self.tip.scaled(factor))
 
 
 @dataclass
@@ -74,6 +87,8 @@ class Evaluation:
     # mixed state at the fitted force (Problem.fitted_evaluation): the rotation gradient
     # of the exact elimination at the same frames (free nodes), i.e. of the reduced energy
     exact_g_red: np.ndarray | None = None
+    # frame-dependent potential of the tip body at these frames (Clamps.tip), J
+    tip_energy: float = 0.0
 
 
 class Problem:
@@ -110,7 +125,27 @@ class Problem:
             x, t, sig = en.positions_from_chords(self.disc, ct, c.p_a, t0)
             gap = c.p_b - x[-1]
         g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig, ct[4], ct[5])
-        return Evaluation(x, t, sig, gap, g_x, g_w, et, ct)
+        if c.tip is None:
+            return Evaluation(x, t, sig, gap, g_x, g_w, et, ct)
+        g_w[-1] += c.tip.gradient(r[-1])
+        return Evaluation(x, t, sig, gap, g_x, g_w, et, ct, tip_energy=c.tip.energy(r[-1]))
+
+    def tip_energy(self, r: np.ndarray) -> float:
+        """Frame-dependent potential of the tip body (J), 0 without one."""
+        tip = self.clamps.tip
+        return 0.0 if tip is None else tip.energy(r[-1])
+
+    def add_tip_hessian(self, full_band: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Add the tip body's Hessian (node N's rotation block) to the full lower band
+        (all dofs, :func:`energy.assemble_band`) in place; returns it."""
+        tip = self.clamps.tip
+        if tip is not None:
+            h = tip.hessian(r[-1])
+            j0 = 6 * self.disc.n + 3
+            for a in range(3):
+                for b in range(a + 1):
+                    full_band[a - b, j0 + b] += h[a, b]
+        return full_band
 
     def fitted_force(self, r: np.ndarray, ct: tuple, t_ref: np.ndarray) -> np.ndarray:
         """Sectional force ``t_0`` of the first element (N, world) that best balances the
@@ -166,7 +201,7 @@ class Problem:
         else:
             c = self.clamps
             x, t, _ = en.eliminate_from_chords(self.disc, ev.ct, c.p_a, c.p_b, self.loads)
-        return en.reduced_energy(self.disc, ev.ct, x, t, self.loads)
+        return en.reduced_energy(self.disc, ev.ct, x, t, self.loads) + ev.tip_energy
 
     def energy(self, r: np.ndarray) -> float:
         return self.energy_chords(r)[0]
@@ -180,7 +215,7 @@ class Problem:
             return np.inf, None
         c = self.clamps
         x, t, _ = en.eliminate_from_chords(self.disc, ct, c.p_a, c.p_b, self.loads)
-        return en.reduced_energy(self.disc, ct, x, t, self.loads), ct
+        return en.reduced_energy(self.disc, ct, x, t, self.loads) + self.tip_energy(r), ct
 
     def free_rotation_gradient(self, g_w: np.ndarray) -> np.ndarray:
         return g_w[self.free]

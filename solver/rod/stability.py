@@ -151,14 +151,18 @@ class Condensed:
     f: np.ndarray | None
 
 
-def condense(h9: np.ndarray, free_b: bool, pin=None) -> Condensed:
+def condense(h9: np.ndarray, free_b: bool, pin=None,
+             tip_hessian: np.ndarray | None = None) -> Condensed:
     """:class:`Condensed` from the element Hessians ``h9`` (N, 9, 9), variables
     (w_a, w_b, dx) per element, clamp A fixed (and clamp B unless ``free_b``).
 
     ``pin`` (:class:`symmetry.Pin` or None): a spring ``k (c . dx_i)^2 / 2`` on node i's
     position, ``dx_i`` = the sum of the chord increments of the elements before it; by
     duality (``k s^2 / 2 = max_nu nu s - nu^2 / (2 k)``) one more row of G and F, with
-    the element response ``-c`` for those elements and ``1/k`` on F's diagonal."""
+    the element response ``-c`` for those elements and ``1/k`` on F's diagonal.
+
+    ``tip_hessian`` (3, 3): the Hessian of a tip body's frame-dependent potential
+    (:class:`model.TipBody`) on the free end B's rotation, added to C's last node block."""
     n = h9.shape[0]
     ww, wx, xx = h9[:, :6, :6], h9[:, :6, 6:], h9[:, 6:, 6:]
     resp = np.linalg.solve(xx, np.swapaxes(wx, 1, 2))          # (N, 3, 6) = K^-1 X
@@ -175,6 +179,10 @@ def condense(h9: np.ndarray, free_b: bool, pin=None) -> Condensed:
             r, c = dof[:, p], dof[:, q]
             use = valid[:, p] & valid[:, q] & (r >= c)
             np.add.at(band, ((r - c)[use], c[use]), a[use, p, q])
+    if tip_hessian is not None and free_b:
+        for p in range(3):
+            for q in range(p + 1):
+                band[p - q, m - 3 + q] += tip_hessian[p, q]
     # rows of P_e^T (3, r): the multipliers acting on element e's chord (closure: I;
     # pin: -c on the elements before its node)
     rows = []

@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .model import Discretization, RodProperties
+from .model import Discretization, RodProperties, TipBody
 from .newton import SolverOptions, StaticResult, newton
 from .problem import Clamps, RodState, straight_state
 
@@ -22,18 +22,27 @@ def solve_static(props: RodProperties, n_elements: int,
                  gravity: np.ndarray | tuple[float, float, float] = (0.0, 0.0, -9.81),
                  initial_state: RodState | None = None,
                  tip_force: np.ndarray | None = None,
-                 options: SolverOptions | None = None) -> StaticResult:
+                 options: SolverOptions | None = None,
+                 tip_offset: np.ndarray | None = None) -> StaticResult:
     """One static equilibrium (no continuation).
 
     ``clamp_a``/``clamp_b``: (position (3,) m, rotation (3,3)) world; the rotation is the
     rod's material frame at that end (d3 = tangent towards s = L at both ends).
     ``clamp_b=None``: end B free. ``tip_force``: dead force on end B (N, world).
+    ``tip_offset`` (free end B only): that force acts at ``x_N + R_N tip_offset`` (m,
+    material frame at s = L), a body rigidly attached to the end (:class:`model.TipBody`).
     Starts from ``initial_state`` or the straight stress-free rod at clamp A.
     """
     disc = Discretization.build(props, n_elements)
     p_a = np.asarray(clamp_a[0], dtype=float)
     r_a = np.asarray(clamp_a[1], dtype=float)
-    clamps = Clamps(p_a, r_a, None, None) if clamp_b is None else Clamps(
+    tip = None
+    if tip_offset is not None:
+        if clamp_b is not None:
+            raise ValueError("tip_offset needs a free end B (clamp_b=None)")
+        tip = TipBody(np.zeros(3) if tip_force is None else np.asarray(tip_force, float),
+                      np.asarray(tip_offset, dtype=float).reshape(3))
+    clamps = Clamps(p_a, r_a, None, None, tip) if clamp_b is None else Clamps(
         p_a, r_a, np.asarray(clamp_b[0], dtype=float), np.asarray(clamp_b[1], dtype=float))
     loads = disc.node_loads(np.asarray(gravity, dtype=float), tip_force)
     state = initial_state or straight_state(disc, p_a, r_a)

@@ -73,8 +73,11 @@ def _close(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
 
 def _invariant_problem(mirror: Mirror, clamps: Clamps, loads: np.ndarray, length: float
                        ) -> bool:
-    """Clamps and loads mapped onto themselves."""
+    """Clamps and loads mapped onto themselves (a tip body's offset too: the mirrored frame
+    ``M R D_k`` carries it to ``M R D_k c``, the mirror of ``R c`` only if ``c_k = 0``)."""
     tol = SYMMETRIC_TOL * length
+    if clamps.tip is not None and abs(float(clamps.tip.offset[mirror.axis])) > tol:
+        return False
     if not _close(mirror.frames(clamps.r_a), clamps.r_a, SYMMETRIC_TOL):
         return False
     if clamps.p_b is not None:

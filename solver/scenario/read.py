@@ -344,8 +344,14 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
                         + (f"; did you mean {hint[0]!r}?" if hint else ""))
     free_b = _free_end_b(r, d, p)
     if free_b and d.get("plug_b") is not None:
-        raise r.err(f"{p}.plug_b", f'end B is free ({p}.end_b = "free"): no gripper holds it '
-                    "and a plug hanging on it (its weight) is not modelled; remove plug_b")
+        # plug B dangles on the free end: a dead load on the rod (its weight at its centre
+        # of mass), so it needs a mass; no gripper holds it (its surface pairs are unused)
+        i_b = plug_names.index(d["plug_b"])
+        if not plugs[i_b].mass:
+            raise r.err(f"{p}.plug_b", f'end B is free ({p}.end_b = "free"), so plug '
+                        f"{d['plug_b']!r} hangs on it as a dead weight, which needs its mass: "
+                        f"give plugs[{i_b}].mass (and optionally center_of_mass, EC frame; "
+                        "default the mesh's) or remove plug_b")
     if free_b and not any(abs(g) > 0.0 for g in settings.gravity):
         r.warn(f"{p}.end_b", "end B is free and settings.gravity is zero: the cable exerts "
                "no wrench on plug a (only the mating wrench loads it)")
