@@ -27,7 +27,7 @@ from solver.errors import InputError
 from solver.frames import Pose
 from solver.library import default_library
 from solver.scenario import Scenario
-from solver.study import StudyResult, cable_trajectory, clamp_poses
+from solver.study import StudyResult, cable_trajectory, clamp_poses, hanging_plug_pose
 from solver.trajectory import poses_at
 from solver.units import LENGTH, parse_quantity
 
@@ -312,7 +312,28 @@ class SceneView(QWidget):
                     if g in actors.plugs:
                         actors.plugs[g].user_matrix = m
                     actors.glyphs[g].user_matrix = m
+                if "b" in actors.plugs and "b" not in cable.grippers:
+                    self._place_hanging_plug(cable, actors.plugs["b"], i)
                 self._place_cable(cable, actors, poses, i)
+
+    def _cable_result(self, cable):
+        """The study's :class:`solver.study.CableResult` of ``cable``, None without one."""
+        if self.result is None:
+            return None
+        try:
+            return self.result.cable(cable.name)
+        except KeyError:
+            return None
+
+    def _place_hanging_plug(self, cable, actor, i: int) -> None:
+        """Plug B dangling on a free end B, where the rod's end is at waypoint i (hidden
+        without a converged rod solution there: its pose comes from the rod alone)."""
+        cab = self._cable_result(cable)
+        sol = cab.rod[i] if cab is not None and cab.rod and i < len(cab.rod) else None
+        pose = hanging_plug_pose(self.scenario, cable, sol)
+        actor.SetVisibility(pose is not None)
+        if pose is not None:
+            actor.user_matrix = pose_matrix(pose)
 
     def _place_cable(self, cable, actors: _CableActors, poses, i: int) -> None:
         tube = self._tube(cable, poses, i)
@@ -338,12 +359,7 @@ class SceneView(QWidget):
     def _tube(self, cable, poses, i: int) -> pv.PolyData | None:
         """The cable at waypoint i: the rod's centre line as a tube coloured by curvature,
         or (no result) a grey straight line between the clamp points."""
-        cab = None
-        if self.result is not None:
-            try:
-                cab = self.result.cable(cable.name)
-            except KeyError:
-                cab = None
+        cab = self._cable_result(cable)
         if cab is not None and cab.rod and i < len(cab.rod) and cab.rod[i].converged:
             sol = cab.rod[i]
             line = pv.lines_from_points(np.asarray(sol.centerline, float))

@@ -4,6 +4,7 @@ value outside the model's validity says why in a few words."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import pytest
@@ -37,8 +38,18 @@ def _label_and_panel(view):
     return out
 
 
+#: a status outside the model's validity, as the rod reports it (docs/rod.md, "Flags")
+FLAGGED = ("WP 3: bifurcation at WP 3: branch chosen by the symmetry rule (mid-span "
+           "towards +d1, else +d2, of clamp A)")
+
+
+def _flagged(summaries):
+    return [dataclasses.replace(s, status=FLAGGED) for s in summaries]
+
+
+@pytest.mark.parametrize("valid", [True, False])
 @pytest.mark.parametrize("width", [330, 420, 700, 1400])
-def test_maximum_label_inside_its_panel(qtbot, study, width):
+def test_maximum_label_inside_its_panel(qtbot, study, width, valid):
     from desktop.results_view import ResultsView
 
     view = ResultsView()
@@ -47,6 +58,9 @@ def test_maximum_label_inside_its_panel(qtbot, study, width):
     view.show()
     qtbot.waitExposed(view)
     view.set_result(study)
+    if not valid:  # the same curves with the maximum outside the model's validity
+        view.summaries = _flagged(view.summaries)
+        view.draw_curves()
     boxes = _label_and_panel(view)
     assert boxes
     for label, panel in boxes:
@@ -59,7 +73,7 @@ def test_invalid_maximum_label_names_the_reason(study):
     from desktop.results_view import max_label_text
     from solver.governing import pair_summaries
 
-    s = next(x for x in pair_summaries(study) if x.gripper == "a")
-    assert not s.valid and s.status.startswith("WP 3: bifurcation at WP 3: ")
+    s = next(x for x in _flagged(pair_summaries(study)) if x.gripper == "a")
+    assert not s.valid
     assert max_label_text(s, narrow=False).endswith("(SP1) [WP 3: bifurcation]")
     assert max_label_text(s, narrow=True).endswith("(SP1)\n[bifurcation]")

@@ -1,6 +1,7 @@
 """The desktop with a one-sided grasp (end B free, samples/one_sided/): the study runs from
 the keyboard (F5), the curves, summary and table show gripper a only, the scene draws the
-hanging cable and names only the gripper that exists."""
+hanging cable and names only the gripper that exists; a plug dangling on end B is drawn
+where the rod's end is."""
 
 from __future__ import annotations
 
@@ -20,8 +21,8 @@ pytestmark = pytest.mark.gui
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "one_sided"
 
 
-@pytest.fixture
-def window(qtbot, tmp_path, monkeypatch):
+@pytest.fixture(params=["one_sided_cu.toml"])
+def window(request, qtbot, tmp_path, monkeypatch):
     from desktop.document import ScenarioDocument
     from desktop.main_window import MainWindow
 
@@ -32,7 +33,7 @@ def window(qtbot, tmp_path, monkeypatch):
     qtbot.addWidget(w)
     w.resize(1400, 900)
     w.show()
-    assert w.open_file(SAMPLE / "one_sided_cu.toml"), w.status.text()
+    assert w.open_file(SAMPLE / request.param), w.status.text()
     w.activateWindow()
     qtbot.waitUntil(w.isActiveWindow)
     yield w
@@ -66,3 +67,34 @@ def test_one_sided_study_in_the_desktop(window, qtbot):
     headers = [table.horizontalHeaderItem(c).text() for c in range(table.columnCount())]
     assert any(h.startswith("a: |F|") for h in headers)
     assert not any(h.startswith("b:") for h in headers)
+
+
+@pytest.mark.parametrize("window", ["one_sided_plug_b_cu.toml"], indirect=True)
+def test_plug_dangling_on_the_free_end_is_drawn_at_the_rod_end(window, qtbot):
+    import numpy as np
+
+    from desktop.meshes import pose_matrix
+    from solver.study import hanging_plug_pose
+
+    w = window
+    cable = w.doc.scenario.cables[0]
+    assert cable.free_end_b and cable.plug_b
+    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+        QTest.keyClick(w, Qt.Key.Key_F5)
+    qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
+    rod = w.result.cable(cable.name).rod
+    plug_b = w.scene._actors[cable.name].plugs["b"]
+    placed = []
+    for k in (1, len(rod)):
+        w.scene.slider.setValue(k)
+        qtbot.wait(20)
+        pose = hanging_plug_pose(w.doc.scenario, cable, rod[k - 1])
+        assert plug_b.GetVisibility()
+        np.testing.assert_allclose(plug_b.user_matrix, pose_matrix(pose), atol=1e-12)
+        # the plug hangs at the cable's end (its EC within the plug's size of it)
+        assert np.linalg.norm(pose.position - rod[k - 1].centerline[-1]) < 0.1
+        placed.append(np.array(plug_b.user_matrix))
+    # ... and moves with it (before, it stayed unplaced at the world origin)
+    end_moved = np.linalg.norm(rod[-1].centerline[-1] - rod[0].centerline[-1])
+    assert end_moved > 0.1
+    assert np.linalg.norm(placed[1][:3, 3] - placed[0][:3, 3]) > 0.5 * end_moved
