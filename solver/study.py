@@ -781,13 +781,12 @@ def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel, *,
         last[0] = k
 
     ca, cb = plan.clamps
-    tip = hanging_plug_load(sc, cab) if cb is None else None
-    # plug B dangling on a free end B: a tip body (its keywords only then)
-    extra = {} if tip is None else {"tip_mass": tip[0], "tip_offset": tip[1]}
+    # plug B dangling on a free end B: a tip body
+    tip_mass, tip_offset = (hanging_plug_load(sc, cab) if cb is None else None) or (0.0, None)
     try:
         return solve_path(props, elements or sc.settings.elements, ca, cb,
                           gravity=sc.settings.gravity, progress=rod_progress, cancel=cancel,
-                          options=options, **extra)
+                          options=options, tip_mass=tip_mass, tip_offset=tip_offset)
     except CableGraspError:
         raise
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:

@@ -1,8 +1,10 @@
-"""Helpers of the desktop tests: a small, quick scenario folder."""
+"""Helpers of the desktop tests: a small, quick scenario folder; the main window on a
+scenario."""
 
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -123,3 +125,35 @@ def when_open(get_dialog, action, *, every_ms: int = 20, tries: int = 500) -> No
             QTimer.singleShot(every_ms, lambda: attempt(n + 1))
 
     QTimer.singleShot(0, attempt)
+
+
+@contextmanager
+def open_main_window(qtbot, tmp_path: Path, monkeypatch, scenario: Path, *,
+                     active: bool = False):
+    """The main window shown at 1400 x 900 with ``scenario`` open, the user's data and
+    autosave folders below ``tmp_path`` (Qt's test mode). ``active``: wait until it is the
+    active window (so that keyboard shortcuts reach it). On leaving: the study cancelled,
+    its threads drained, the autosave discarded."""
+    from PySide6.QtCore import QStandardPaths
+
+    from desktop.document import ScenarioDocument
+    from desktop.main_window import MainWindow
+
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
+    QStandardPaths.setTestModeEnabled(True)
+    w = MainWindow(ScenarioDocument(), ask=False)
+    qtbot.addWidget(w)
+    w.resize(1400, 900)
+    w.show()
+    assert w.open_file(scenario), w.status.text()
+    if active:
+        w.activateWindow()
+        qtbot.waitUntil(w.isActiveWindow)
+    try:
+        yield w
+    finally:
+        w.cancel_study()
+        for t in list(w._draining):
+            t.wait(60_000)
+        w.doc.discard_autosave()

@@ -321,7 +321,8 @@ def test_a_breakdown_in_the_rod_solver_is_a_solve_error_naming_cable_and_waypoin
 
     sc, _ = reference
 
-    def breaks_at_wp3(props, elements, ca, cb, *, gravity, progress, cancel, options=None):
+    def breaks_at_wp3(props, elements, ca, cb, *, gravity, progress, cancel, options,
+                      tip_mass, tip_offset):
         progress(1, len(ca))
         progress(2, len(ca))
         raise np.linalg.LinAlgError("Singular matrix")

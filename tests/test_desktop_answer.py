@@ -16,8 +16,8 @@ import pytest
 os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("pyvistaqt")
 
-from desktop_helpers import when_open, write_small_scenario  # noqa: E402
-from PySide6.QtCore import QStandardPaths, Qt  # noqa: E402
+from desktop_helpers import open_main_window, when_open, write_small_scenario  # noqa: E402
+from PySide6.QtCore import Qt  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
 pytestmark = pytest.mark.gui
@@ -25,22 +25,9 @@ pytestmark = pytest.mark.gui
 
 @pytest.fixture
 def window(qtbot, tmp_path, monkeypatch):
-    from desktop.document import ScenarioDocument
-    from desktop.main_window import MainWindow
-
-    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
-    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
-    QStandardPaths.setTestModeEnabled(True)
-    w = MainWindow(ScenarioDocument(), ask=False)
-    qtbot.addWidget(w)
-    w.resize(1400, 900)
-    w.show()
-    assert w.open_file(write_small_scenario(tmp_path / "study"))
-    yield w
-    w.cancel_study()
-    for t in list(w._draining):
-        t.wait(60_000)
-    w.doc.discard_autosave()
+    with open_main_window(qtbot, tmp_path, monkeypatch,
+                          write_small_scenario(tmp_path / "study")) as w:
+        yield w
 
 
 @pytest.fixture

@@ -14,7 +14,7 @@ import pytest
 os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("pyvistaqt")
 
-from desktop_helpers import filleted_prism, write_small_scenario  # noqa: E402
+from desktop_helpers import filleted_prism, open_main_window, write_small_scenario  # noqa: E402
 from PySide6.QtCore import QStandardPaths, Qt  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 from PySide6.QtWidgets import QApplication  # noqa: E402
@@ -196,24 +196,9 @@ def test_refused_field_says_why_beneath_it_and_in_the_status_bar(window, qtbot, 
 
 @pytest.fixture
 def plain_window(qtbot, tmp_path, monkeypatch):
-    from desktop.document import ScenarioDocument
-    from desktop.main_window import MainWindow
-
-    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
-    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
-    QStandardPaths.setTestModeEnabled(True)
-    w = MainWindow(ScenarioDocument(), ask=False)
-    qtbot.addWidget(w)
-    w.resize(1400, 900)
-    w.show()
-    assert w.open_file(write_small_scenario(tmp_path / "study"))
-    w.activateWindow()
-    qtbot.waitUntil(w.isActiveWindow)
-    yield w
-    w.cancel_study()
-    for t in list(w._draining):
-        t.wait(60_000)
-    w.doc.discard_autosave()
+    with open_main_window(qtbot, tmp_path, monkeypatch,
+                          write_small_scenario(tmp_path / "study"), active=True) as w:
+        yield w
 
 
 def test_edit_and_rerun_touch_only_what_changed(plain_window, qtbot):

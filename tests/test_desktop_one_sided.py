@@ -13,7 +13,8 @@ import pytest
 os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("pyvistaqt")
 
-from PySide6.QtCore import QStandardPaths, Qt  # noqa: E402
+from desktop_helpers import open_main_window  # noqa: E402
+from PySide6.QtCore import Qt  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
 pytestmark = pytest.mark.gui
@@ -23,24 +24,9 @@ SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "one_sided"
 
 @pytest.fixture(params=["one_sided_cu.toml"])
 def window(request, qtbot, tmp_path, monkeypatch):
-    from desktop.document import ScenarioDocument
-    from desktop.main_window import MainWindow
-
-    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
-    monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
-    QStandardPaths.setTestModeEnabled(True)
-    w = MainWindow(ScenarioDocument(), ask=False)
-    qtbot.addWidget(w)
-    w.resize(1400, 900)
-    w.show()
-    assert w.open_file(SAMPLE / request.param), w.status.text()
-    w.activateWindow()
-    qtbot.waitUntil(w.isActiveWindow)
-    yield w
-    w.cancel_study()
-    for t in list(w._draining):
-        t.wait(60_000)
-    w.doc.discard_autosave()
+    with open_main_window(qtbot, tmp_path, monkeypatch, SAMPLE / request.param,
+                          active=True) as w:
+        yield w
 
 
 def test_one_sided_study_in_the_desktop(window, qtbot):
