@@ -97,6 +97,8 @@ class SceneView(QWidget):
         lay.addWidget(self.info)
         self._first = True
         self._built: tuple | None = None  # the layout key of the actors built
+        # (bounds framed, camera then) of the automatic framing; None once the user moved it
+        self._framed: tuple[tuple[float, ...], np.ndarray] | None = None
 
     # ------------------------------------------------------------------ data
     def show_study(self, scenario: Scenario | None, result: StudyResult | None) -> None:
@@ -240,11 +242,11 @@ class SceneView(QWidget):
                 p.add_text("\n" * row + f"gripper {g}", position="upper_left", font_size=9,
                            color=GRIPPER_COLORS[g], name=f"legend gripper {g}")
             if camera is None:
-                p.view_isometric(render=False)
-                p.reset_camera(render=False)
+                self._frame(isometric=True)
                 self._first = False
             else:
                 p.camera_position = camera
+                self._reframe_if_untouched()
             self.info.setText("; ".join(self.messages[-2:]))
 
     def _refresh_cables(self) -> None:
@@ -262,12 +264,16 @@ class SceneView(QWidget):
                 p.remove_scalar_bar(title, render=False)
             if want:
                 self._add_scalar_bar(mapper)
+            self._reframe_if_untouched()
             self.info.setText("; ".join(self.messages[-2:]))
 
     def _add_scalar_bar(self, mapper) -> None:
-        self.plotter.add_scalar_bar(title="curvature [1/m]", n_labels=4, vertical=True,
-                                    position_x=0.88, position_y=0.1, width=0.06,
-                                    height=0.6, color="black", mapper=mapper)
+        # Horizontal along the bottom right: a vertical bar's title and labels ran past
+        # the view's right edge at every width below ~1 600 px.
+        self.plotter.add_scalar_bar(title="curvature [1/m]", n_labels=4, vertical=False,
+                                    position_x=0.5, position_y=0.02, width=0.45,
+                                    height=0.12, color="black", mapper=mapper,
+                                    title_font_size=11, label_font_size=10, fmt="%.3g")
 
     def _any_tube_mapper(self):
         for a in self._actors.values():
@@ -382,8 +388,52 @@ class SceneView(QWidget):
 
     def reset_camera(self) -> None:
         with one_render(self.plotter):
-            self.plotter.view_isometric(render=False)
-            self.plotter.reset_camera(render=False)
+            self._frame(isometric=True)
+
+    def content_bounds(self) -> tuple[float, ...]:
+        """(xmin, xmax, ymin, ymax, zmin, zmax) in m of what the scene shows at any
+        waypoint: the actors in place now and every converged rod centre line of the
+        result (a hanging cable and its plug can swing below the grippers' paths)."""
+        b = np.asarray(self.plotter.bounds, float).reshape(3, 2)
+        lines = [np.asarray(s.centerline, float) for c in (self.result.cables if self.result
+                                                           else ()) if c.rod
+                 for s in c.rod if s.converged]
+        if lines:
+            pts = np.vstack(lines)
+            b[:, 0] = np.minimum(b[:, 0], pts.min(axis=0))
+            b[:, 1] = np.maximum(b[:, 1], pts.max(axis=0))
+        return tuple(b.ravel())
+
+    def _frame(self, isometric: bool) -> None:
+        """Point the camera at :meth:`content_bounds` (no render) and remember it as the
+        automatic framing, which a new result may widen until the user moves the view."""
+        bounds = self.content_bounds()
+        if isometric:
+            self.plotter.view_isometric(render=False, bounds=bounds)
+        self.plotter.reset_camera(render=False, bounds=bounds)
+        self._framed = (bounds, self._camera_now())
+
+    def _camera_now(self) -> np.ndarray:
+        """Position, focal point, view-up, view angle and parallel scale: all a user's
+        rotate, pan, dolly or zoom can change."""
+        cam = self.plotter.camera
+        return np.append(np.ravel(self.plotter.camera_position.to_list()),
+                         (cam.view_angle, cam.parallel_scale)).astype(float)
+
+    def _reframe_if_untouched(self) -> None:
+        """Widen the automatic framing when a result shows more than it frames (a cable
+        hanging below the view) and the user has not moved the camera since."""
+        if self._framed is None:
+            return
+        framed, camera = self._framed
+        if not np.allclose(self._camera_now(), camera, rtol=0.0, atol=1e-9):
+            self._framed = None  # the user's view from now on
+            return
+        now = np.asarray(self.content_bounds()).reshape(3, 2)
+        old = np.asarray(framed).reshape(3, 2)
+        tol = 1e-6 * max(float(np.ptp(old)), 1e-9)
+        if (now[:, 0] < old[:, 0] - tol).any() or (now[:, 1] > old[:, 1] + tol).any():
+            self._frame(isometric=False)
 
     def _curvature_max(self) -> float:
         if self.result is None:

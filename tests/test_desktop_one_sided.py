@@ -84,3 +84,49 @@ def test_plug_dangling_on_the_free_end_is_drawn_at_the_rod_end(window, qtbot):
     end_moved = np.linalg.norm(rod[-1].centerline[-1] - rod[0].centerline[-1])
     assert end_moved > 0.1
     assert np.linalg.norm(placed[1][:3, 3] - placed[0][:3, 3]) > 0.5 * end_moved
+
+
+def _outside_view(plotter, points) -> int:
+    """How many world points (m) project outside the 3-D view's viewport."""
+    ren = plotter.renderer
+    w, h = plotter.render_window.GetSize()
+    out = 0
+    for x, y, z in points:
+        ren.SetWorldPoint(float(x), float(y), float(z), 1.0)
+        ren.WorldToDisplay()
+        u, v, _ = ren.GetDisplayPoint()
+        out += not (0 <= u <= w and 0 <= v <= h)
+    return out
+
+
+def _every_centre_line(result):
+    import numpy as np
+
+    return np.vstack([s.centerline[::5] for c in result.cables for s in c.rod if s.converged])
+
+
+@pytest.mark.parametrize("window", ["one_sided_plug_b_cu.toml"], indirect=True)
+def test_first_result_widens_the_automatic_framing(window, qtbot):
+    """The camera is framed when the scenario opens, before the rod says where a free end
+    hangs: the first result widens the framing so the whole cable is in view, at every
+    waypoint (it used to hang below the view until the camera was reset)."""
+    w = window
+    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+        QTest.keyClick(w, Qt.Key.Key_F5)
+    qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
+    assert _outside_view(w.scene.plotter, _every_centre_line(w.result)) == 0
+
+
+@pytest.mark.parametrize("window", ["one_sided_plug_b_cu.toml"], indirect=True)
+def test_a_camera_the_user_moved_is_kept_by_a_result(window, qtbot):
+    import numpy as np
+
+    w = window
+    p = w.scene.plotter
+    p.camera.zoom(3.0)  # the user's own view (as a wheel zoom leaves it)
+    p.render()
+    mine = np.asarray(p.camera_position.to_list())
+    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+        QTest.keyClick(w, Qt.Key.Key_F5)
+    qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
+    np.testing.assert_allclose(np.asarray(p.camera_position.to_list()), mine, atol=1e-12)
