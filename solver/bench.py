@@ -117,15 +117,18 @@ def python_speed() -> float:
 
 
 #: the ways `bench_run` compares, as the environment of the run: the study in one thread
-#: or with each cable's grasp forces beside the next cable's rod (CABLEGRASP_STUDY_THREADS,
-#: solver.study.study_threads), the PNGs drawn in the main process or by two plot workers
-#: (CABLEGRASP_PLOT_WORKERS, solver/outputs/plot_workers.py). The first is the reference of
-#: the ratios.
+#: or with the contact models built beside the first cable's rod and each cable's grasp
+#: forces beside the next cable's rod (CABLEGRASP_STUDY_THREADS, solver.study.study_threads),
+#: the PNGs drawn in the main process or by plot workers that start after the scenario is
+#: read and draw each cable's figure as the study solves it (CABLEGRASP_PLOT_WORKERS,
+#: solver/outputs/plot_workers.py). The first is the reference of the ratios.
 RUN_MODES = {
     "1 thread, plots in-process": {"CABLEGRASP_STUDY_THREADS": "1",
                                    "CABLEGRASP_PLOT_WORKERS": "0"},
     "2 threads, plots in-process": {"CABLEGRASP_STUDY_THREADS": "2",
                                     "CABLEGRASP_PLOT_WORKERS": "0"},
+    "2 threads, 1 plot worker": {"CABLEGRASP_STUDY_THREADS": "2",
+                                 "CABLEGRASP_PLOT_WORKERS": "1"},
     "2 threads, 2 plot workers": {"CABLEGRASP_STUDY_THREADS": "2",
                                   "CABLEGRASP_PLOT_WORKERS": "2"},
 }

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import contextlib
 import gc
 import os
 import sys
@@ -93,8 +94,35 @@ def _prepare_exit() -> None:
         _exit_prepared[0] = True
 
 
+#: the collector's youngest-generation threshold while a command runs (Python's default is
+#: 700 new objects): see :func:`_fewer_collections`
+GC_YOUNG_THRESHOLD = 10_000
+
+
+@contextlib.contextmanager
+def _fewer_collections():
+    """Run a command with the cyclic garbage collector's first threshold raised to
+    :data:`GC_YOUNG_THRESHOLD`. A command imports libraries of millions of long-lived
+    objects (numba, scipy, pint, trimesh) and builds large results; at the default
+    threshold the collector runs ~500 times during ``run`` and walks them all again in
+    each full pass (0.5 s of CPU on the 2-core benchmark machine, 0.2 s at 10 000,
+    which skips the full passes). Garbage is still collected, only in larger steps; the
+    numbers computed do not depend on it. The previous thresholds are restored after."""
+    old = gc.get_threshold()
+    gc.set_threshold(max(old[0], GC_YOUNG_THRESHOLD), *old[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
+
+
 def main(argv: list[str] | None = None) -> int:
     _prepare_exit()
+    with _fewer_collections():
+        return _main(argv)
+
+
+def _main(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)
     if args.command is None:
         _parser().print_help()

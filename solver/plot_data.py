@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from solver.study import StudyResult
+    from solver.study import CableResult, StudyResult
 
 
 def _safe(name: str) -> str:
@@ -57,11 +57,14 @@ class PlotCable:
 
 def plot_data(res: StudyResult) -> list[PlotCable]:
     """One :class:`PlotCable` per cable that has a gripper with surface pairs (in order)."""
-    out = []
-    for cab in res.cables:
-        grs = [PlotGripper(g.gripper, [PlotPair(pf.surface_pair, np.asarray(pf.forces, float),
-                                                float(pf.mating_only)) for pf in g.pairs])
-               for g in cab.grippers.values() if g.pairs]
-        if grs:
-            out.append(PlotCable(cab.name, cab.n_waypoints, grs))
-    return out
+    return [p for p in map(cable_plot_data, res.cables) if p is not None]
+
+
+def cable_plot_data(cab: CableResult) -> PlotCable | None:
+    """What one cable's figure shows, None when no gripper of it has surface pairs (no
+    figure). ``python -m solver run`` sends it to a plot worker as soon as the cable is
+    solved, so that its PNG is drawn while the study goes on."""
+    grs = [PlotGripper(g.gripper, [PlotPair(pf.surface_pair, np.asarray(pf.forces, float),
+                                            float(pf.mating_only)) for pf in g.pairs])
+           for g in cab.grippers.values() if g.pairs]
+    return PlotCable(cab.name, cab.n_waypoints, grs) if grs else None

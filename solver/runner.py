@@ -97,7 +97,8 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
         if plots and plotters is not None:  # drawn while the files below are written
             from solver.plot_data import plot_data
 
-            plotters.submit(plot_data(res))
+            drawn = plotters.submitted()  # e.g. by the study as it solved each cable
+            plotters.submit([c for c in plot_data(res) if c.name not in drawn])
         (tmp / "grasp_forces.csv").write_text(csv_text(res), encoding="utf-8")
         _stage("grasp_forces.csv")
         fault_point("csv")
@@ -242,42 +243,27 @@ def run_command(args) -> int:
     STAGES.clear()
     _stage()
     check_out_path(args.out)  # a bad --out is refused before anything is read
-    sc = resolve_mesh_defaults(load_scenario(args.scenario))
-    if getattr(args, "verify", False):  # run --verify = settings.verify (solver.verify)
-        from solver.verify import with_verify
+    sc = load_scenario(args.scenario)
+    _stage("read scenario")
+    # the PNGs' process starts now: it imports matplotlib while this one checks the
+    # geometry (on a core the run leaves idle until the study), then draws each cable's
+    # figure as soon as the study has solved that cable
+    with PlotWorkers(worker_count(figure_count(sc))) as plotters:
+        _stage("plot worker started")
+        sc = resolve_mesh_defaults(sc)
+        if getattr(args, "verify", False):  # run --verify = settings.verify (solver.verify)
+            from solver.verify import with_verify
 
-        sc = with_verify(sc)
-    # bad geometry fails here, before any progress output
-    warnings = [*sc.warnings, *validate_geometry(sc)]
-    out = check_output_folder(args.out)
-    if not args.force:
-        check_not_open(out)
-    _stage("read + check scenario")
-    quiet = args.quiet
-    t0 = time.perf_counter()
-    last = [0.0]
-
-    def progress(frac: float, msg: str) -> None:
-        now = time.perf_counter()
-        if quiet or (now - last[0] < 0.2 and frac < 1.0):
-            return
-        last[0] = now
-        print(f"[{100 * frac:5.1f} %] {msg}", file=sys.stderr, flush=True)
-
-    from solver.selection.select import prepare_selection, select
-
-    chosen = prepare_selection(sc)  # a bad catalogue fails before solving
-    # the PNGs' processes start now: they import matplotlib while the study is solved
-    with FolderLock(out), PlotWorkers(worker_count(figure_count(sc))) as plotters:
-        with warnings_module.catch_warnings(record=True) as numeric:
-            warnings_module.simplefilter("always", RuntimeWarning)
-            _stage("selection catalogue, plot workers started")
-            res = run_study(sc, progress=progress, method=args.method)
-        _stage("study")
-        selection = None if chosen is None else select(res, *chosen)
-        _stage("selection")
-        written = write_outputs(res, out, selection=selection, plotters=plotters)
-    _stage("plot workers ended")
+            sc = with_verify(sc)
+        # bad geometry fails here, before any progress output
+        warnings = [*sc.warnings, *validate_geometry(sc)]
+        out = check_output_folder(args.out)
+        if not args.force:
+            check_not_open(out)
+        _stage("check geometry")
+        t0 = time.perf_counter()
+        res, selection, written, numeric = _solve_and_write(args, sc, out, plotters)
+    _stage("plot worker ended")
     print(f"{sc.name}: {len(sc.cables)} cable(s), method {res.method}, "
           f"{time.perf_counter() - t0:.2f} s")
     print(summary_table(res))
@@ -289,7 +275,50 @@ def run_command(args) -> int:
             if not s.converged]
     for name, wp, why in warn:
         print(f"warning: {name} WP {wp}: rod solution did not converge: {why}")
-    for w in [*warnings, *_numeric_warnings(numeric)]:
+    for w in [*warnings, *numeric]:
         print(f"warning: {w}")
     print(f"wrote {len(written)} files into {out}")
     return 0
+
+
+def _import_outputs() -> None:
+    """Import what :func:`write_outputs` needs (openpyxl: ~0.2 s), while the study's
+    worker thread solves the last cable's grasp forces in compiled code beside it."""
+    import solver.report
+    import solver.results_io  # noqa: F401
+
+
+def _solve_and_write(args, sc, out: Path, plotters: PlotWorkers):
+    """The study of a checked scenario and its result folder: (result, selection, written
+    files, warnings of the solve). Each cable's figure goes to ``plotters`` as soon as
+    the study has solved the cable."""
+    from solver.plot_data import cable_plot_data
+    from solver.selection.select import prepare_selection, select
+
+    quiet = args.quiet
+    last = [0.0]
+
+    def progress(frac: float, msg: str) -> None:
+        now = time.perf_counter()
+        if quiet or (now - last[0] < 0.2 and frac < 1.0):
+            return
+        last[0] = now
+        print(f"[{100 * frac:5.1f} %] {msg}", file=sys.stderr, flush=True)
+
+    def plot(cab) -> None:
+        figure = cable_plot_data(cab)
+        if figure is not None:
+            plotters.submit([figure])
+
+    chosen = prepare_selection(sc)  # a bad catalogue fails before solving
+    with FolderLock(out):
+        _stage("selection catalogue")
+        with warnings_module.catch_warnings(record=True) as numeric:
+            warnings_module.simplefilter("always", RuntimeWarning)
+            res = run_study(sc, progress=progress, method=args.method, on_cable=plot,
+                            meanwhile=_import_outputs)
+        _stage("study")
+        selection = None if chosen is None else select(res, *chosen)
+        _stage("selection")
+        written = write_outputs(res, out, selection=selection, plotters=plotters)
+    return res, selection, written, _numeric_warnings(numeric)

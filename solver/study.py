@@ -818,12 +818,17 @@ def waypoint_status(sol, EA: float) -> str:
 
 
 def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn | None = None,
-              method: str | None = None) -> StudyResult:
+              method: str | None = None, on_cable: Callable[[CableResult], None] | None = None,
+              meanwhile: Callable[[], None] | None = None) -> StudyResult:
     """Solve the whole study: :func:`prepare`, then :func:`solve_cable` for every cable.
 
     ``progress(fraction, message)``: fraction of the work units (contact models built,
     rod waypoints solved, grasp-force evaluations made) done; ``cancel()`` → True stops
-    with :class:`~solver.errors.Cancelled`.
+    with :class:`~solver.errors.Cancelled`. ``on_cable(result)`` is called with each
+    cable's result as soon as it is solved, in the cables' order (from the thread that
+    solved it; it must not raise). ``meanwhile()`` is called once in this thread when it
+    has solved the last cable's rod while the grasp forces are still being solved beside
+    it (:func:`study_threads` = 2), e.g. to import what the outputs need.
     """
     progress = _clamped(progress)
     t0 = time.perf_counter()
@@ -834,8 +839,10 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     per_wrench = _evaluations(method or sc.settings.contact_method, True)
     parts = _ProgressParts(progress, [to_build] + [_plan_units(sc, plans[c.name], per_wrench)
                                                    for c in sc.cables])
-    prep = _prepare(sc, plans, t_plans, parts.part(0), cancel, method)
-    results = _solve_cables(prep, [c.name for c in sc.cables], parts, cancel)
+    prep, results = _solve_cables(
+        lambda: _prepare(sc, plans, t_plans, parts.part(0), cancel, method),
+        Prepared(sc, method or sc.settings.contact_method, plans, {}),
+        [c.name for c in sc.cables], parts, cancel, on_cable, meanwhile)
     timings = dict(prep.timings)
     timings["rod_s"] = sum(c.timings["rod_s"] for c in results)
     timings["grasp_force_s"] = sum(c.timings["grasp_force_s"] for c in results)
@@ -884,44 +891,70 @@ def study_threads() -> int:
     return 2 if cores >= 2 else 1
 
 
-def _solve_cables(prep: Prepared, cables: list[str], parts: _ProgressParts,
-                  cancel: CancelFn | None) -> list[CableResult]:
-    """:func:`solve_cable` of each cable, in order; with :func:`study_threads` = 2 one
-    cable's grasp forces are solved in a worker thread while this thread solves the next
-    cable's rod.
+def _solve_cables(prepare_: Callable[[], Prepared], rod_only: Prepared, cables: list[str],
+                  parts: _ProgressParts, cancel: CancelFn | None,
+                  on_cable: Callable[[CableResult], None] | None = None,
+                  meanwhile: Callable[[], None] | None = None
+                  ) -> tuple[Prepared, list[CableResult]]:
+    """The contact models (``prepare_()``), then :func:`solve_cable` of each cable, in order.
 
-    The compiled contact kernels release the GIL, so on two cores the two run at the same
-    time. The results are those of solving one cable after the other: each stage depends
-    only on its own inputs (a cable's models are fresh copies, :func:`_fresh`), and only
-    one grasp stage runs at a time. An error is the one the sequential order meets first.
+    With :func:`study_threads` = 2 a worker thread builds the contact models while this
+    thread solves the first cable's rod (which does not need them: ``rod_only`` is the
+    study without models), then solves each cable's grasp forces while this thread
+    solves the next cable's rod. The compiled contact kernels and numpy's large array
+    operations release the GIL, so on two cores they run beside the rod.
+
+    The results are those of the sequential order: each stage depends only on its own
+    inputs (a cable's models are fresh copies, :func:`_fresh`), and the worker runs one
+    task at a time, in submission order. An error is the one the sequential order meets
+    first (the models' before any cable's, a cable's grasp forces' before the next
+    cable's rod). ``meanwhile()`` runs here while the worker solves the last grasp forces.
     """
     from concurrent.futures import ThreadPoolExecutor
 
+    def done(result: CableResult) -> CableResult:
+        if on_cable is not None:
+            on_cable(result)
+        return result
+
     if study_threads() == 1:
+        prep = prepare_()
         out = []
         for i, name in enumerate(cables):
             _check(cancel)
-            out.append(solve_cable(prep, name, progress=parts.part(i + 1), cancel=cancel))
-        return out
+            out.append(done(solve_cable(prep, name, progress=parts.part(i + 1),
+                                        cancel=cancel)))
+        return prep, out
+
+    def grasp(stage: _RodStage) -> CableResult:
+        # the worker runs the models' task before this one: its result is there
+        stage = dataclasses.replace(stage, prepared=models.result())
+        return done(_grasp_stage(stage))
+
     results: list[CableResult] = []
     pending = None
     with ThreadPoolExecutor(1, thread_name_prefix="cablegrasp-grasp-forces") as pool:
+        models = pool.submit(prepare_)
         try:
             for i, name in enumerate(cables):
                 _check(cancel)
-                stage = _rod_stage(prep, name, parts.part(i + 1), cancel, None, True)
+                stage = _rod_stage(rod_only, name, parts.part(i + 1), cancel, None, True)
                 if pending is not None:
                     results.append(pending.result())
-                pending = pool.submit(_grasp_stage, stage)
+                pending = pool.submit(grasp, stage)
+            if meanwhile is not None:
+                meanwhile()
             if pending is not None:
                 results.append(pending.result())
                 pending = None
+            prep = models.result()
         except BaseException:
-            earlier = None if pending is None else pending.exception()  # waits for it
-            if earlier is not None:
-                raise earlier from None
+            for earlier in (models, pending):  # the sequential order meets these first
+                failed = None if earlier is None else earlier.exception()  # waits for it
+                if failed is not None:
+                    raise failed from None
             raise
-    return results
+    return prep, results
 
 
 def _evaluations(method: str, six_dls: bool) -> int:

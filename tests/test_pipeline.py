@@ -257,6 +257,46 @@ def test_with_two_threads_the_error_is_the_one_met_first_in_order(box_study, mon
     assert err.value.cable == "measured"
 
 
+@pytest.mark.parametrize("threads", ["1", "2"])
+def test_a_contact_model_error_comes_before_a_rod_error(box_study, monkeypatch, threads):
+    """With 2 threads the contact models are built in the worker thread while this one
+    solves the cables' rods (they do not need them): when both fail, the models' error is
+    raised, as in the sequential order, which builds the models first."""
+    import solver.study as study
+    from solver.errors import InputError, SolveError
+    from solver.scenario import load_scenario
+
+    def models_fail(*args, **kwargs):
+        raise InputError("bad contact model", field="plugs[0].surface_pairs[0]")
+
+    def rod_fails(sc, cab, *args, **kwargs):
+        raise SolveError("rod failed", cable=cab.name)
+
+    monkeypatch.setenv(study.THREADS_ENV, threads)
+    monkeypatch.setattr(study, "build_pair_models", models_fail)
+    monkeypatch.setattr(study, "_solve_rod", rod_fails)
+    with pytest.raises(InputError, match="bad contact model"):
+        study.run_study(load_scenario(box_study))
+
+
+@pytest.mark.parametrize("threads", ["1", "2"])
+def test_each_cable_result_is_handed_over_in_order_as_it_is_solved(box_study, monkeypatch,
+                                                                   threads):
+    """``on_cable`` gets every cable's result, in order (the run sends each cable's figure
+    to the plot worker then); ``meanwhile`` runs once, beside the last grasp forces, with
+    two threads only."""
+    from solver.scenario import load_scenario
+    from solver.study import THREADS_ENV, run_study
+
+    monkeypatch.setenv(THREADS_ENV, threads)
+    seen, calls = [], []
+    res = run_study(load_scenario(box_study), on_cable=seen.append,
+                    meanwhile=lambda: calls.append(1))
+    assert len(seen) == len(res.cables) == 2
+    assert all(a is b for a, b in zip(seen, res.cables, strict=True))
+    assert len(calls) == (1 if threads == "2" else 0)
+
+
 def test_study_threads_setting_is_checked(monkeypatch):
     from solver.errors import InputError
     from solver.study import THREADS_ENV, study_threads

@@ -46,7 +46,9 @@ def test_no_workers_draws_in_the_calling_process(tmp_path):
     cab = _cable("only")
     with PlotWorkers(0) as workers:
         workers.submit([cab])
+        assert workers.submitted() == {"only"}
         (path,) = workers.wait(tmp_path)
+        assert workers.submitted() == set()
     assert path.read_bytes() == render_png(cab)
 
 

@@ -11,16 +11,57 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import itertools
+import sys
 import threading
+import types
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
-from solver.errors import InputError
-from solver.formats import MESH_SUFFIXES, STEP_SUFFIXES
+
+class _Deferred(types.ModuleType):
+    """Stands in ``sys.modules`` for a package that is imported for real on the first
+    access to one of its attributes (then it replaces this stand-in there; names bound to
+    the stand-in keep working through it). Unlike :class:`importlib.util.LazyLoader`,
+    importing the name again (``import cascadio``) does not load it."""
+
+    def __init__(self, spec) -> None:
+        super().__init__(spec.name)
+        self.__spec__ = spec
+        self.__lock = threading.Lock()
+
+    def __getattr__(self, attr: str):
+        if attr.startswith("_Deferred"):
+            raise AttributeError(attr)
+        with self.__lock:
+            if sys.modules.get(self.__name__) is self:
+                del sys.modules[self.__name__]
+            module = importlib.import_module(self.__name__)
+        return getattr(module, attr)
+
+
+def _defer_step_reader() -> None:
+    """Defer the import of trimesh's STEP reader (``cascadio``, OpenCASCADE), which trimesh
+    imports with itself: 0.2-0.5 s of every run's start, needed only when a STEP file is
+    read (:class:`_Deferred`). Nothing changes where it is absent or already imported."""
+    if "cascadio" in sys.modules:
+        return
+    try:
+        spec = importlib.util.find_spec("cascadio")
+    except (ImportError, ValueError):
+        return
+    if spec is not None:
+        sys.modules["cascadio"] = _Deferred(spec)
+
+
+_defer_step_reader()
+
+import trimesh  # noqa: E402 - after the STEP reader is deferred
+
+from solver.errors import InputError  # noqa: E402
+from solver.formats import MESH_SUFFIXES, STEP_SUFFIXES  # noqa: E402
 
 
 def step_supported() -> bool:

@@ -2,10 +2,12 @@
 
 Importing matplotlib and drawing the figures was most of the time a run spent on its
 outputs (three cables: about a quarter of the whole run). :class:`PlotWorkers` starts its
-processes when the run starts, so that they import matplotlib while the main process
-solves the study; afterwards each draws its share of the figures
-(:func:`solver.plots.render_png` of a `solver.plot_data.PlotCable`, a few kB)
-while the main process writes the CSV, results.json and the Excel report.
+process when the run has read the scenario, so that it imports matplotlib while the main
+process checks the geometry (a single-threaded phase that leaves a core idle); the run
+then sends it each cable's figure (:func:`solver.plots.render_png` of a
+`solver.plot_data.PlotCable`, a few kB) as soon as the study has solved that cable, so
+that all but the last are drawn during the study and the last while the main process
+writes the CSV, results.json and the Excel report.
 
 The workers send back the PNG bytes; only the main process writes into the result folder,
 so the atomic write (`solver.outputs.folder`) is unchanged, and the files are the ones
@@ -32,9 +34,10 @@ if TYPE_CHECKING:
 
 WORKERS_ENV = "CABLEGRASP_PLOT_WORKERS"
 
-#: at most this many workers: on two cores, one per core (the main process has only the
-#: small files left to write while they draw)
-MAX_WORKERS = 2
+#: at most this many workers: one keeps up with the study (it draws each figure while the
+#: next cable is solved); each further one costs another interpreter and matplotlib
+#: import (~0.8 s of CPU) on the core the study's second thread uses
+MAX_WORKERS = 1
 #: idle cores (cores minus the 1-minute load average) below which no worker is started
 IDLE_CORES = 0.75
 
@@ -43,11 +46,11 @@ def worker_count(n_figures: int) -> int:
     """Workers worth starting for ``n_figures`` PNGs on this machine (0: draw in-process).
 
     Each worker costs its own interpreter and matplotlib import (~0.5 s of CPU on a quiet
-    2-core machine), paid on a core the study leaves idle. Without such a core (load
-    average above cores - 0.75) that CPU is taken from the study itself and drawing
+    2-core machine), paid on a core the run leaves idle. Without such a core (load
+    average above cores - 0.75) that CPU is taken from the run itself and drawing
     in-process is cheaper, so: none then, else one per figure, at most
     :data:`MAX_WORKERS` and the cores this process may use. ``CABLEGRASP_PLOT_WORKERS=k``
-    sets the number (0: none; ``python -m solver bench run`` compares both).
+    sets the number (0: none; ``python -m solver bench run`` compares 0, 1 and 2).
     """
     if getattr(sys, "frozen", False) or n_figures <= 0:
         return 0
@@ -139,7 +142,8 @@ class PlotWorkers:
 
     def submit(self, cables: list[PlotCable]) -> None:
         """Start drawing ``cables`` (one job per cable, in turn over the workers; they
-        cost about the same each); returns at once."""
+        cost about the same each); returns at once. May be called from another thread
+        than :meth:`wait` (not at the same time)."""
         for cab in cables:
             k = None
             if self._workers:
@@ -148,6 +152,10 @@ class PlotWorkers:
                 if not _send(self._workers[k][1], [cab]):
                     k = None
             self._jobs.append((k, [cab]))
+
+    def submitted(self) -> set[str]:
+        """Names of the cables submitted and not yet written by :meth:`wait`."""
+        return {cab.name for _, cables in self._jobs for cab in cables}
 
     def wait(self, folder: Path) -> list[Path]:
         """Write the PNGs of every :meth:`submit` so far into ``folder`` (created), in
