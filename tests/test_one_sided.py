@@ -167,6 +167,7 @@ CLAMPED_B = 'end_b = { position = [0, 0, 0.5], rpy = ["180 deg", "0 deg", "0 deg
     ("delay_b", "cables[0].delays[0].gripper", "no gripper b to delay"),
     ("trajectory", "cables[0].trajectory", "a single plug follows"),
     ("table_b", "cables[0].wrench_table", "rows for gripper b, but end B is free"),
+    ("table_plug_b", "cables[0].plug_b", "already in gripper a's measured rows"),
     ("nothing", "cables[0]", 'end_b = "free" for a free end B'),
     ("verify_text", "settings.verify", "expected true or false"),
 ])
@@ -187,11 +188,17 @@ def _bad_text(case: str, folder: Path) -> str:
         return head.replace('end_b = "free"', 'end_a = "free"') + wps
     if case == "end_b_word":
         return head.replace('"free"', '"loose"') + wps
+    plug = ('[[plugs]]\nname = "p"\nmesh = "plug.stl"\ncci = { position = [0, 0, 0], '
+            'rpy = ["0 deg", "0 deg", "0 deg"] }\n')
     if case == "plug_b":
-        plug = ('[[plugs]]\nname = "p"\nmesh = "plug.stl"\ncci = { position = [0, 0, 0], '
-                'rpy = ["0 deg", "0 deg", "0 deg"] }\n')
         (folder / "plug.stl").write_text("solid x\nendsolid x\n")
         return head.replace("[[cables]]", plug + "[[cables]]") + 'plug_b = "p"\n' + wps
+    if case == "table_plug_b":  # a dangling plug B, but the wrenches are measured
+        (folder / "plug.stl").write_text("solid x\nendsolid x\n")
+        (folder / "w.csv").write_text("waypoint,gripper,Fx_N,Fy_N,Fz_N,Tx_Nm,Ty_Nm,Tz_Nm\n"
+                                      "1,a,0,0,1,0,0,0\n")
+        return (head.replace("[[cables]]", plug + 'mass = "0.2 kg"\n[[cables]]')
+                + 'plug_b = "p"\nwrench_table = "w.csv"\n')
     if case == "waypoint_end_b":
         return head + wps + CLAMPED_B + "\n"
     if case == "delay_b":

@@ -390,6 +390,10 @@ def _read_cable(r: TableReader, data: dict, p: str, plugs: tuple[Plug, ...], lib
     else:
         table = r.file_path(d, "wrench_table", p, (".csv",))
         rows = read_wrench_table(table, field=f"{p}.wrench_table")
+        if free_b and d.get("plug_b") is not None:
+            raise r.err(f"{p}.plug_b", f'end B is free ({p}.end_b = "free") and the wrenches '
+                        "are measured (wrench_table): a plug dangling on end B is already in "
+                        "gripper a's measured rows; remove plug_b")
         for g, key in (("a", "plug_a"), ("b", "plug_b")):
             if d.get(key) is not None and not any(k[1] == g for k in rows):
                 raise InputError(f"no rows for gripper {g}, whose end has plug "
