@@ -14,11 +14,17 @@ Data layout: per element the two rows bᵢ₀, bᵢ₁ of Bᵢ are stored as row
 array (``b[0:6]`` = bᵢ₀, ``b[6:12]`` = bᵢ₁, jaw A's elements first), so that every
 element pass is one contiguous loop the compiler vectorises.
 
-Floating point: ``fastmath={"reassoc"}`` only lets LLVM reorder the sums over elements
-(vectorised reductions). No finite-math or reciprocal approximations are allowed, so
-NaN/inf propagate as usual; the reordering changes results at the 1e-16 level, far
-below the 2e-6 certification tolerance (checked against the numpy reference in the
-tests).
+Element loops run over unsigned indices (:func:`_elements`): numba wraps a negative
+signed index, a per-element select that LLVM cannot remove from a loop starting at a
+run-time ``lo``, and then vectorises the loads as gathers — 7-8x slower per element on
+CPUs with the Gather Data Sampling microcode mitigation (~30 cycles per 4-wide gather).
+
+Floating point: ``fastmath={"reassoc", "contract"}`` only lets LLVM reorder the sums
+over elements (vectorised reductions) and fuse a multiply with an add (FMA: one rounding
+instead of two; ~15 % less time per element pass). No finite-math or reciprocal
+approximations are allowed, so NaN/inf propagate as usual; both change results at the
+1e-16 level, far below the 2e-6 certification tolerance (checked against the numpy
+reference in the tests; the reference study's grasp_forces.csv is byte-identical).
 
 Outputs per wrench: the rigorous lower bound 1/H(u) and the upper bound 1/ν (ν = ∇·x̂,
 the smoothed gradient scaled to a contact wrench inside the GWS), the optimal dual
@@ -31,11 +37,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, uint64
 
 from solver.jit import cache_enabled
 
-FASTMATH = {"reassoc"}
+FASTMATH = {"reassoc", "contract"}
 
 # status codes of solve_one
 MAX_ITERATIONS = 0
@@ -53,11 +59,18 @@ _JIT = {"cache": cache_enabled(__file__), "error_model": "numpy", "fastmath": FA
 
 
 @njit(**_JIT)
+def _elements(lo, hi):
+    """The element indices lo … hi − 1 as unsigned integers (contiguous vector loads, no
+    gathers: see the module doc)."""
+    return range(uint64(lo), uint64(hi))
+
+
+@njit(**_JIT)
 def _friction_value(u, dd, lo, hi, b, muc):
     """Σ_{lo ≤ i < hi} μcᵢ sqrt(|Bᵢu|² + dd) (no storage)."""
     u0, u1, u2, u3, u4, u5 = u[0], u[1], u[2], u[3], u[4], u[5]
     acc = 0.0
-    for i in range(lo, hi):
+    for i in _elements(lo, hi):
         z0 = b[0, i] * u0 + b[1, i] * u1 + b[2, i] * u2 + b[3, i] * u3 + b[4, i] * u4 \
             + b[5, i] * u5
         z1 = b[6, i] * u0 + b[7, i] * u1 + b[8, i] * u2 + b[9, i] * u3 + b[10, i] * u4 \
@@ -81,7 +94,7 @@ def _friction_second_order(u, dd, lo, hi, b, muc, wd, use_wd, g, hu):
     g0 = g1 = g2 = g3 = g4 = g5 = 0.0
     h00 = h01 = h02 = h03 = h04 = h05 = h11 = h12 = h13 = h14 = h15 = 0.0
     h22 = h23 = h24 = h25 = h33 = h34 = h35 = h44 = h45 = h55 = 0.0
-    for i in range(lo, hi):
+    for i in _elements(lo, hi):
         p0, p1, p2, p3, p4, p5 = b[0, i], b[1, i], b[2, i], b[3, i], b[4, i], b[5, i]
         q0, q1, q2, q3, q4, q5 = b[6, i], b[7, i], b[8, i], b[9, i], b[10, i], b[11, i]
         z0 = p0 * u0 + p1 * u1 + p2 * u2 + p3 * u3 + p4 * u4 + p5 * u5
@@ -229,7 +242,7 @@ def _dual_update(u, du, dd, b, wd, use_wd, lo, hi, out):
     """
     u0, u1, u2, u3, u4, u5 = u[0], u[1], u[2], u[3], u[4], u[5]
     d0, d1, d2, d3, d4, d5 = du[0], du[1], du[2], du[3], du[4], du[5]
-    for i in range(lo, hi):
+    for i in _elements(lo, hi):
         z0 = b[0, i] * u0 + b[1, i] * u1 + b[2, i] * u2 + b[3, i] * u3 + b[4, i] * u4 \
             + b[5, i] * u5
         z1 = b[6, i] * u0 + b[7, i] * u1 + b[8, i] * u2 + b[9, i] * u3 + b[10, i] * u4 \

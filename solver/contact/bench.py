@@ -17,6 +17,9 @@ One run measures, on analytic jaw geometries (cylindrical jaws R = 10 mm, 2 × 6
   (:func:`study_pattern`);
 - the per-row marginal cost of a wrench-table row in a run (exact + 6DLS LP at 728
   vertices + the CSV output) over 400 rows at 1 600 elements per jaw;
+- what sets this machine's speed (:func:`machine_factors`: the load, vectorised gathers
+  vs contiguous loads, the exact kernel's cost per element and pass) and, over the sizes,
+  the fit time = a + b·elements (per-call vs per-element cost);
 - deviation of every method from the exact answer, and of the exact answer from the
   analytic values, on every test case.
 
@@ -36,14 +39,17 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 
 from solver.contact import shapes
 from solver.contact.gws import SimplexVertexLP, jaw_vertices
 from solver.contact.pair import PAPER_VERTICES, SurfacePairModel
+from solver.jit import cache_enabled
 
 MU = 0.5
 ALPHA = math.pi / 6
 CYL_ANALYTIC = 75 * math.sin(ALPHA) / (2 * MU * ALPHA)
+_JIT = {"cache": cache_enabled(__file__), "error_model": "numpy", "fastmath": {"reassoc"}}
 
 
 def _cylinder_grid(elements_per_surface: int) -> tuple[int, int]:
@@ -364,6 +370,90 @@ def study_pattern(report=print, repeats: int = 3, flat_grid: tuple[int, int] = (
     return out
 
 
+@njit(**_JIT)
+def _sum_gathered(a, idx):
+    """Σ a[idx[k]]: the vectoriser loads with gathers (the indices are data)."""
+    acc = 0.0
+    for k in range(idx.shape[0]):
+        acc += a[idx[k]]
+    return acc
+
+
+@njit(**_JIT)
+def _sum_contiguous(a, idx):
+    """Σ a[k] over the same length: contiguous vector loads."""
+    acc = 0.0
+    for k in range(idx.shape[0]):
+        acc += a[k]
+    return acc
+
+
+def _cpu_per_call(fn: Callable[[], object], calls: int, repeats: int) -> float:
+    """Best CPU time (s) per call of ``calls`` calls, of ``repeats`` rounds."""
+    best = math.inf
+    for _ in range(max(repeats, 1)):
+        c0 = time.process_time()
+        for _ in range(calls):
+            fn()
+        best = min(best, (time.process_time() - c0) / calls)
+    return best
+
+
+def machine_factors(report=print, elements: int = 2000, repeats: int = 5) -> dict:
+    """What sets this machine's speed for the compiled kernels (CPU time, best of
+    ``repeats``): the load average; vectorised gathers against contiguous loads over the
+    same 4 096 numbers in cache (on CPUs with the Gather Data Sampling microcode
+    mitigation a gather costs ~30 cycles: the exact kernel lost 6-8x per element to them
+    before its element loops ran over unsigned indices); the exact kernel's own passes
+    over the elements of a cylinder pair at ``elements`` per jaw (value; value, gradient
+    and Hessian), in ns per element."""
+    from solver.contact import _exact_kernel as kernel
+
+    a = np.random.default_rng(0).random(4096)
+    idx = np.arange(len(a))
+    _sum_gathered(a, idx)
+    _sum_contiguous(a, idx)
+    t_g = _cpu_per_call(lambda: _sum_gathered(a, idx), 500, repeats) / len(a)
+    t_c = _cpu_per_call(lambda: _sum_contiguous(a, idx), 500, repeats) / len(a)
+    n_theta, n_len = _cylinder_grid(elements)
+    dual = SurfacePairModel.build(*shapes.cylinder_pair(n_theta=n_theta, n_len=n_len), MU,
+                                  max_edge=None, n_twists=50)._get("dual")
+    u = np.array([0.3, -0.2, 0.9, 0.1, 1.7, 0.2])
+    g, hu, wd = np.zeros(6), np.zeros(21), np.zeros((2, dual.m))
+    calls = max(20, 400_000 // dual.m)
+
+    def second_order():
+        kernel._friction_second_order(u, 1e-6, 0, dual.m, dual._kb, dual.muc, wd, False, g, hu)
+
+    second_order()
+    t_v = _cpu_per_call(lambda: kernel._friction_value(u, 1e-6, 0, dual.m, dual._kb,
+                                                       dual.muc), calls, repeats) / dual.m
+    t_s = _cpu_per_call(second_order, calls, repeats) / dual.m
+    out = {"load_average_1min": os.getloadavg()[0],
+           "gather_ns_per_element": t_g * 1e9, "contiguous_ns_per_element": t_c * 1e9,
+           "gather_over_contiguous": t_g / t_c, "elements_per_surface": dual.ma,
+           "exact_value_pass_ns_per_element": t_v * 1e9,
+           "exact_second_order_pass_ns_per_element": t_s * 1e9}
+    report(f"machine: load {out['load_average_1min']:.1f}; vectorised gather "
+           f"{t_g * 1e9:.2f} ns vs contiguous load {t_c * 1e9:.2f} ns per element "
+           f"({t_g / t_c:.1f}x); exact kernel per element ({dual.ma} elements/jaw): value "
+           f"pass {t_v * 1e9:.2f} ns, second-order pass {t_s * 1e9:.2f} ns (CPU, best of "
+           f"{repeats})")
+    return out
+
+
+def _size_fit(rows: dict) -> dict:
+    """Least-squares fit t = a + b·n of the warm and cold medians per evaluation over the
+    sizes (n elements per jaw): a per-call cost a (s) and a cost per element b (s)."""
+    n = np.array([r["elements_per_surface"] for r in rows.values()], float)
+    out = {}
+    for key, name in (("eval_exact_warm_s", "warm"), ("eval_exact_median_s", "cold")):
+        t = np.array([r[key] for r in rows.values()])
+        b, a = np.polyfit(n, t, 1)
+        out[name] = {"per_call_s": float(a), "per_element_s": float(b)}
+    return out
+
+
 def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
         n_wrenches: int = 20, repeats: int = 3, compile_time: bool | None = None) -> dict:
     """Run the benchmark; ``report`` receives human-readable lines. Returns all figures."""
@@ -381,6 +471,13 @@ def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
         row = _size_row(size, wrenches, repeats, report,
                         with_hull=k == min(1, len(sizes) - 1))
         out["sizes"][str(row["elements_per_surface"])] = row
+    if len(sizes) > 1:
+        out["size_fit"] = fit = _size_fit(out["sizes"])
+        report("  time = a + b x elements per jaw: " + "; ".join(
+            f"{k} a = {v['per_call_s'] * 1e3:.3f} ms, b = {v['per_element_s'] * 1e9:.0f} ns"
+            for k, v in fit.items()))
+    out["machine"] = machine_factors(report, elements=2000 if len(sizes) > 1 else sizes[0],
+                                     repeats=repeats)
     out["study_pattern"] = study_pattern(report, repeats=repeats) if len(sizes) > 1 else \
         study_pattern(report, repeats=repeats, flat_grid=(6, 5), cylinder_elements=120)
     if len(sizes) > 1:
