@@ -1,5 +1,7 @@
-"""The compiled element Hessian kernel equals the numpy reference (and so the analytic
-Hessian, which tests/test_rod_exact.py checks against central differences)."""
+"""The compiled kernels equal the numpy / LAPACK code they replace: element Hessians (and
+so the analytic Hessian, which tests/test_rod_exact.py checks against central
+differences), chord data, assembly and band products, banded Cholesky and solve, position
+elimination, energy, gradient and the fused Newton-step kernels."""
 
 from __future__ import annotations
 
@@ -101,3 +103,184 @@ def test_compiled_assembly_and_band_product_round_like_numpy(n, monkeypatch):
         dense[j + k, j] = ab[k, j]
         dense[j, j + k] = ab[k, j]
     assert np.abs(fast_y - dense @ v).max() <= 1e-12 * np.abs(dense).sum(axis=1).max()
+
+
+# --- the kernels of the Newton loop (issue 11): each against the numpy / LAPACK code it
+# replaces (``kernels.COMPILED`` switched off), on random data and a solved U-bend state
+
+
+def _rod_band(rng, nodes: int) -> np.ndarray:
+    """Lower band (12 rows) of a random symmetric positive definite block-tridiagonal
+    matrix with 6 x 6 node blocks (the structure of the rod's free-dof Hessian)."""
+    m = 6 * nodes
+    dense = np.zeros((m, m))
+    for i in range(nodes):
+        blk = rng.normal(size=(6, 6))
+        dense[6 * i:6 * i + 6, 6 * i:6 * i + 6] = blk @ blk.T + 6.0 * np.eye(6)
+        if i + 1 < nodes:
+            off = 0.5 * rng.normal(size=(6, 6))
+            dense[6 * i + 6:6 * i + 12, 6 * i:6 * i + 6] = off
+            dense[6 * i:6 * i + 6, 6 * i + 6:6 * i + 12] = off.T
+    ab = np.zeros((12, m))
+    for k in range(min(12, m)):
+        ab[k, :m - k] = dense[np.arange(k, m), np.arange(m - k)]
+    return ab
+
+
+@pytest.mark.parametrize("nodes", [1, 2, 9, 99])
+def test_compiled_band_cholesky_equals_lapack(nodes):
+    """The compiled banded Cholesky and solve (node-block version and the generic band
+    loop) against LAPACK pbtrf/pbtrs: same factor and solution to round-off, the
+    node-block version equal to the generic loop bit for bit (same operations in the
+    same order), the same failing leading minor, ValueError for a non-finite entry."""
+    from scipy.linalg import LinAlgError
+    from scipy.linalg.lapack import dpbtrf, dpbtrs
+
+    from solver.rod.banded import cho_solve, cholesky
+
+    rng = np.random.default_rng(nodes)
+    ab = _rod_band(rng, nodes)
+    ref, info = dpbtrf(ab, lower=1)
+    assert info == 0
+    fast = cholesky(ab)
+    assert np.abs(fast - ref).max() <= 1e-13 * np.abs(ref).max()
+    generic = np.zeros((13, ab.shape[1]))          # 13 rows: the generic band loop
+    generic[:12] = ab
+    assert kernels._pbtrf(generic) == 0
+    assert np.array_equal(fast, generic[:12])
+    rhs = rng.normal(size=(ab.shape[1], 2))
+    want, _ = dpbtrs(ref, rhs, lower=1)
+    got = cho_solve(fast, rhs)
+    assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
+    assert np.array_equal(got[:, 0], kernels.pbtrs(generic, rhs[:, 0]))
+    dsc = rng.uniform(0.5, 2.0, ab.shape[1])
+    scaled = kernels.pbtrs(fast, rhs[:, 1], dsc, 2.0 * dsc)
+    assert np.array_equal(scaled, cho_solve(fast, rhs[:, 1] * dsc) * (2.0 * dsc))
+    # not positive definite: the same leading minor as LAPACK reports
+    bad = ab.copy()
+    bad[0, ab.shape[1] // 2] = -1.0
+    _, info_ref = dpbtrf(bad, lower=1)
+    with pytest.raises(LinAlgError, match=f"{info_ref}-th leading minor"):
+        cholesky(bad)
+    bad[3, 1] = np.nan
+    with pytest.raises(ValueError):
+        cholesky(bad)
+
+
+def _ubend_state(n: int, k: int):
+    """A solved waypoint of the rod bench's U-bend: (disc, loads, clamps, frames)."""
+    from solver.rod.bench import GRAVITY, PROPS, ubend_path
+    from solver.rod.path import solve_path
+    from solver.rod.problem import Clamps
+
+    a, b = ubend_path(k)
+    sols = solve_path(PROPS, n, a, b, GRAVITY)
+    disc = Discretization.build(PROPS, n)
+    return (disc, disc.node_loads(GRAVITY), Clamps(a[k][0], a[k][1], b[k][0], b[k][1]),
+            sols[k].node_frames)
+
+
+def test_compiled_newton_kernels_equal_numpy(monkeypatch):
+    """Position elimination (closed and mixed), reduced energy, nodal gradient, the fused
+    energy of trial frames, the fused Hessian system (element Hessians, band, free-dof
+    band, Jacobi scaling, factor) and the linear Newton step against the numpy code
+    they replace, at a U-bend state with frames perturbed off the equilibrium."""
+    from solver.rod.banded import ScaledHessian, sub_band
+    from solver.rod.newton import band_condition
+    from solver.rod.problem import Problem, linear_step
+
+    disc, loads, clamps, r = _ubend_state(30, 3)
+    rng = np.random.default_rng(5)
+    r = kernels.rotate(r, slice(1, -1), rng.normal(scale=1e-6, size=(disc.n - 1, 3)), 1.0)
+    # a first-element force near the exact elimination's (the mixed iterate of Newton)
+    t0 = Problem(disc, clamps, loads).evaluate(r, None).t[0] * (1.0 + 1e-4)
+
+    def run() -> dict:
+        prob = Problem(disc, clamps, loads)
+        ct = en.chord_terms(disc, r, loads, check=True)
+        ev = prob.evaluate(r, None, ct)
+        mixed = prob.evaluate(r, t0, ct)
+        h9 = en.element_hessians_analytic(disc, r, mixed.et)
+        full = en.assemble_band(disc, h9)
+        lin = ScaledHessian(sub_band(full, prob.lo, prob.hi))
+        lin.factor(0.0)
+        g_all = np.concatenate([mixed.g_x, mixed.g_w], axis=1).ravel()
+        dz, df = linear_step(full, lin, prob, g_all, prob.clamp_increments(mixed.gap))
+        return {"x": ev.x, "t": ev.t, "sig": ev.sig, "g_x": ev.g_x, "g_w": ev.g_w,
+                "mx": mixed.x, "mg_w": mixed.g_w, "energy": prob.energy_at(mixed),
+                "trial": prob.energy_chords(r)[0], "full": full, "scaled": lin.scaled,
+                "factor": lin.factor(0.0), "dz": dz, "df": df}
+
+    fast = run()
+    prob = Problem(disc, clamps, loads)
+    et = prob.evaluate(r, t0).et
+    h9, full, band, dsc, scaled, cb = kernels.hessian_system(
+        r[:-1], et.phi, et.u, et.sig, et.dmat, et.jli, et.th2, et.bt, et.dbt, et.g_phi,
+        disc.axial, disc.bend, disc.h, en.NODE_PERM, en.NODE_SIGN, prob.lo, prob.hi)
+    lin = ScaledHessian(sub_band(full, prob.lo, prob.hi))
+    assert np.array_equal(full, fast["full"])
+    assert np.array_equal(band, lin.band) and np.array_equal(dsc, lin.dsc)
+    assert np.array_equal(scaled, lin.scaled)
+    assert np.array_equal(cb, lin.factor(0.0))
+    monkeypatch.setattr(kernels, "COMPILED", False)
+    ref = run()
+    eps = np.finfo(float).eps
+    # the force of the exact elimination closes the chord sum on clamp B: the round-off
+    # of that sum (~ n eps L) times EA / L, a force error ~ n eps EA (moments: times L);
+    # the factor and the Newton step of the Jacobi-scaled band: its condition times eps
+    force_tol = disc.n * eps * disc.props.EA
+    cond_tol = band_condition(disc) * eps
+    atol = {"t": force_tol, "sig": force_tol, "g_x": force_tol,
+            "g_w": force_tol * disc.props.length}
+    for key, want in ref.items():
+        got = fast[key]
+        scale = max(float(np.max(np.abs(want))), 1e-300)
+        tol = cond_tol * scale if key in ("factor", "dz") else 1e-12 * scale
+        assert np.max(np.abs(got - want)) <= tol + atol.get(key, 0.0), key
+    assert np.array_equal(fast["x"][-1], clamps.p_b)       # the closure is exact
+
+
+def test_compiled_band_helpers_round_like_numpy(monkeypatch):
+    """The window product of clamp increments, the free-dof sub-band, one-rotation log /
+    exp, the pose comparison and the node curvature against the numpy code, bit for bit
+    where the operations are the same (band products, sub-band, curvature), else to
+    round-off (log / exp of one rotation: the batched numpy formulas)."""
+    from solver.rod.banded import sparse_band_matvec, sub_band
+    from solver.rod.geometry import expm, logm
+    from solver.rod.path import curvature_at_nodes
+    from solver.rod.problem import same_pose
+
+    rng = np.random.default_rng(11)
+    ab = rng.normal(size=(12, 96))
+    zc = np.zeros(96)
+    zc[-6:-3] = rng.normal(size=3)
+    wide = rng.normal(size=96) * (np.arange(96) % 7 == 0)
+    rots = Rotation.random(50, random_state=4).as_rotvec()
+    rots[0] = [0.0, 0.0, np.pi - 1e-9]                       # near pi: the axis branch
+    rots[1] = [1e-9, 0.0, 0.0]                               # the small-angle series
+    mats = expm(rots)
+    disc = Discretization.build(RodProperties(1e6, 1.0, 2.0, 0.5, 0.1, 0.3), 40)
+    phi = rng.normal(scale=0.05, size=(40, 3))
+    poses = [(np.ones(3), np.ones(3) + 1e-15), (np.eye(3), np.eye(3) + 2e-14),
+             (np.zeros(3), np.array([0.0, np.nan, 0.0]))]
+
+    def run() -> dict:
+        return {"sparse": sparse_band_matvec(ab, zc), "wide": sparse_band_matvec(ab, wide),
+                "sub": sub_band(ab, 6, 90), "log": np.array([logm(m) for m in mats]),
+                "exp": np.array([expm(v) for v in rots]),
+                "curv": curvature_at_nodes(disc, None, phi),
+                "same": np.array([same_pose(p, q) for p, q in poses])}
+
+    fast = run()
+    monkeypatch.setattr(kernels, "COMPILED", False)
+    ref = run()
+    for key in ("sparse", "wide", "sub", "curv", "same"):
+        assert np.array_equal(fast[key], ref[key]), key
+    # the residual's max |.| (Newton's convergence test), NaN propagated like numpy's
+    grad = rng.normal(size=(40, 3))
+    assert kernels.max_abs(grad) == float(np.abs(grad).max())
+    grad[7, 1] = np.nan
+    assert np.isnan(kernels.max_abs(grad))
+    assert list(fast["same"]) == [True, False, False]
+    for key in ("log", "exp"):
+        assert np.abs(fast[key] - ref[key]).max() <= 1e-14, key

@@ -48,6 +48,8 @@ def band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
 def sparse_band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
     """:func:`band_matvec` for a ``v`` whose nonzeros span a short range (e.g. clamp
     increments at one end): only the window of rows and columns it touches is multiplied."""
+    if kernels.COMPILED:
+        return kernels.sparse_band_matvec(ab, v)
     nz = np.flatnonzero(v)
     m = v.size
     y = np.zeros(m)
@@ -61,8 +63,20 @@ def sparse_band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
     return y
 
 
-def cholesky(mat: np.ndarray) -> np.ndarray:
-    """Lower band Cholesky factor (LAPACK ``pbtrf``); LinAlgError if not positive definite."""
+def cholesky(mat: np.ndarray, shift: float = 0.0) -> np.ndarray:
+    """Lower band Cholesky factor of ``mat`` + ``shift`` I (LAPACK ``pbtrf``, or its
+    compiled equivalent :func:`kernels.pbtrf`; ``mat`` is not modified); LinAlgError if
+    not positive definite, ValueError if an entry is not finite."""
+    if kernels.COMPILED:
+        cb, info = kernels.pbtrf(mat, shift)
+        if info < 0:
+            raise ValueError("array must not contain infs or NaNs")
+        if info > 0:
+            raise LinAlgError(f"{info}-th leading minor not positive definite")
+        return cb
+    if shift != 0.0:
+        mat = mat.copy()
+        mat[0] += shift
     if not np.isfinite(mat).all():
         raise ValueError("array must not contain infs or NaNs")
     cb, info = dpbtrf(mat, lower=1)
@@ -74,7 +88,10 @@ def cholesky(mat: np.ndarray) -> np.ndarray:
 
 
 def cho_solve(cb: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solve with a lower band Cholesky factor (LAPACK ``pbtrs``)."""
+    """Solve with a lower band Cholesky factor (LAPACK ``pbtrs``, or its compiled
+    equivalent :func:`kernels.pbtrs`); ``rhs`` (m,) or (m, k)."""
+    if kernels.COMPILED:
+        return kernels.pbtrs(cb, rhs)
     x, info = dpbtrs(cb, rhs, lower=1)
     if info != 0:
         raise ValueError(f"illegal value in {-info}-th argument of internal pbtrs")
@@ -83,6 +100,8 @@ def cho_solve(cb: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 
 def sub_band(full_band: np.ndarray, lo: int, hi: int) -> np.ndarray:
     """The band of the principal submatrix on dofs ``lo:hi`` (padding zeroed)."""
+    if kernels.COMPILED:
+        return kernels.sub_band(full_band, lo, hi)
     band = full_band[:, lo:hi].copy()
     band[shift_index(band.shape[0], band.shape[1])[1]] = 0.0
     return band
@@ -94,23 +113,31 @@ class ScaledHessian:
 
     def __init__(self, band: np.ndarray):
         self.band = band
-        diag = np.abs(band[0])
-        self.dsc = 1.0 / np.sqrt(np.where(diag > 0.0, diag, 1.0))
         if kernels.COMPILED:
-            self.scaled = kernels.scale_band(band, self.dsc)
+            self.dsc, self.scaled = kernels.jacobi(band)
         else:
+            diag = np.abs(band[0])
+            self.dsc = 1.0 / np.sqrt(np.where(diag > 0.0, diag, 1.0))
             idx, outside = shift_index(band.shape[0], band.shape[1])
             self.scaled = band * (np.append(self.dsc, 0.0)[idx] * self.dsc)
             self.scaled[outside] = band[outside]
         self._factors: dict[float, np.ndarray | None] = {}
 
+    @classmethod
+    def from_parts(cls, band: np.ndarray, dsc: np.ndarray, scaled: np.ndarray,
+                   factor: np.ndarray | None) -> ScaledHessian:
+        """From a band, its Jacobi scaling ``dsc``, the scaled band and its Cholesky factor
+        (None: not positive definite), computed together (:func:`kernels.hessian_system`)."""
+        out = cls.__new__(cls)
+        out.band, out.dsc, out.scaled = band, dsc, scaled
+        out._factors = {0.0: factor}
+        return out
+
     def factor(self, shift: float) -> np.ndarray | None:
         """Cholesky factor of the scaled matrix + ``shift`` I, None if not positive definite."""
         if shift not in self._factors:
-            mat = self.scaled.copy()
-            mat[0] += shift
             try:
-                self._factors[shift] = cholesky(mat)
+                self._factors[shift] = cholesky(self.scaled, shift)
             except LinAlgError:
                 self._factors[shift] = None
         return self._factors[shift]
@@ -124,4 +151,6 @@ class ScaledHessian:
         cb = self.factor(shift)
         if cb is None:
             return None
+        if kernels.COMPILED:
+            return kernels.pbtrs(cb, rhs, self.dsc, self.dsc)
         return cho_solve(cb, rhs * self.dsc) * self.dsc

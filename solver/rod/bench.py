@@ -17,6 +17,7 @@ an exact reference), and the order p = log2(Δ_N / Δ_2N).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -100,10 +101,18 @@ def _baseline(n: int, states: list[RodState], a, b, start: int, count: int
     return float(np.median(times)), float(np.median(its))
 
 
+#: issue 11's rod goal: CPU time per steady waypoint of the U-bend at GOAL_ELEMENTS
+#: elements, checks on (ms)
+GOAL_MS, GOAL_ELEMENTS = 2.0, 100
+
+
 def run(report: Callable[[str], None] = print,
         sizes: tuple[int, ...] = (25, 50, 100, 200, 400),
-        baseline_sizes: tuple[int, ...] = (25, 50, 100), baseline_waypoints: int = 3) -> dict:
-    """Run the benchmark; returns a dict of the figures (also reported line by line)."""
+        baseline_sizes: tuple[int, ...] = (25, 50, 100), baseline_waypoints: int = 3,
+        speed: Callable[[], float] | None = None) -> dict:
+    """Run the benchmark; returns a dict of the figures (also reported line by line).
+    ``speed``: the caller's measure of this machine's speed (s of a pure-Python 1e7 loop,
+    ``solver.bench.python_speed``), reported beside the goal figure if given."""
     a, b = ubend_path()
     results: dict = {"path": f"U-bend, {WAYPOINTS} waypoints, warm-up {WARMUP}", "sizes": {}}
     report(f"rod benchmark: {results['path']}; EA={PROPS.EA:g} N, EI={PROPS.EI1:g} N*m^2, "
@@ -145,7 +154,26 @@ def run(report: Callable[[str], None] = print,
     report("cost of the issue-17 path checks on this smooth path (PathOptions(checks=False) "
            "vs on, alternated, CPU time, best of 5):")
     results["checks_cost"] = checks_cost(report)
+    results["goal"] = goal(results["checks_cost"], report, speed)
     return results
+
+
+def goal(cost: dict, report: Callable[[str], None] = print,
+         speed: Callable[[], float] | None = None) -> dict:
+    """Issue 11's rod goal against the figures of :func:`checks_cost` (CPU time per
+    steady waypoint with the checks on, best of its repeats), with the load average and,
+    if ``speed`` is given, the machine's loop time (this machine is shared and noisy)."""
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    loop = speed() if speed is not None else float("nan")
+    ms = cost[GOAL_ELEMENTS]["ms_per_waypoint_checks"] if GOAL_ELEMENTS in cost else math.nan
+    met = ms <= GOAL_MS
+    per_n = ", ".join(f"N={n}: {c['ms_per_waypoint_checks']:.2f}" for n, c in cost.items())
+    report(f"issue 11 rod goal: <= {GOAL_MS:g} ms CPU per waypoint at N={GOAL_ELEMENTS} "
+           f"(U-bend, checks on): {ms:.2f} ms -> {'met' if met else 'NOT met'} "
+           f"({per_n} ms; load average {load:.2f}"
+           + (f", pure-Python 1e7 loop {loop:.2f} s" if speed is not None else "") + ")")
+    return {"goal_ms": GOAL_MS, "elements": GOAL_ELEMENTS, "ms_per_waypoint": ms,
+            "met": met, "load_average": load, "python_loop_1e7_s": loop}
 
 
 def _cpu_per_waypoint(n: int, options: PathOptions) -> tuple[float, list]:

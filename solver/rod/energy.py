@@ -26,10 +26,12 @@ from .model import Discretization
 E3 = np.array([0.0, 0.0, 1.0])
 BAND = 12  # rows of the lower band storage (half-bandwidth 11)
 MAX_ELEMENT_ROTATION = 2.5  # rad: larger relative rotations across an element are refused
+COS_MAX_ELEMENT_ROTATION = float(np.cos(MAX_ELEMENT_ROTATION))
 
 # node-local dofs (x_e, w_e, x_e+1, w_e+1) -> element variables (w_a, w_b, dx), with sign
 _P = np.array([6, 7, 8, 0, 1, 2, 6, 7, 8, 3, 4, 5])
 _S = np.array([-1.0] * 3 + [1.0] * 9)
+NODE_PERM, NODE_SIGN = _P, _S   # (for the compiled assembly, kernels.hessian_system)
 
 
 def _mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -162,7 +164,8 @@ def check_geometry(r: np.ndarray, limit: float = MAX_ELEMENT_ROTATION) -> None:
     _relative(r, limit)
 
 
-def _load_sums(disc: Discretization, loads: np.ndarray) -> np.ndarray:
+def load_sums(disc: Discretization, loads: np.ndarray) -> np.ndarray:
+    """``cum[e] = sum_{i=1..e} f_i`` (N, 3), N: the loads between clamp A and element e."""
     cum = np.zeros((disc.n, 3))
     np.cumsum(loads[1:disc.n], axis=0, out=cum[1:])
     return cum
@@ -209,19 +212,20 @@ def eliminate_positions(disc: Discretization, r: np.ndarray, p_a: np.ndarray,
 
 
 def chord_terms(disc: Discretization, r: np.ndarray, loads: np.ndarray,
-                check: bool = False) -> tuple:
+                check: bool = False, cum: np.ndarray | None = None) -> tuple:
     """Frame-dependent chord data, shared by :func:`eliminate_from_chords`,
     :func:`positions_from_chords` and :func:`reduced_energy`. ``check``: first apply
-    :func:`check_geometry` (same relative rotations, computed once)."""
+    :func:`check_geometry` (same relative rotations, computed once). ``cum``: the load
+    sums of ``loads`` (:func:`load_sums`) if known."""
     if kernels.COMPILED:
-        out = kernels.chords(r, disc.h, disc.axial)
+        out, bad = kernels.chords(r, disc.h, disc.axial, COS_MAX_ELEMENT_ROTATION)
+        if check and bad:
+            raise GeometryError("relative rotation across an element too large")
         if out is not None:
-            p, chord0, s, phi, pp, pp2, cosines = out
-            bad = not np.isfinite(cosines).all() or (
-                cosines < np.cos(MAX_ELEMENT_ROTATION)).any()
-            if check and bad:
-                raise GeometryError("relative rotation across an element too large")
-            return p, chord0, s, _load_sums(disc, loads), phi, {"pp": pp, "pp2": pp2}
+            p, chord0, s, phi, pp, pp2, _ = out
+            if cum is None:
+                cum = load_sums(disc, loads)
+            return p, chord0, s, cum, phi, {"pp": pp, "pp2": pp2}
     return _chord_terms(disc, r, loads, _relative(r) if check else None)
 
 
@@ -230,6 +234,10 @@ def eliminate_from_chords(disc: Discretization, ct: tuple, p_a: np.ndarray,
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`eliminate_positions` from precomputed :func:`chord_terms`."""
     p, chord0, s, cum = ct[:4]
+    if kernels.COMPILED:
+        if p_b is None:
+            return kernels.positions(p, chord0, s, cum, p_a, None, loads[1:].sum(axis=0))
+        return kernels.positions(p, chord0, s, cum, p_a, p_b, None)
     if p_b is None:
         t0 = loads[1:].sum(axis=0)
     else:
@@ -250,6 +258,8 @@ def positions_from_chords(disc: Discretization, ct: tuple, p_a: np.ndarray, t0: 
     is whatever results (the closure gap is an equation of the Newton iteration).
     Returns ``(X, t, sig)``."""
     p, chord0, s, cum = ct[:4]
+    if kernels.COMPILED:
+        return kernels.positions(p, chord0, s, cum, p_a, None, t0)
     t = np.asarray(t0, dtype=float) - cum
     x, sig = _positions(disc, p, chord0, s, t, p_a)
     return x, t, sig
@@ -260,6 +270,8 @@ def reduced_energy(disc: Discretization, ct: tuple, x: np.ndarray, t: np.ndarray
     """Energy of a state whose positions follow from the forces ``t`` (constitutive law
     exact): ``sum 1/2 t.S t + 1/2 phi.K phi / h - sum f.x`` (no strain cancellation)."""
     s, phi = ct[2], ct[4]
+    if kernels.COMPILED:
+        return kernels.reduced_energy(s, phi, t, x, loads, disc.bend, disc.h)
     stretch = 0.5 * float(np.einsum("ei,ei->", t, _mv(s, t)))
     bend = 0.5 * float(np.einsum("ei,ei,i->", phi, phi, disc.bend)) / disc.h
     return stretch + bend - float(np.einsum("ei,ei->", loads, x))
@@ -280,6 +292,13 @@ def gradient(disc: Discretization, r: np.ndarray, x: np.ndarray, loads: np.ndarr
     ``phi``: relative rotations at ``r`` if known (:func:`chord_terms`), ``frame`` their
     frame-only cache (the last entry of the chord data).
     """
+    if (kernels.COMPILED and sig is not None and phi is not None and frame is not None
+            and "pp2" in frame):
+        g_x, g_w, (energy, g_wa, g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt, uu) = \
+            kernels.element_gradient(r[:-1], x, phi, frame["pp"], frame["pp2"], sig,
+                                     disc.h, disc.axial, disc.bend, loads)
+        return g_x, g_w, ElementTerms(energy, g_wa, g_wb, g_dx, jli, phi, u, sig, d, g_phi,
+                                      th2, bt, dbt, uu)
     et = element_terms(r[:-1], r[1:], np.diff(x, axis=0), disc, sig=sig, phi=phi,
                        frame=frame)
     g_x = -loads

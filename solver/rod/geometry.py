@@ -7,9 +7,13 @@ All functions accept arrays with arbitrary leading batch dimensions: vectors hav
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from solver.frames import skew
+
+from . import kernels
 
 EYE3 = np.eye(3)
 
@@ -35,6 +39,8 @@ def transpose(m: np.ndarray) -> np.ndarray:
 def expm(v: np.ndarray) -> np.ndarray:
     """Rotation matrix ``exp(hat(v))`` (Rodrigues), exact also for ``|v| -> 0``."""
     v = np.asarray(v, dtype=float)
+    if kernels.COMPILED and v.shape == (3,):
+        return kernels.exp3(v)
     th = np.sqrt(np.einsum("...i,...i->...", v, v))
     a = np.sinc(th / np.pi)                      # sin(th)/th
     b = 0.5 * np.sinc(th / (2.0 * np.pi)) ** 2   # (1-cos th)/th^2
@@ -69,6 +75,8 @@ def _log_parts(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
 
 def logm(r: np.ndarray) -> np.ndarray:
     """Rotation vector ``phi`` with ``expm(phi) == r``, ``|phi| <= pi``."""
+    if kernels.COMPILED and np.shape(r) == (3, 3):
+        return kernels.log3(r)
     return _log_parts(r)[0]
 
 
@@ -139,5 +147,5 @@ def project_so3(r: np.ndarray) -> np.ndarray:
 
 def rotation_angle(r: np.ndarray) -> float:
     """Rotation angle of ``r`` in rad, in [0, pi]."""
-    c = np.clip(0.5 * (np.trace(r) - 1.0), -1.0, 1.0)
-    return float(np.arccos(c))
+    c = 0.5 * (float(r[0, 0]) + float(r[1, 1]) + float(r[2, 2]) - 1.0)
+    return math.acos(min(max(c, -1.0), 1.0))

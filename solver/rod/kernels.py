@@ -128,10 +128,14 @@ def _hessians(a, phi, u, sig, d, jli, th2, bt, dbt, g_phi, axial, bend, h, out):
         jac[5, 0] = -u1
         jac[4, 2] = -u0
         jac[5, 1] = u0
+        # J's zero blocks (phi rows: no chord column; u rows: no w_b column) are skipped:
+        # their products are exact zeros, the sums are the same
         for i in range(9):
+            k0 = 3 if i >= 6 else 0
+            k1 = 3 if 3 <= i < 6 else 6
             for j in range(6):
                 acc = 0.0
-                for k in range(6):
+                for k in range(k0, k1):
                     acc += jac[k, i] * hy[k, j]
                 m[i, j] = acc
         # g_u = h J_l^{-T} sig, gh = hat(g_u)
@@ -154,8 +158,10 @@ def _hessians(a, phi, u, sig, d, jli, th2, bt, dbt, g_phi, axial, bend, h, out):
                 m[3 + i, j] += sg[i, j] + og[i, j]
         for i in range(9):
             for j in range(9):
+                k0 = 3 if j >= 6 else 0
+                k1 = 3 if 3 <= j < 6 else 6
                 acc = 0.0
-                for k in range(6):
+                for k in range(k0, k1):
                     acc += m[i, k] * jac[k, j]
                 full[i, j] = acc
         for i in range(3):
@@ -170,16 +176,17 @@ def _hessians(a, phi, u, sig, d, jli, th2, bt, dbt, g_phi, axial, bend, h, out):
     return out
 
 
-def _chords(r, h, axial, p, chord0, s, phi, pp, pp2, cosines):
+def _chords(r, h, axial, climit, p, chord0, s, phi, pp, pp2, cosines):
     """Per element ``e`` with ``q = R_e^T R_{e+1}``: ``phi = log q`` (as
     :func:`geometry.log_jl_parts`), ``hat(phi)``, ``hat(phi)^2``, ``P = R_e J_l(phi)``,
     ``chord0 = h P e3``, ``S = P diag(h / axial) P^T`` and ``cos`` of the rotation angle
-    (for the geometry check). Returns False if some angle is within ~25 deg of pi (then
-    the caller uses the numpy path, which resolves the axis there)."""
+    (for the geometry check). Returns flags: 1 if some angle is within ~25 deg of pi (then
+    the caller uses the numpy path, which resolves the axis there), 2 if some cosine is
+    not finite or below ``climit`` (the geometry check fails)."""
     n = r.shape[0] - 1
     q = np.empty((3, 3))
     jl = np.empty((3, 3))
-    ok = True
+    flags = 0
     for e in range(n):
         for i in range(3):
             for j in range(3):
@@ -191,9 +198,11 @@ def _chords(r, h, axial, p, chord0, s, phi, pp, pp2, cosines):
         sn = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
         c = 0.5 * (q[0, 0] + q[1, 1] + q[2, 2] - 1.0)
         cosines[e] = c
+        if not (np.isfinite(c) and c >= climit):
+            flags |= 2
         c = min(max(c, -1.0), 1.0)
         if c < -0.9:
-            ok = False
+            flags |= 1
         th = np.arctan2(sn, c)
         if th < 1e-4:
             fac = 1.0 + th * th / 6.0
@@ -240,7 +249,7 @@ def _chords(r, h, axial, p, chord0, s, phi, pp, pp2, cosines):
                 for k in range(3):
                     acc += p[e, i, k] * (h / axial[k]) * p[e, j, k]
                 s[e, i, j] = acc
-    return ok
+    return flags
 
 
 def _beta_scalar(th: float) -> tuple:
@@ -364,11 +373,14 @@ def _scale_band(band, dsc, out):
     """``out[k, j] = band[k, j] dsc[j] dsc[j + k]`` inside the matrix, ``band`` outside."""
     rows, m = band.shape
     for k in range(rows):
-        for j in range(m):
-            if j + k < m:
-                out[k, j] = band[k, j] * dsc[j] * dsc[j + k]
-            else:
-                out[k, j] = band[k, j]
+        inside = max(m - k, 0)
+        src = band[k]
+        dst = out[k]
+        dk = dsc[k:]
+        for j in range(inside):
+            dst[j] = src[j] * dsc[j] * dk[j]
+        for j in range(inside, m):
+            dst[j] = src[j]
     return out
 
 
@@ -378,35 +390,544 @@ def _assemble(h9, perm, sign, ndof, out):
     out[:] = 0.0
     n = h9.shape[0]
     for e in range(n):
-        base = 6 * e
-        for i in range(12):
-            pi = perm[i]
-            si = sign[i]
-            for j in range(i + 1):
-                out[i - j, base + j] += si * sign[j] * h9[e, pi, perm[j]]
+        he = h9[e]
+        # entry (i, j), i >= j, goes to band row d = i - j, column 6 e + j; each entry of
+        # ``out`` gets at most one term per element, so the loop order is free
+        for d in range(12):
+            row = out[d, 6 * e:]
+            for j in range(12 - d):
+                i = j + d
+                row[j] += sign[i] * sign[j] * he[perm[i], perm[j]]
     return out
 
 
-def _band_matvec(ab, v, y):
-    """``y = H v`` for symmetric H in lower band storage (entries beyond it ignored)."""
-    rows, m = ab.shape
+def _band_matvec(ab, v, y, lo, hi):
+    """``y = H v`` for symmetric H in lower band storage (entries beyond it ignored), on
+    the principal window ``lo:hi`` of H (rows and columns; the rest of ``y`` untouched)."""
+    rows = ab.shape[0]
+    m = hi - lo
+    vw = v[lo:hi]
     up = np.zeros(m)
     for k in range(1, rows):          # in the order np.bincount adds them
+        row = ab[k, lo:hi]
+        upk = up[k:]
         for j in range(m - k):
-            up[j + k] += ab[k, j] * v[j]
+            upk[j] += row[j] * vw[j]
+    # row j: ab[0, j] v[j] + sum over k = 1.. of ab[k, j] v[j + k], in the order of k
+    acc = np.empty(m)
+    row = ab[0, lo:hi]
     for j in range(m):
-        acc = ab[0, j] * v[j]
-        for k in range(1, rows):
-            if j + k < m:
-                acc += ab[k, j] * v[j + k]
-        y[j] = acc + up[j]
+        acc[j] = row[j] * vw[j]
+    for k in range(1, rows):
+        row = ab[k, lo:hi]
+        vk = vw[k:]
+        for j in range(m - k):
+            acc[j] += row[j] * vk[j]
+    yw = y[lo:hi]
+    for j in range(m):
+        yw[j] = acc[j] + up[j]
     return y
+
+
+def _sparse_band_matvec(ab, v, y):
+    """``y = H v`` (``y`` zeroed first) for a ``v`` whose nonzeros span a short range:
+    only the window of rows and columns they reach is multiplied, as
+    :func:`banded.sparse_band_matvec`."""
+    rows, m = ab.shape
+    y[:] = 0.0
+    first = -1
+    last = -1
+    for j in range(m):
+        if v[j] != 0.0:
+            if first < 0:
+                first = j
+            last = j
+    if first < 0:
+        return y
+    k = rows - 1
+    lo = max(first - k, 0)
+    hi = min(last + k + 1, m)
+    if hi - lo > m // 2:
+        lo, hi = 0, m
+    return _band_matvec(ab, v, y, lo, hi)
+
+
+def _pbtrf(ab):
+    """Lower band Cholesky in place (the column order of LAPACK ``dpbtf2``: scale the
+    column below the pivot by its reciprocal, then the rank-one update of the trailing
+    window). Returns 0, ``j + 1`` if the ``j``-th leading minor is not positive definite
+    (LAPACK's ``info``), or -1 if an entry is not finite."""
+    rows, m = ab.shape
+    for k in range(rows):
+        for j in range(m):
+            if not np.isfinite(ab[k, j]):
+                return -1
+    if rows == 12 and m % 6 == 0 and m > 0:
+        return _pbtrf_nodes(ab)
+    kd = rows - 1
+    for j in range(m):
+        ajj = ab[0, j]
+        if not ajj > 0.0:
+            return j + 1
+        ajj = np.sqrt(ajj)
+        ab[0, j] = ajj
+        kn = min(kd, m - j - 1)
+        rec = 1.0 / ajj
+        for i in range(1, kn + 1):
+            ab[i, j] *= rec
+        for jj in range(kn):
+            temp = -ab[1 + jj, j]
+            # indices from 0 (no negative-index wraparound test in the inner loop)
+            for ii in range(kn - jj):
+                ab[ii, j + 1 + jj] += ab[1 + jj + ii, j] * temp
+    return 0
+
+
+def _pbtrf_nodes(ab):
+    """:func:`_pbtrf` for the Hessian of a rod (12 band rows, 6 dofs per node, a node
+    couples with its neighbours only: block tridiagonal): the same operations in the same
+    order on each entry, node block by node block with fixed 6 x 6 loops, skipping the
+    products with the structural zeros (node i with node i + 2), which only add zeros.
+    Works on a transposed panel ``pt[c, r]`` (rows r 0-5: the diagonal block, 6-11: the
+    block below it; contiguous in r) and the partially updated next diagonal block
+    ``nt``."""
+    m = ab.shape[1]
+    nb = m // 6
+    pt = np.empty((6, 12))     # pt[c, r] = panel[r, c]
+    nt = np.empty((6, 6))      # nt[c, r] = nxt[r, c]
+    for c in range(6):
+        for r in range(c, 6):
+            nt[c, r] = ab[r - c, c]
+    for i in range(nb):
+        base = 6 * i
+        last = i == nb - 1
+        nrow = 6 if last else 12
+        for c in range(6):
+            for r in range(c, 6):
+                pt[c, r] = nt[c, r]
+        if not last:
+            for c in range(6):
+                for a in range(6):
+                    pt[c, 6 + a] = ab[6 + a - c, base + c]
+                for r in range(c, 6):
+                    nt[c, r] = ab[r - c, base + 6 + c]
+        for c in range(6):
+            pc = pt[c]
+            ajj = pc[c]
+            if not ajj > 0.0:
+                return base + c + 1
+            ajj = np.sqrt(ajj)
+            pc[c] = ajj
+            rec = 1.0 / ajj
+            for r in range(c + 1, nrow):
+                pc[r] *= rec
+            for cc in range(c + 1, 6):
+                temp = -pc[cc]
+                pcc = pt[cc]
+                for r in range(cc, nrow):
+                    pcc[r] += pc[r] * temp
+            if not last:
+                pb = pc[6:]
+                for aa in range(6):
+                    temp = -pb[aa]
+                    na = nt[aa]
+                    for a in range(aa, 6):
+                        na[a] += pb[a] * temp
+        for c in range(6):
+            for r in range(c, 6):
+                ab[r - c, base + c] = pt[c, r]
+            if not last:
+                for a in range(6):
+                    ab[6 + a - c, base + c] = pt[c, 6 + a]
+    return 0
+
+
+def _pbtrs_nodes(cb, b):
+    """:func:`_pbtrs` (one right-hand side, no scaling) for a factor of
+    :func:`_pbtrf_nodes`: the same operations in the same order, skipping the structural
+    zeros."""
+    m = cb.shape[1]
+    nb = m // 6
+    for i in range(nb):
+        base = 6 * i
+        nrow = 6 if i == nb - 1 else 12
+        bw = b[base:]
+        for c in range(6):
+            col = cb[:, base + c]
+            temp = bw[c] / col[0]
+            bw[c] = temp
+            # entries below the diagonal: rows c+1.. of the column (band row r - c)
+            bc = bw[c + 1:]
+            for r in range(nrow - c - 1):
+                bc[r] -= temp * col[r + 1]
+    for i in range(nb - 1, -1, -1):
+        base = 6 * i
+        nrow = 6 if i == nb - 1 else 12
+        bw = b[base:]
+        for c in range(5, -1, -1):
+            col = cb[:, base + c]
+            temp = bw[c]
+            bc = bw[c + 1:]
+            for r in range(nrow - c - 1):
+                temp -= col[r + 1] * bc[r]
+            bw[c] = temp / col[0]
+    return b
+
+
+def _pbtrs(cb, b, pre, post):
+    """Solve ``L L^T x = b`` in place for each column of ``b`` (m, k), ``cb`` the lower
+    band factor of :func:`_pbtrf` (forward then backward band substitution, as LAPACK
+    ``dpbtrs``); ``b`` is first multiplied by ``pre`` and the solution by ``post`` (the
+    Jacobi scaling of :class:`banded.ScaledHessian`; length 0: none)."""
+    rows, m = cb.shape
+    kd = rows - 1
+    nodes = rows == 12 and m % 6 == 0 and m > 0
+    for c in range(b.shape[1]):
+        if pre.shape[0] > 0:
+            for j in range(m):
+                b[j, c] *= pre[j]
+        if nodes:
+            col = np.empty(m)
+            for j in range(m):
+                col[j] = b[j, c]
+            _pbtrs_nodes(cb, col)
+            for j in range(m):
+                b[j, c] = col[j] * post[j] if post.shape[0] > 0 else col[j]
+            continue
+        for j in range(m):
+            temp = b[j, c] / cb[0, j]
+            b[j, c] = temp
+            for i in range(1, min(kd, m - 1 - j) + 1):
+                b[j + i, c] -= temp * cb[i, j]
+        for j in range(m - 1, -1, -1):
+            temp = b[j, c]
+            for i in range(1, min(kd, m - 1 - j) + 1):
+                temp -= cb[i, j] * b[j + i, c]
+            b[j, c] = temp / cb[0, j]
+        if post.shape[0] > 0:
+            for j in range(m):
+                b[j, c] *= post[j]
+    return b
+
+
+def _solve3(a, b):
+    """``a x = b`` for a 3x3 ``a`` (Gaussian elimination with partial pivoting, as LAPACK
+    ``dgesv``); ``a`` and ``b`` are overwritten, ``b`` holds the solution."""
+    for k in range(3):
+        piv = k
+        big = abs(a[k, k])
+        for i in range(k + 1, 3):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                piv = i
+        if piv != k:
+            for j in range(3):
+                tmp = a[k, j]
+                a[k, j] = a[piv, j]
+                a[piv, j] = tmp
+            tmp = b[k]
+            b[k] = b[piv]
+            b[piv] = tmp
+        rec = 1.0 / a[k, k]
+        for i in range(k + 1, 3):
+            f = a[i, k] * rec
+            a[i, k] = f
+            for j in range(k + 1, 3):
+                a[i, j] -= f * a[k, j]
+            b[i] -= f * b[k]
+    for k in range(2, -1, -1):
+        acc = b[k]
+        for j in range(k + 1, 3):
+            acc -= a[k, j] * b[j]
+        b[k] = acc / a[k, k]
+    return b
+
+
+def _positions(p, chord0, s, cum, p_a, p_b, t0, close, x, t, sig):
+    """Positions ``x`` (n+1, 3), sectional forces ``t`` (n, 3) and stress resultants
+    ``sig = P^T t`` (n, 3) for fixed frames, as :func:`energy.eliminate_from_chords`
+    (``close``: ``t_0`` from the closure on clamp B at ``p_b``, which ``x[-1]`` is set to)
+    or :func:`energy.positions_from_chords` (``t_0`` given; also a free end B, whose
+    ``t_0`` is the load sum). Returns ``t_0``."""
+    n = p.shape[0]
+    t0 = t0.copy()
+    if close:
+        smat = np.zeros((3, 3))
+        rhs = np.empty(3)
+        for i in range(3):
+            c_sum = 0.0
+            m_sum = 0.0
+            for e in range(n):
+                c_sum += chord0[e, i]
+                m_sum += s[e, i, 0] * cum[e, 0] + s[e, i, 1] * cum[e, 1] + s[e, i, 2] * cum[e, 2]
+            rhs[i] = ((p_b[i] - p_a[i]) - c_sum) + m_sum
+            for j in range(3):
+                for e in range(n):
+                    smat[i, j] += s[e, i, j]
+        t0 = _solve3(smat, rhs)
+    acc0, acc1, acc2 = 0.0, 0.0, 0.0
+    x[0, 0], x[0, 1], x[0, 2] = p_a[0], p_a[1], p_a[2]
+    for e in range(n):
+        t[e, 0] = t0[0] - cum[e, 0]
+        t[e, 1] = t0[1] - cum[e, 1]
+        t[e, 2] = t0[2] - cum[e, 2]
+        acc0 += chord0[e, 0] + (s[e, 0, 0] * t[e, 0] + s[e, 0, 1] * t[e, 1]
+                                + s[e, 0, 2] * t[e, 2])
+        acc1 += chord0[e, 1] + (s[e, 1, 0] * t[e, 0] + s[e, 1, 1] * t[e, 1]
+                                + s[e, 1, 2] * t[e, 2])
+        acc2 += chord0[e, 2] + (s[e, 2, 0] * t[e, 0] + s[e, 2, 1] * t[e, 1]
+                                + s[e, 2, 2] * t[e, 2])
+        x[e + 1, 0] = acc0 + p_a[0]
+        x[e + 1, 1] = acc1 + p_a[1]
+        x[e + 1, 2] = acc2 + p_a[2]
+        for i in range(3):
+            sig[e, i] = p[e, 0, i] * t[e, 0] + p[e, 1, i] * t[e, 1] + p[e, 2, i] * t[e, 2]
+    if close:
+        x[n, 0], x[n, 1], x[n, 2] = p_b[0], p_b[1], p_b[2]
+    return t0
+
+
+def _reduced_energy(s, phi, t, x, loads, bend, h):
+    """``sum 1/2 t.S t + 1/2 phi.K phi / h - sum f.x`` (J), as :func:`energy.reduced_energy`."""
+    n = s.shape[0]
+    stretch = 0.0
+    bending = 0.0
+    for e in range(n):
+        for i in range(3):
+            stretch += t[e, i] * (s[e, i, 0] * t[e, 0] + s[e, i, 1] * t[e, 1]
+                                  + s[e, i, 2] * t[e, 2])
+            bending += phi[e, i] * phi[e, i] * bend[i]
+    work = 0.0
+    for k in range(x.shape[0]):
+        work += loads[k, 0] * x[k, 0] + loads[k, 1] * x[k, 1] + loads[k, 2] * x[k, 2]
+    return 0.5 * stretch + 0.5 * bending / h - work
+
+
+def _gradient(g_wa, g_wb, g_dx, loads, g_x, g_w):
+    """Nodal gradient from the element blocks, as :func:`energy.gradient`:
+    ``g_x = -f - g_dx[e] (node e) + g_dx[e-1] (node e)``, ``g_w = g_wa[e] + g_wb[e-1]``."""
+    n = g_wa.shape[0]
+    for k in range(n + 1):
+        for i in range(3):
+            gx = -loads[k, i]
+            gw = 0.0
+            if k < n:
+                gx -= g_dx[k, i]
+                gw = g_wa[k, i]
+            if k > 0:
+                gx += g_dx[k - 1, i]
+                gw += g_wb[k - 1, i]
+            g_x[k, i] = gx
+            g_w[k, i] = gw
+    return g_x
+
+
+def _log3(r, out):
+    """``out = log(r)`` of one rotation matrix, as :func:`geometry._log_parts` (the axis
+    from the symmetric part near pi)."""
+    s0 = 0.5 * (r[2, 1] - r[1, 2])
+    s1 = 0.5 * (r[0, 2] - r[2, 0])
+    s2 = 0.5 * (r[1, 0] - r[0, 1])
+    sn = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    c = min(max(0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0), -1.0), 1.0)
+    th = np.arctan2(sn, c)
+    if th < 1e-4:
+        fac = 1.0 + th * th / 6.0
+    else:
+        fac = th / (sn if sn > 1e-300 else 1.0)
+    out[0], out[1], out[2] = fac * s0, fac * s1, fac * s2
+    if c < -0.9:
+        k = 0
+        for i in range(1, 3):
+            if r[i, i] - c > r[k, k] - c:
+                k = i
+        col = np.empty(3)
+        for i in range(3):
+            col[i] = 0.5 * (r[i, k] + r[k, i]) - (c if i == k else 0.0)
+        nrm = np.sqrt(col[0] * col[0] + col[1] * col[1] + col[2] * col[2])
+        sgn = -1.0 if (col[0] * s0 + col[1] * s1 + col[2] * s2) / nrm < 0.0 else 1.0
+        for i in range(3):
+            out[i] = sgn * th * col[i] / nrm
+    return out
+
+
+def _exp3(v0, v1, v2, out):
+    """``out = exp(hat(v))`` of one rotation vector (Rodrigues, as :func:`_rotate`)."""
+    th = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    if th < 1e-4:
+        a = 1.0 - th * th / 6.0
+        b = 0.5 - th * th / 24.0
+    else:
+        a = np.sin(th) / th
+        b = (1.0 - np.cos(th)) / (th * th)
+    out[0, 0] = 1.0 - b * (v1 * v1 + v2 * v2)
+    out[1, 1] = 1.0 - b * (v0 * v0 + v2 * v2)
+    out[2, 2] = 1.0 - b * (v0 * v0 + v1 * v1)
+    out[0, 1] = -a * v2 + b * v0 * v1
+    out[1, 0] = a * v2 + b * v0 * v1
+    out[0, 2] = a * v1 + b * v0 * v2
+    out[2, 0] = -a * v1 + b * v0 * v2
+    out[1, 2] = -a * v0 + b * v1 * v2
+    out[2, 1] = a * v0 + b * v1 * v2
+    return out
+
+
+def _element_gradient(a, x, phi, pp, pp2, sig, h, axial, bend, loads, dx, energy, g_wa,
+                      g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt, uu, g_x, g_w):
+    """:func:`_terms` on the chords ``dx = x[e+1] - x[e]`` of the positions ``x``, then
+    the nodal gradient (:func:`_gradient`): :func:`energy.gradient` in one call."""
+    for e in range(dx.shape[0]):
+        for i in range(3):
+            dx[e, i] = x[e + 1, i] - x[e, i]
+    _terms(a, dx, phi, pp, pp2, sig, h, axial, bend, energy, g_wa, g_wb, g_dx, jli, u, d,
+           g_phi, th2, bt, dbt, uu)
+    _gradient(g_wa, g_wb, g_dx, loads, g_x, g_w)
+    return energy
+
+
+def _jacobi(band, dsc, out):
+    """Jacobi scaling of a lower band: ``dsc = |diag|^-1/2`` (1 where the diagonal is 0)
+    and the scaled band into ``out`` (:func:`_scale_band`)."""
+    m = band.shape[1]
+    for j in range(m):
+        d = abs(band[0, j])
+        dsc[j] = 1.0 / np.sqrt(d if d > 0.0 else 1.0)
+    return _scale_band(band, dsc, out)
+
+
+def _sub_band(full, lo, out):
+    """``out`` = the band of the principal submatrix on dofs ``lo:lo + out.shape[1]`` of
+    the band ``full`` (padding beyond it zeroed), as :func:`banded.sub_band`."""
+    rows, m = out.shape
+    for k in range(rows):
+        src = full[k, lo:]
+        dst = out[k]
+        for j in range(max(m - k, 0)):
+            dst[j] = src[j]
+        for j in range(max(m - k, 0), m):
+            dst[j] = 0.0
+    return out
+
+
+def _hessian_system(a, phi, u, sig, d, jli, th2, bt, dbt, g_phi, axial, bend, h, perm,
+                    sign, lo, h9, full, band, dsc, scaled, cb):
+    """One Newton iteration's Hessian work in one call: element Hessians ``h9``
+    (:func:`_hessians`), the full band ``full`` (:func:`_assemble`), the band of the free
+    dofs from ``lo`` (:func:`_sub_band`), its Jacobi scaling (:func:`_jacobi`) and the
+    Cholesky factor ``cb`` of the scaled band (:func:`_pbtrf`). Returns the factor's
+    ``info`` (0: positive definite)."""
+    _hessians(a, phi, u, sig, d, jli, th2, bt, dbt, g_phi, axial, bend, h, h9)
+    _assemble(h9, perm, sign, full.shape[1], full)
+    _sub_band(full, lo, band)
+    _jacobi(band, dsc, scaled)
+    cb[:, :] = scaled
+    return _pbtrf(cb)
+
+
+def _linear_step(full, cb, dsc, g_all, zc, lo, hi, dz, y):
+    """:func:`problem.linear_step` given the factor ``cb`` of the Jacobi-scaled free-dof
+    band (scaling ``dsc``): ``rhs = g + H zc`` (:func:`_sparse_band_matvec`; ``zc`` of
+    length 0: none), ``dz = zc`` with ``dz[lo:hi] -= H_ff^-1 rhs_f``; returns the
+    increment of the end-B reaction, rows -6..-4 of ``H dz``. ``y``: scratch (len(g))."""
+    m = g_all.shape[0]
+    rhs = np.empty(hi - lo)
+    gf = g_all[lo:hi]
+    if zc.shape[0] > 0:
+        _sparse_band_matvec(full, zc, y)
+        yf = y[lo:hi]
+        for j in range(hi - lo):
+            rhs[j] = -(gf[j] + yf[j])
+        for j in range(m):
+            dz[j] = zc[j]
+    else:
+        for j in range(hi - lo):
+            rhs[j] = -gf[j]
+        for j in range(m):
+            dz[j] = 0.0
+    _pbtrs(cb, rhs.reshape(hi - lo, 1), dsc, dsc)
+    df_ = dz[lo:hi]
+    for j in range(hi - lo):
+        df_[j] += rhs[j]
+    # rows -6..-4 of H dz only involve the last 6 + (band - 1) dofs
+    w = m - 6 - (full.shape[0] - 1)
+    _band_matvec(full, dz, y, w, m)
+    df = np.empty(3)
+    for i in range(3):
+        df[i] = y[m - 6 + i]
+    return df
+
+
+def _energy_chords(r, h, axial, bend, climit, cum, loads, p_a, p_b, t0, close, p, chord0,
+                   s, phi, pp, pp2, cosines, x, t, sig):
+    """:func:`_chords`, then (geometry valid, no angle near pi) the positions of the exact
+    elimination (:func:`_positions`; ``close``: on clamp B, else ``t0`` is the load sum of
+    a free end) and their reduced energy (:func:`_reduced_energy`): the exact reduced
+    energy at the frames ``r`` in one call. Returns (flags of :func:`_chords`, energy;
+    NaN unless the flags are 0)."""
+    flags = _chords(r, h, axial, climit, p, chord0, s, phi, pp, pp2, cosines)
+    if flags != 0:
+        return flags, np.nan
+    _positions(p, chord0, s, cum, p_a, p_b, t0, close, x, t, sig)
+    return flags, _reduced_energy(s, phi, t, x, loads, bend, h)
+
+
+def _close(p, q, rtol):
+    """``max |p - q| <= rtol max(1, max |q|)`` for flat arrays (False if a difference is
+    NaN), as :func:`problem.same_pose`."""
+    qmax = 0.0
+    for i in range(q.shape[0]):
+        qmax = max(qmax, abs(q[i]))   # (a NaN in q makes its difference NaN: False below)
+    limit = rtol * (qmax if qmax > 1.0 else 1.0)
+    for i in range(p.shape[0]):
+        if not abs(p[i] - q[i]) <= limit:
+            return False
+    return True
+
+
+def _node_curvature(phi, h, out):
+    """|bending curvature| at the nodes (N+1,): ``|phi_e[:2]| / h`` per element, averaged
+    onto the interior nodes, as :func:`path.curvature_at_nodes`."""
+    n = phi.shape[0]
+    kap = np.empty(n)
+    for e in range(n):
+        kap[e] = np.sqrt(phi[e, 0] * phi[e, 0] + phi[e, 1] * phi[e, 1]) / h
+    out[0] = kap[0]
+    out[n] = kap[n - 1]
+    for i in range(1, n):
+        out[i] = 0.5 * (kap[i - 1] + kap[i])
+    return out
+
+
+def _evaluate(a, p, chord0, s, cum, phi, pp, pp2, p_a, p_b, t0, close, h, axial, bend,
+              loads, x, t, sig, dx, energy, g_wa, g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt,
+              uu, g_x, g_w):
+    """The state at given chord data in one call: positions, forces and stress
+    resultants (:func:`_positions`), then element terms and nodal gradient
+    (:func:`_element_gradient`), as :meth:`problem.Problem.evaluate`."""
+    _positions(p, chord0, s, cum, p_a, p_b, t0, close, x, t, sig)
+    _element_gradient(a, x, phi, pp, pp2, sig, h, axial, bend, loads, dx, energy, g_wa,
+                      g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt, uu, g_x, g_w)
+    return energy
+
+
+def _max_abs(a):
+    """``max |a|`` of a 2-D array (NaN if an entry is NaN, as numpy's ``abs().max()``)."""
+    m = 0.0
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            v = abs(a[i, j])
+            if v != v:
+                return v
+            if v > m:
+                m = v
+    return m
 
 
 if numba is not None:
     _jit = numba.njit(cache=cache_enabled(__file__), error_model="numpy")
     _assemble = _jit(_assemble)
     _band_matvec = _jit(_band_matvec)
+    _sparse_band_matvec = _jit(_sparse_band_matvec)
     _delta_scalar = _jit(_delta_scalar)
     _hessians = _jit(_hessians)
     _chords = _jit(_chords)
@@ -414,6 +935,26 @@ if numba is not None:
     _terms = _jit(_terms)
     _rotate = _jit(_rotate)
     _scale_band = _jit(_scale_band)
+    _jacobi = _jit(_jacobi)
+    _sub_band = _jit(_sub_band)
+    _hessian_system = _jit(_hessian_system)
+    _linear_step = _jit(_linear_step)
+    _pbtrf_nodes = _jit(_pbtrf_nodes)
+    _pbtrs_nodes = _jit(_pbtrs_nodes)
+    _pbtrf = _jit(_pbtrf)
+    _pbtrs = _jit(_pbtrs)
+    _solve3 = _jit(_solve3)
+    _positions = _jit(_positions)
+    _reduced_energy = _jit(_reduced_energy)
+    _gradient = _jit(_gradient)
+    _element_gradient = _jit(_element_gradient)
+    _evaluate = _jit(_evaluate)
+    _energy_chords = _jit(_energy_chords)
+    _close = _jit(_close)
+    _max_abs = _jit(_max_abs)
+    _node_curvature = _jit(_node_curvature)
+    _log3 = _jit(_log3)
+    _exp3 = _jit(_exp3)
 
 #: True when the compiled kernels are used
 COMPILED = numba is not None
@@ -430,9 +971,11 @@ def element_hessians(a: np.ndarray, phi: np.ndarray, u: np.ndarray, sig: np.ndar
                      axial, bend, float(h), out)
 
 
-def chords(r: np.ndarray, h: float, axial: np.ndarray) -> tuple | None:
+def chords(r: np.ndarray, h: float, axial: np.ndarray, climit: float = -1.0
+           ) -> tuple[tuple | None, bool]:
     """``(P, chord0, S, phi, hat(phi), hat(phi)^2, cos angle)`` of the elements of the
-    frames ``r`` (see :func:`_chords`), None where an angle is near pi."""
+    frames ``r`` (see :func:`_chords`), None where an angle is near pi; and whether some
+    element's cosine is not finite or below ``climit`` (the geometry check)."""
     n = r.shape[0] - 1
     p = np.empty((n, 3, 3))
     chord0 = np.empty((n, 3))
@@ -441,10 +984,12 @@ def chords(r: np.ndarray, h: float, axial: np.ndarray) -> tuple | None:
     pp = np.empty((n, 3, 3))
     pp2 = np.empty((n, 3, 3))
     cosines = np.empty(n)
-    if not _chords(np.ascontiguousarray(r), float(h), axial, p, chord0, s, phi, pp, pp2,
-                   cosines):
-        return None
-    return p, chord0, s, phi, pp, pp2, cosines
+    flags = _chords(np.ascontiguousarray(r), float(h), axial, float(climit), p, chord0, s,
+                    phi, pp, pp2, cosines)
+    bad = bool(flags & 2)
+    if flags & 1:
+        return None, bad
+    return (p, chord0, s, phi, pp, pp2, cosines), bad
 
 
 def element_terms(a: np.ndarray, dx: np.ndarray, phi: np.ndarray, pp: np.ndarray,
@@ -475,6 +1020,18 @@ def scale_band(band: np.ndarray, dsc: np.ndarray) -> np.ndarray:
     return _scale_band(np.ascontiguousarray(band), dsc, np.empty_like(band))
 
 
+def jacobi(band: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(dsc, scaled band)`` of the Jacobi scaling of a lower band (see :func:`_jacobi`)."""
+    band = np.ascontiguousarray(band)
+    dsc = np.empty(band.shape[1])
+    return dsc, _jacobi(band, dsc, np.empty_like(band))
+
+
+def sub_band(full: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """The band of the principal submatrix on dofs ``lo:hi`` (see :func:`_sub_band`)."""
+    return _sub_band(np.ascontiguousarray(full), int(lo), np.empty((full.shape[0], hi - lo)))
+
+
 def assemble(h9: np.ndarray, perm: np.ndarray, sign: np.ndarray) -> np.ndarray:
     """Lower band (12, 6(n+1)) of the global Hessian (see :func:`_assemble`)."""
     ndof = 6 * (h9.shape[0] + 1)
@@ -484,4 +1041,168 @@ def assemble(h9: np.ndarray, perm: np.ndarray, sign: np.ndarray) -> np.ndarray:
 def band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``H v`` for symmetric H in lower band storage (see :func:`_band_matvec`)."""
     return _band_matvec(np.ascontiguousarray(ab), np.ascontiguousarray(v, dtype=float),
-                        np.empty(v.shape[0]))
+                        np.empty(v.shape[0]), 0, v.shape[0])
+
+
+def sparse_band_matvec(ab: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``H v`` for a ``v`` with a short range of nonzeros (see :func:`_sparse_band_matvec`)."""
+    return _sparse_band_matvec(np.ascontiguousarray(ab), np.ascontiguousarray(v, dtype=float),
+                               np.empty(v.shape[0]))
+
+
+def pbtrf(band: np.ndarray, shift: float = 0.0) -> tuple[np.ndarray, int]:
+    """Lower band Cholesky factor of ``band`` + ``shift`` I (a new array) and LAPACK's
+    ``info`` (0: positive definite; -1: an entry is not finite), see :func:`_pbtrf`."""
+    cb = np.array(band, dtype=float, order="C")
+    cb[0] += shift
+    return cb, int(_pbtrf(cb))
+
+
+def pbtrs(cb: np.ndarray, rhs: np.ndarray, pre: np.ndarray | None = None,
+          post: np.ndarray | None = None) -> np.ndarray:
+    """``x = post * (L L^T)^-1 (pre * rhs)`` for the factor ``cb`` of :func:`pbtrf`;
+    ``rhs`` (m,) or (m, k), not modified."""
+    b = np.array(rhs, dtype=float, order="C")
+    none = np.empty(0)
+    _pbtrs(cb, b.reshape(b.shape[0], -1), none if pre is None else pre,
+           none if post is None else post)
+    return b
+
+
+def positions(p: np.ndarray, chord0: np.ndarray, s: np.ndarray, cum: np.ndarray,
+              p_a: np.ndarray, p_b: np.ndarray | None, t0: np.ndarray | None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(x, t, sig)`` for fixed frames (see :func:`_positions`): ``t0`` None closes on
+    clamp B at ``p_b`` (exact elimination), else the given ``t_0`` (mixed state, or the
+    load sum of a free end B)."""
+    n = p.shape[0]
+    x, t, sig = np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3))
+    close = t0 is None
+    _positions(p, chord0, s, cum, np.asarray(p_a, dtype=float),
+               np.asarray(p_a if p_b is None else p_b, dtype=float),
+               np.zeros(3) if close else np.asarray(t0, dtype=float), close, x, t, sig)
+    return x, t, sig
+
+
+def reduced_energy(s: np.ndarray, phi: np.ndarray, t: np.ndarray, x: np.ndarray,
+                   loads: np.ndarray, bend: np.ndarray, h: float) -> float:
+    """See :func:`_reduced_energy`."""
+    return float(_reduced_energy(s, phi, t, x, loads, bend, float(h)))
+
+
+def log3(r: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) of one rotation matrix (see :func:`_log3`)."""
+    return _log3(np.ascontiguousarray(r, dtype=float), np.empty(3))
+
+
+def exp3(v: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of one rotation vector (see :func:`_exp3`)."""
+    return _exp3(float(v[0]), float(v[1]), float(v[2]), np.empty((3, 3)))
+
+
+def element_gradient(a: np.ndarray, x: np.ndarray, phi: np.ndarray, pp: np.ndarray,
+                     pp2: np.ndarray, sig: np.ndarray, h: float, axial: np.ndarray,
+                     bend: np.ndarray, loads: np.ndarray) -> tuple:
+    """``(g_x, g_w, terms)`` with ``terms`` as returned by :func:`element_terms`, for the
+    chords of the positions ``x`` (see :func:`_element_gradient`)."""
+    n = phi.shape[0]
+    terms = (np.empty(n), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+             np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
+             np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3, 3)))
+    g_x, g_w = np.empty((n + 1, 3)), np.empty((n + 1, 3))
+    _element_gradient(np.ascontiguousarray(a), np.ascontiguousarray(x),
+                      np.ascontiguousarray(phi), np.ascontiguousarray(pp),
+                      np.ascontiguousarray(pp2), np.ascontiguousarray(sig), float(h), axial,
+                      bend, np.ascontiguousarray(loads), np.empty((n, 3)), *terms, g_x, g_w)
+    return g_x, g_w, terms
+
+
+def hessian_system(a: np.ndarray, phi: np.ndarray, u: np.ndarray, sig: np.ndarray,
+                   d: np.ndarray, jli: np.ndarray, th2: np.ndarray, bt: np.ndarray,
+                   dbt: np.ndarray, g_phi: np.ndarray, axial: np.ndarray, bend: np.ndarray,
+                   h: float, perm: np.ndarray, sign: np.ndarray, lo: int, hi: int) -> tuple:
+    """``(h9, full band, free-dof band, dsc, scaled band, factor or None)`` of one Newton
+    iteration (see :func:`_hessian_system`; factor None if the scaled band is not
+    positive definite). ValueError if the Hessian is not finite."""
+    n = phi.shape[0]
+    ndof = 6 * (n + 1)
+    h9 = np.empty((n, 9, 9))
+    full = np.empty((12, ndof))
+    band = np.empty((12, hi - lo))
+    dsc = np.empty(hi - lo)
+    scaled = np.empty((12, hi - lo))
+    cb = np.empty((12, hi - lo))
+    info = _hessian_system(np.ascontiguousarray(a), phi, u, sig, d, jli, th2, bt, dbt, g_phi,
+                           axial, bend, float(h), perm, sign, int(lo), h9, full, band, dsc,
+                           scaled, cb)
+    if info < 0:
+        raise ValueError("array must not contain infs or NaNs")
+    return h9, full, band, dsc, scaled, cb if info == 0 else None
+
+
+def linear_step(full: np.ndarray, cb: np.ndarray, dsc: np.ndarray, g_all: np.ndarray,
+                zc: np.ndarray | None, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(dz, df)`` of :func:`problem.linear_step` (see :func:`_linear_step`)."""
+    m = g_all.shape[0]
+    dz = np.empty(m)
+    df = _linear_step(full, cb, dsc, np.ascontiguousarray(g_all, dtype=float),
+                      np.empty(0) if zc is None else np.ascontiguousarray(zc, dtype=float),
+                      int(lo), int(hi), dz, np.empty(m))
+    return dz, df
+
+
+def energy_chords(r: np.ndarray, h: float, axial: np.ndarray, bend: np.ndarray,
+                  climit: float, cum: np.ndarray, loads: np.ndarray, p_a: np.ndarray,
+                  p_b: np.ndarray | None) -> tuple[int, float, tuple, tuple]:
+    """``(flags, energy, (P, chord0, S, phi, hat(phi), hat(phi)^2, cos angle), (x, t, sig))``
+    of :func:`_energy_chords` (``p_b`` None: free end B)."""
+    n = r.shape[0] - 1
+    chords_ = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
+               np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty(n))
+    state = (np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)))
+    close = p_b is not None
+    p_a = np.asarray(p_a, dtype=float)
+    flags, energy = _energy_chords(
+        np.ascontiguousarray(r), float(h), axial, bend, float(climit), cum, loads, p_a,
+        np.asarray(p_b, dtype=float) if close else p_a,
+        np.zeros(3) if close else loads[1:].sum(axis=0), close, *chords_, *state)
+    return int(flags), float(energy), chords_, state
+
+
+def close(p: np.ndarray, q: np.ndarray, rtol: float) -> bool:
+    """See :func:`_close` (arrays of equal shape, any layout)."""
+    return bool(_close(np.ascontiguousarray(p, dtype=float).reshape(-1),
+                       np.ascontiguousarray(q, dtype=float).reshape(-1), float(rtol)))
+
+
+def node_curvature(phi: np.ndarray, h: float) -> np.ndarray:
+    """See :func:`_node_curvature`."""
+    return _node_curvature(np.ascontiguousarray(phi), float(h), np.empty(phi.shape[0] + 1))
+
+
+def evaluate(r: np.ndarray, ct: tuple, p_a: np.ndarray, p_b: np.ndarray | None,
+             t0: np.ndarray | None, h: float, axial: np.ndarray, bend: np.ndarray,
+             loads: np.ndarray) -> tuple:
+    """``((x, t, sig), g_x, g_w, terms)`` at the chord data ``ct`` of
+    :func:`energy.chord_terms` (see :func:`_evaluate`): ``t0`` None closes on clamp B at
+    ``p_b`` (exact elimination), else the given ``t_0`` (mixed state, or the load sum of a
+    free end B); ``terms`` as returned by :func:`element_terms`."""
+    p, chord0, s, cum, phi, frame = ct
+    n = phi.shape[0]
+    state = (np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)))
+    terms = (np.empty(n), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+             np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
+             np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3, 3)))
+    g_x, g_w = np.empty((n + 1, 3)), np.empty((n + 1, 3))
+    close = t0 is None
+    p_a = np.asarray(p_a, dtype=float)
+    _evaluate(np.ascontiguousarray(r[:-1]), p, chord0, s, cum, phi, frame["pp"],
+              frame["pp2"], p_a, p_a if p_b is None else np.asarray(p_b, dtype=float),
+              np.zeros(3) if close else np.asarray(t0, dtype=float), close, float(h), axial,
+              bend, np.ascontiguousarray(loads), *state, np.empty((n, 3)), *terms, g_x, g_w)
+    return state, g_x, g_w, terms
+
+
+def max_abs(a: np.ndarray) -> float:
+    """``max |a|`` of a non-empty 2-D array (see :func:`_max_abs`)."""
+    return float(_max_abs(a))

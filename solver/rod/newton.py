@@ -19,17 +19,19 @@ positive definite (a stable equilibrium).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import energy as en
+from . import kernels
 from .banded import ScaledHessian, sparse_band_matvec, sub_band
 from .model import Discretization
 from .problem import Clamps, Evaluation, Problem, RodState, linear_step
 from .stability import condense, condensed_lowest_eigenvalue, reduced_lowest_eigenvalue
 from .steps import Corrector, damped_step, escape_step
-from .symmetry import family_pin, pin_family
+from .symmetry import family_pin, pin_family, rotation_axis
 from .threads import single_blas_thread
 
 #: energy round-off allowance (multiples of 1e-13 (|E| + scale L)) within which a full
@@ -188,6 +190,9 @@ class _Newton:
         # (evaluation, lowest eigenvalue of the condensed reduced Hessian there)
         self.condensed_lambda: tuple[Evaluation, float] | None = None
         self.ev_now: Evaluation | None = None   # the iterate of the current Hessian
+        # the rotation symmetry of the problem (fixed clamps and loads), for family_pin
+        self.axis = rotation_axis(disc.props.EI1, disc.props.EI2, clamps, loads,
+                                  disc.props.length)
 
     def _failure(self, r: np.ndarray, reason: str, residual: float, energy: float,
                  ev: Evaluation | None) -> StaticResult:
@@ -230,9 +235,13 @@ class _Newton:
         roundoff = 1e-13 * (abs(energy) + prob.scale * length) if np.isfinite(energy) else 0.0
         while True:
             g_red = prob.free_rotation_gradient(ev.g_w)
-            res = float(np.abs(g_red).max())
-            tol = opt.rtol * (prob.scale + float(np.abs(ev.t).max()) * length)
-            if not np.isfinite(res):
+            if kernels.COMPILED:
+                res = kernels.max_abs(g_red)
+                tol = opt.rtol * (prob.scale + kernels.max_abs(ev.t) * length)
+            else:
+                res = float(np.abs(g_red).max())
+                tol = opt.rtol * (prob.scale + float(np.abs(ev.t).max()) * length)
+            if not math.isfinite(res):
                 return self._failure(r, "non-finite residual", res, energy, ev)
             if res <= tol and self.pd_here:
                 if ev.gap is None:
@@ -247,12 +256,8 @@ class _Newton:
                     r, f"no convergence in {opt.max_iterations} Newton iterations", res,
                     energy, ev)
             self.iterations += 1
-            h9 = element_hessians(self.disc, r, ev.x, ev.et, opt)
+            h9, lin = self._hessian(r, ev)
             self.ev_now = ev
-            self.full_band = prob.add_tip_hessian(en.assemble_band(self.disc, h9), r)
-            lin = self.lin = ScaledHessian(pin_family(
-                self.disc, self.clamps, self.loads, ev.x,
-                sub_band(self.full_band, prob.lo, prob.hi)))
             pd = lin.positive_definite
             if res <= tol and ev.gap is None and self._condensed_test():
                 # the stability of the converged state, decided accurately
@@ -308,6 +313,30 @@ class _Newton:
             ev = self._restart(r, None)
             energy = out.energy
 
+    def _hessian(self, r: np.ndarray, ev: Evaluation) -> tuple[np.ndarray, ScaledHessian]:
+        """Element Hessians at the iterate ``(r, ev)``; sets the full band
+        (:attr:`full_band`) and the scaled free-dof Hessian (:attr:`lin`, with its
+        factor: the compiled :func:`kernels.hessian_system` in one call where no tip body
+        or family pin modifies the band)."""
+        disc, prob, et = self.disc, self.prob, ev.et
+        fused = (kernels.COMPILED and self.opt.analytic_hessian and self.clamps.tip is None
+                 and et.th2 is not None and (self.axis is None or family_pin(
+                     disc, self.clamps, self.loads, ev.x, self.axis) is None))
+        if fused:
+            h9, full, band, dsc, scaled, cb = kernels.hessian_system(
+                r[:-1], et.phi, et.u, et.sig, et.dmat, et.jli, et.th2, et.bt, et.dbt,
+                et.g_phi, disc.axial, disc.bend, disc.h, en.NODE_PERM, en.NODE_SIGN,
+                prob.lo, prob.hi)
+            self.full_band = full
+            self.lin = ScaledHessian.from_parts(band, dsc, scaled, cb)
+            return h9, self.lin
+        h9 = element_hessians(disc, r, ev.x, et, self.opt)
+        self.full_band = prob.add_tip_hessian(en.assemble_band(disc, h9), r)
+        self.lin = ScaledHessian(pin_family(disc, self.clamps, self.loads, ev.x,
+                                            sub_band(self.full_band, prob.lo, prob.hi),
+                                            self.axis))
+        return h9, self.lin
+
     def _condensed_lowest(self, r: np.ndarray, ev: Evaluation, h9: np.ndarray | None = None
                           ) -> float:
         """Lowest eigenvalue (N*m/rad) of the condensed reduced Hessian at the iterate
@@ -316,7 +345,7 @@ class _Newton:
         if self.condensed_lambda is None or self.condensed_lambda[0] is not ev:
             if h9 is None:
                 h9 = element_hessians(self.disc, r, ev.x, ev.et, self.opt)
-            pin = family_pin(self.disc, self.clamps, self.loads, ev.x)
+            pin = family_pin(self.disc, self.clamps, self.loads, ev.x, self.axis)
             tip = self.clamps.tip
             lam = condensed_lowest_eigenvalue(condense(
                 h9, self.clamps.free_b, pin,

@@ -147,6 +147,8 @@ def curvature_at_nodes(disc: Discretization, frames: np.ndarray,
     the relative rotations ``log(R_e^T R_e+1)`` (N,3) if known."""
     if phi is None:
         phi = logm(np.swapaxes(frames[:-1], 1, 2) @ frames[1:])
+    if kernels.COMPILED:
+        return kernels.node_curvature(phi, disc.h)
     kap = np.linalg.norm(phi[:, :2], axis=1) / disc.h
     out = np.empty(disc.n + 1)
     out[0] = kap[0]
@@ -206,6 +208,16 @@ class _Tracker:
         self.tip = tip   # a body hanging on the free end B (Clamps.tip)
         self.opts = opts
         self.cancel = cancel
+        self._budgeted: SolverOptions | None = None
+
+    def _budget(self) -> SolverOptions:
+        """The Newton options with the predictor's small budget (``predictor_iterations``,
+        ``predictor_negative_steps``), made once per path."""
+        if self._budgeted is None:
+            o = self.opts
+            self._budgeted = replace(o.newton, max_iterations=o.predictor_iterations,
+                                     max_negative_steps=o.predictor_negative_steps)
+        return self._budgeted
 
     def _clamps(self, a: Pose, b: Pose | None) -> Clamps:
         if b is None:
@@ -315,8 +327,7 @@ class _Tracker:
                 np.linalg.norm(nb[0] - na[0])) < self.disc.props.length * (1.0 - 1e-9)
             first = o.newton
             if alt and o.predictor_iterations < o.newton.max_iterations:
-                first = replace(o.newton, max_iterations=o.predictor_iterations,
-                                max_negative_steps=o.predictor_negative_steps)
+                first = self._budget()
             res = solve_newton(self.disc, new_clamps, self.loads, guess, first, force)
             leg.iterations += res.iterations
             continued = True            # res comes from the continuation (not the guess)

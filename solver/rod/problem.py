@@ -105,6 +105,7 @@ class Problem:
         self.free = slice(1, None) if clamps.free_b else slice(1, -1)
         total = float(np.abs(loads).sum())
         self.scale = disc.moment_scale + total * disc.props.length
+        self.cum = en.load_sums(disc, loads)   # fixed loads: their sums once per problem
 
     def fix_ends(self, r: np.ndarray) -> None:
         r[0] = self.clamps.r_a
@@ -117,7 +118,9 @@ class Problem:
         mixed state with sectional force ``t0`` of the first element (clamped end B)."""
         c = self.clamps
         if ct is None:
-            ct = en.chord_terms(self.disc, r, self.loads, check=True)
+            ct = en.chord_terms(self.disc, r, self.loads, check=True, cum=self.cum)
+        if kernels.COMPILED and "pp2" in ct[5]:
+            return self._evaluate_compiled(r, t0, ct)
         if t0 is None or c.free_b:
             x, t, sig = en.eliminate_from_chords(self.disc, ct, c.p_a, c.p_b, self.loads)
             gap = None
@@ -125,6 +128,26 @@ class Problem:
             x, t, sig = en.positions_from_chords(self.disc, ct, c.p_a, t0)
             gap = c.p_b - x[-1]
         g_x, g_w, et = en.gradient(self.disc, r, x, self.loads, sig, ct[4], ct[5])
+        if c.tip is None:
+            return Evaluation(x, t, sig, gap, g_x, g_w, et, ct)
+        g_w[-1] += c.tip.gradient(r[-1])
+        return Evaluation(x, t, sig, gap, g_x, g_w, et, ct, tip_energy=c.tip.energy(r[-1]))
+
+    def _evaluate_compiled(self, r: np.ndarray, t0: np.ndarray | None, ct: tuple
+                           ) -> Evaluation:
+        """:meth:`evaluate` in one compiled call (:func:`kernels.evaluate`)."""
+        c, disc = self.clamps, self.disc
+        mixed = t0 is not None and not c.free_b
+        if c.free_b:
+            t0 = self.loads[1:].sum(axis=0)
+        elif not mixed:
+            t0 = None
+        (x, t, sig), g_x, g_w, terms = kernels.evaluate(r, ct, c.p_a, c.p_b, t0, disc.h,
+                                                        disc.axial, disc.bend, self.loads)
+        energy, g_wa, g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt, uu = terms
+        et = en.ElementTerms(energy, g_wa, g_wb, g_dx, jli, ct[4], u, sig, d, g_phi, th2, bt,
+                             dbt, uu)
+        gap = c.p_b - x[-1] if mixed else None
         if c.tip is None:
             return Evaluation(x, t, sig, gap, g_x, g_w, et, ct)
         g_w[-1] += c.tip.gradient(r[-1])
@@ -209,8 +232,19 @@ class Problem:
     def energy_chords(self, r: np.ndarray) -> tuple[float, tuple | None]:
         """Exact reduced energy (positions eliminated) and the chord data, (inf, None) for
         an invalid geometry."""
+        if kernels.COMPILED:
+            disc, c = self.disc, self.clamps
+            flags, e, chords, _ = kernels.energy_chords(
+                r, disc.h, disc.axial, disc.bend, en.COS_MAX_ELEMENT_ROTATION, self.cum,
+                self.loads, c.p_a, c.p_b)
+            if flags & 2:
+                return np.inf, None
+            if flags == 0:
+                p, chord0, s, phi, pp, pp2, _ = chords
+                ct = (p, chord0, s, self.cum, phi, {"pp": pp, "pp2": pp2})
+                return e + self.tip_energy(r), ct
         try:
-            ct = en.chord_terms(self.disc, r, self.loads, check=True)
+            ct = en.chord_terms(self.disc, r, self.loads, check=True, cum=self.cum)
         except en.GeometryError:
             return np.inf, None
         c = self.clamps
@@ -276,6 +310,11 @@ def linear_step(full_band: np.ndarray, lin, prob: Problem, g_all: np.ndarray,
     ``zc`` prescribed (``lin``: the :class:`banded.ScaledHessian` of the free dofs):
     returns (all-dof increment, increment of the end-B reaction force), None if the
     Hessian is not positive definite."""
+    if kernels.COMPILED:
+        cb = lin.factor(0.0)
+        if cb is None:
+            return None
+        return kernels.linear_step(full_band, cb, lin.dsc, g_all, zc, prob.lo, prob.hi)
     rhs = g_all if zc is None else g_all + sparse_band_matvec(full_band, zc)
     d = lin.solve(-rhs[prob.lo:prob.hi], 0.0)
     if d is None:
@@ -294,6 +333,8 @@ def same_pose(p: np.ndarray | None, q: np.ndarray | None) -> bool:
         return p is None and q is None
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
+    if kernels.COMPILED:
+        return p.shape == q.shape and kernels.close(p, q, 1e-14)
     return p.shape == q.shape and float(np.abs(p - q).max()) <= 1e-14 * max(
         1.0, float(np.abs(q).max()))
 

@@ -28,6 +28,7 @@ mirrored clamps and loads.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,12 +198,19 @@ def rotation_axis(ei1: float, ei2: float, clamps: Clamps, loads: np.ndarray, len
     on clamp A's d3 axis with its frame turned about that axis only, loads along it."""
     if clamps.p_b is None or abs(ei1 - ei2) > AXIS_TOL * max(ei1, ei2):
         return None
-    axis = Axis(np.asarray(clamps.p_a, dtype=float), np.asarray(clamps.r_a, dtype=float))
-    e = axis.direction
-    if float(np.linalg.norm(axis.lateral(clamps.p_b[None])[0])) > AXIS_TOL * length:
+    point = np.asarray(clamps.p_a, dtype=float)
+    frame = np.asarray(clamps.r_a, dtype=float)
+    e = frame[:, 2]
+    # (the norms as np.linalg.norm computes them, without its overhead: this runs once
+    # per Newton solve and path sub-step)
+    tilt = clamps.r_b[:, 2] - e
+    if math.sqrt(float(tilt.dot(tilt))) > AXIS_TOL:
         return None
-    if float(np.linalg.norm(clamps.r_b[:, 2] - e)) > AXIS_TOL:
+    rel = clamps.p_b - point
+    off = rel - float(rel @ e) * e
+    if math.sqrt(float(off.dot(off))) > AXIS_TOL * length:
         return None
+    axis = Axis(point, frame)
     scale = float(np.abs(loads).max())
     if scale > 0.0 and float(np.abs(loads - np.outer(loads @ e, e)).max()) > AXIS_TOL * scale:
         return None
@@ -250,8 +258,12 @@ class Pin:
     stiffness: float
 
 
+#: ``axis`` argument of :func:`family_pin` / :func:`pin_family`: not known, find it
+FIND_AXIS = "find"
+
+
 def family_pin(disc: Discretization, clamps: Clamps, loads: np.ndarray,
-               positions: np.ndarray) -> Pin | None:
+               positions: np.ndarray, axis: Axis | None | str = FIND_AXIS) -> Pin | None:
     """Where the problem has the symmetry of :func:`rotation_axis` and the iterate
     ``positions`` (N+1,3) is off the axis, turning about the axis costs no energy: the
     Hessian is singular and its Cholesky decides by round-off (Newton then crawls through
@@ -261,10 +273,12 @@ def family_pin(disc: Discretization, clamps: Clamps, loads: np.ndarray,
     the Newton step and the stability test without touching the energy or the gradient
     (the family direction carries no gradient); a rank-one positive term lifts at most one
     eigenvalue, so a genuine instability besides the family still shows. None if there is
-    no such family."""
+    no such family. ``axis``: :func:`rotation_axis` of the problem if already known (it
+    depends on the clamps and loads only: a Newton solve finds it once)."""
     n = disc.n
     ei1, ei2, length = disc.props.EI1, disc.props.EI2, disc.props.length
-    axis = rotation_axis(ei1, ei2, clamps, loads, length)
+    if isinstance(axis, str):
+        axis = rotation_axis(ei1, ei2, clamps, loads, length)
     if axis is None or n < 2:
         return None
     mid = n // 2
@@ -276,11 +290,12 @@ def family_pin(disc: Discretization, clamps: Clamps, loads: np.ndarray,
 
 
 def pin_family(disc: Discretization, clamps: Clamps, loads: np.ndarray,
-               positions: np.ndarray, band: np.ndarray) -> np.ndarray:
+               positions: np.ndarray, band: np.ndarray,
+               axis: Axis | None | str = FIND_AXIS) -> np.ndarray:
     """The free-dof Hessian ``band`` (node order ``[x_i, w_i]`` from node 1, lower band
     storage) with the :func:`family_pin` spring added to the pinned node's position
-    dofs; ``band`` itself if there is no rotation family."""
-    pin = family_pin(disc, clamps, loads, positions)
+    dofs; ``band`` itself if there is no rotation family (``axis`` as there)."""
+    pin = family_pin(disc, clamps, loads, positions, axis)
     if pin is None:
         return band
     c, k = pin.direction, pin.stiffness
