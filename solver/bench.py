@@ -135,7 +135,11 @@ RUN_MODES = {
 
 
 def _timed_run(scenario: Path, out: Path, mode_env: dict[str, str]) -> tuple[float, dict]:
-    env = {k: v for k, v in os.environ.items() if k not in RUN_MODES_KEYS}
+    # PYTHONDONTWRITEBYTECODE (set on some build and CI machines) would make every run
+    # compile the solver's sources again (~0.3 s); an installed or used copy has its
+    # bytecode cache, which the warm-up run writes here
+    env = {k: v for k, v in os.environ.items()
+           if k not in RUN_MODES_KEYS and k != "PYTHONDONTWRITEBYTECODE"}
     env.update(mode_env)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", _TIMED_RUN, str(scenario), str(out)],
@@ -206,6 +210,16 @@ def bench_run(report=print, repeats: int = 3, scenario: Path = REFERENCE) -> dic
             "python_loop_1e7_s": speed}
 
 
+def machine_now(report=print) -> dict:
+    """Report and return the load average and :func:`python_speed` at this moment (a shared
+    machine's figures mean little without them)."""
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    speed = python_speed()
+    report("machine now: " + ("" if load is None else f"load average {load:.2f} on "
+                              f"{os.cpu_count()} cores, ") + f"pure-Python 1e7 loop {speed:.2f} s")
+    return {"load_average": load, "python_loop_1e7_s": speed}
+
+
 def run_benchmarks(which: str = "all", json_path: Path | None = None, report=print) -> int:
     out: dict = {"machine": {"python": platform.python_version(),
                              "processor": platform.processor() or platform.machine()}}
@@ -213,16 +227,22 @@ def run_benchmarks(which: str = "all", json_path: Path | None = None, report=pri
         from solver.rod import bench as rod_bench
 
         report("== rod ==")
-        out["rod"] = rod_bench.run(report)
+        now = machine_now(report)
+        out["rod"] = rod_bench.run(report, speed=python_speed)
         out["rod"]["convergence"] = bench_rod_convergence(report)
+        out["rod"]["machine_at_start"] = now
     if which in ("all", "contact"):
         from solver.contact import bench as contact_bench
 
         report("== contact ==")
+        now = machine_now(report)
         out["contact"] = contact_bench.run(report)
+        out["contact"]["machine_at_start"] = now
     if which in ("all", "study"):
         report("== reference study ==")
+        now = machine_now(report)
         out["study"] = bench_study(report)
+        out["study"]["machine_at_start"] = now
     if which in ("all", "run"):
         report("== CLI run of the reference study ==")
         out["run"] = bench_run(report)
