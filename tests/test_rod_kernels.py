@@ -240,6 +240,51 @@ def test_compiled_newton_kernels_equal_numpy(monkeypatch):
     assert np.array_equal(fast["x"][-1], clamps.p_b)       # the closure is exact
 
 
+@pytest.mark.parametrize("cap", [None, 0.25])
+def test_fused_trial_step_equals_its_parts(cap):
+    """:func:`kernels.trial_step` (the undamped step, its length, the trial frames and
+    their energy in one call) and :func:`kernels.step_frames` (the same without the
+    energy) are bit for bit the separate compiled calls they fuse, with
+    the rotation cap inactive and active (``cap``: of the largest increment)."""
+    from solver.rod.problem import Problem
+
+    disc, loads, clamps, r = _ubend_state(30, 3)
+    rng = np.random.default_rng(5)
+    r = kernels.rotate(r, slice(1, -1), rng.normal(scale=1e-6, size=(disc.n - 1, 3)), 1.0)
+    prob = Problem(disc, clamps, loads)
+    ev = prob.evaluate(r, prob.evaluate(r, None).t[0] * (1.0 + 1e-4))
+    et = ev.et
+    _, full, _, dsc, _, cb = kernels.hessian_system(
+        r[:-1], et.phi, et.u, et.sig, et.dmat, et.jli, et.th2, et.bt, et.dbt, et.g_phi,
+        disc.axial, disc.bend, disc.h, en.NODE_PERM, en.NODE_SIGN, prob.lo, prob.hi)
+    assert cb is not None
+    g_all = np.concatenate([ev.g_x, ev.g_w], axis=1).ravel()
+    zc = prob.clamp_increments(ev.gap)
+    dz, df = kernels.linear_step(full, cb, dsc, g_all, zc, prob.lo, prob.hi)
+    dw = dz.reshape(-1, 6)[prob.free, 3:]
+    big = kernels.max_abs(dw)
+    assert big == float(np.abs(dw).max()) and big > 0.0
+    max_step = 10.0 * big if cap is None else cap * big
+    scale = min(1.0, max_step / big)
+    r_try = kernels.rotate(r, prob.free, dw, scale)
+    flags, e, chords, _ = kernels.energy_chords(
+        r_try, disc.h, disc.axial, disc.bend, en.COS_MAX_ELEMENT_ROTATION, prob.cum, loads,
+        clamps.p_a, clamps.p_b)
+    got = kernels.trial_step(full, cb, dsc, g_all, zc, prob.lo, prob.hi, r, prob.free,
+                             max_step, disc.h, disc.axial, disc.bend,
+                             en.COS_MAX_ELEMENT_ROTATION, prob.cum, loads, clamps.p_a,
+                             clamps.p_b)
+    assert (got[2] == 1.0) == (cap is None) and got[2] == scale
+    assert np.array_equal(got[0], dz) and np.array_equal(got[1], df)
+    assert np.array_equal(got[3], r_try) and got[4] == flags == 0 and got[5] == e
+    assert all(np.array_equal(a, b) for a, b in zip(got[6], chords, strict=True))
+    # the predictor's part of it (no energy)
+    sf = kernels.step_frames(full, cb, dsc, g_all, zc, prob.lo, prob.hi, r, prob.free,
+                             max_step)
+    assert np.array_equal(sf[0], dz) and np.array_equal(sf[1], df) and sf[2] == scale
+    assert np.array_equal(sf[3], r_try)
+
+
 def test_compiled_band_helpers_round_like_numpy(monkeypatch):
     """The window product of clamp increments, the free-dof sub-band, one-rotation log /
     exp, the pose comparison and the node curvature against the numpy code, bit for bit

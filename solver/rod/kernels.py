@@ -871,6 +871,40 @@ def _energy_chords(r, h, axial, bend, climit, cum, loads, p_a, p_b, t0, close, p
     return flags, _reduced_energy(s, phi, t, x, loads, bend, h)
 
 
+def _step_frames(full, cb, dsc, g_all, zc, lo, hi, r, node_lo, node_hi, max_step, dz, y,
+                 r_try):
+    """The linear Newton step (:func:`_linear_step`) and the frames it leads to:
+    ``r_try = r expm(scale dw)`` (:func:`_rotate`) with the rotation increments ``dw`` of
+    the free nodes ``node_lo:node_hi`` and ``scale = min(1, max_step / max |dw|)`` (1 where
+    that max is 0 or NaN). Returns (df, scale)."""
+    df = _linear_step(full, cb, dsc, g_all, zc, lo, hi, dz, y)
+    dw = dz.reshape(-1, 6)[node_lo:node_hi, 3:]
+    big = _max_abs(dw)
+    scale = 1.0
+    if big > 0.0:
+        q = max_step / big
+        if q < 1.0:
+            scale = q
+    _rotate(r, node_lo, node_hi, dw, scale, r_try)
+    return df, scale
+
+
+def _trial(full, cb, dsc, g_all, zc, lo, hi, r, node_lo, node_hi, max_step, h, axial, bend,
+           climit, cum, loads, p_a, p_b, t0, close, dz, y, r_try, p, chord0, s, phi, pp, pp2,
+           cosines, x, t, sig):
+    """The undamped Newton step and its trial frames in one call, as
+    :meth:`newton._Newton._undamped`: the step (:func:`_linear_step`), its length
+    ``scale = min(1, max_step / max |dw|)`` over the rotation increments ``dw`` of the free
+    nodes ``node_lo:node_hi`` (1 where that max is 0 or NaN), the frames
+    ``r_try = r expm(scale dw)`` (:func:`_rotate`) and their exact reduced energy
+    (:func:`_energy_chords`). Returns (df, scale, flags, energy)."""
+    df, scale = _step_frames(full, cb, dsc, g_all, zc, lo, hi, r, node_lo, node_hi,
+                             max_step, dz, y, r_try)
+    flags, energy = _energy_chords(r_try, h, axial, bend, climit, cum, loads, p_a, p_b, t0,
+                                   close, p, chord0, s, phi, pp, pp2, cosines, x, t, sig)
+    return df, scale, flags, energy
+
+
 def _close(p, q, rtol):
     """``max |p - q| <= rtol max(1, max |q|)`` for flat arrays (False if a difference is
     NaN), as :func:`problem.same_pose`."""
@@ -950,6 +984,8 @@ if numba is not None:
     _element_gradient = _jit(_element_gradient)
     _evaluate = _jit(_evaluate)
     _energy_chords = _jit(_energy_chords)
+    _step_frames = _jit(_step_frames)
+    _trial = _jit(_trial)
     _close = _jit(_close)
     _max_abs = _jit(_max_abs)
     _node_curvature = _jit(_node_curvature)
@@ -1167,6 +1203,50 @@ def energy_chords(r: np.ndarray, h: float, axial: np.ndarray, bend: np.ndarray,
         np.asarray(p_b, dtype=float) if close else p_a,
         np.zeros(3) if close else loads[1:].sum(axis=0), close, *chords_, *state)
     return int(flags), float(energy), chords_, state
+
+
+def step_frames(full: np.ndarray, cb: np.ndarray, dsc: np.ndarray, g_all: np.ndarray,
+                zc: np.ndarray | None, lo: int, hi: int, r: np.ndarray, free: slice,
+                max_step: float) -> tuple:
+    """``(dz, df, scale, r_try)`` of :func:`_step_frames`: the step of :func:`linear_step`
+    (factor ``cb``), its length ``scale`` (rotation increments of the free nodes ``free``
+    capped at ``max_step`` rad) and the frames it leads to."""
+    m = g_all.shape[0]
+    node_lo, node_hi, _ = free.indices(r.shape[0])
+    dz, r_try = np.empty(m), np.empty_like(r)
+    df, scale = _step_frames(
+        full, cb, dsc, np.ascontiguousarray(g_all, dtype=float),
+        np.empty(0) if zc is None else np.ascontiguousarray(zc, dtype=float), int(lo),
+        int(hi), np.ascontiguousarray(r), node_lo, node_hi, float(max_step), dz, np.empty(m),
+        r_try)
+    return dz, df, float(scale), r_try
+
+
+def trial_step(full: np.ndarray, cb: np.ndarray, dsc: np.ndarray, g_all: np.ndarray,
+               zc: np.ndarray | None, lo: int, hi: int, r: np.ndarray, free: slice,
+               max_step: float, h: float, axial: np.ndarray, bend: np.ndarray, climit: float,
+               cum: np.ndarray, loads: np.ndarray, p_a: np.ndarray, p_b: np.ndarray | None
+               ) -> tuple:
+    """``(dz, df, scale, r_try, flags, energy, chords)`` of :func:`_trial`: the step of
+    :func:`linear_step` (factor ``cb``), its length ``scale`` (rotation increments capped at
+    ``max_step`` rad), the trial frames and the ``(flags, energy, chords)`` of
+    :func:`energy_chords` there (``free``: the free nodes; ``p_b`` None: free end B)."""
+    n = r.shape[0] - 1
+    m = g_all.shape[0]
+    node_lo, node_hi, _ = free.indices(n + 1)
+    chords_ = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
+               np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty(n))
+    dz, r_try = np.empty(m), np.empty_like(r)
+    close = p_b is not None
+    p_a = np.asarray(p_a, dtype=float)
+    df, scale, flags, energy = _trial(
+        full, cb, dsc, np.ascontiguousarray(g_all, dtype=float),
+        np.empty(0) if zc is None else np.ascontiguousarray(zc, dtype=float), int(lo),
+        int(hi), np.ascontiguousarray(r), node_lo, node_hi, float(max_step), float(h), axial,
+        bend, float(climit), cum, loads, p_a, np.asarray(p_b, dtype=float) if close else p_a,
+        np.zeros(3) if close else loads[1:].sum(axis=0), close, dz, np.empty(m), r_try,
+        *chords_, np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)))
+    return dz, df, float(scale), r_try, int(flags), float(energy), chords_
 
 
 def close(p: np.ndarray, q: np.ndarray, rtol: float) -> bool:

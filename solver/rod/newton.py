@@ -190,6 +190,7 @@ class _Newton:
         # (evaluation, lowest eigenvalue of the condensed reduced Hessian there)
         self.condensed_lambda: tuple[Evaluation, float] | None = None
         self.ev_now: Evaluation | None = None   # the iterate of the current Hessian
+        self._condensed: bool | None = None   # _condensed_test, fixed per solve
         # the rotation symmetry of the problem (fixed clamps and loads), for family_pin
         self.axis = rotation_axis(disc.props.EI1, disc.props.EI2, clamps, loads,
                                   disc.props.length)
@@ -211,7 +212,7 @@ class _Newton:
         w_a, w_b = self.prob.wrenches(r, ev)
         state = RodState(r, ev.x)
         state.cache = (self.clamps.copy(), np.array(self.loads, dtype=float), r.copy(), ev,
-                       self.full_band, self.lin)
+                       self.full_band, self.lin, self.prob)
         return StaticResult(
             converged=True, reason="", residual=residual, iterations=self.iterations,
             state=state, energy=energy, wrench_a=w_a, wrench_b=w_b, stable=True,
@@ -367,9 +368,11 @@ class _Newton:
         would blur the lowest eigenvalue (:func:`band_condition` above
         :data:`CONDENSED_ABOVE`). A rotation family's mode is pinned there as in the band
         (:func:`symmetry.family_pin`)."""
-        mode = self.opt.stability
-        return mode == "condensed" or (mode == "auto"
-                                       and band_condition(self.disc) > CONDENSED_ABOVE)
+        if self._condensed is None:
+            mode = self.opt.stability
+            self._condensed = mode == "condensed" or (
+                mode == "auto" and band_condition(self.disc) > CONDENSED_ABOVE)
+        return self._condensed
 
     def _restart(self, r: np.ndarray, ct: tuple | None) -> Evaluation:
         """The state a globalised step starts from (:meth:`Problem.fitted_evaluation`);
@@ -425,13 +428,25 @@ class _Newton:
         self.pd_here = False
         return r_try, ev_new, e_try
 
-    def _undamped(self, r: np.ndarray, ev: Evaluation, lin: ScaledHessian, g_all: np.ndarray,
-                  energy: float, roundoff: float
-                  ) -> tuple[np.ndarray, Evaluation, float] | None:
-        """The undamped (mixed) Newton step if it does not increase the exact reduced
-        energy: (frames, evaluation, energy), else None."""
+    def _trial(self, r: np.ndarray, lin: ScaledHessian, g_all: np.ndarray,
+               zc: np.ndarray | None) -> tuple | None:
+        """The undamped step from ``r`` (:func:`problem.linear_step`, clamp increments
+        ``zc``), its length (rotation increments capped at ``max_rotation_step``) and the
+        exact reduced energy at the trial frames: ``(df, scale, r_try, e_try, ct)``, None if
+        the Hessian is not positive definite (one compiled call,
+        :func:`kernels.trial_step`)."""
         prob, opt = self.prob, self.opt
-        step = linear_step(self.full_band, lin, prob, g_all, prob.clamp_increments(ev.gap))
+        if kernels.COMPILED:
+            cb = lin.factor(0.0)
+            if cb is None:
+                return None
+            disc, c = self.disc, self.clamps
+            _, df, scale, r_try, flags, e, chords = kernels.trial_step(
+                self.full_band, cb, lin.dsc, g_all, zc, prob.lo, prob.hi, r, prob.free,
+                opt.max_rotation_step, disc.h, disc.axial, disc.bend,
+                en.COS_MAX_ELEMENT_ROTATION, prob.cum, prob.loads, c.p_a, c.p_b)
+            return (df, scale, r_try) + prob.compiled_energy(r_try, flags, e, chords)
+        step = linear_step(self.full_band, lin, prob, g_all, zc)
         if step is None:
             return None
         dz, df = step
@@ -439,7 +454,18 @@ class _Newton:
         big = float(np.abs(dw).max())
         scale = min(1.0, opt.max_rotation_step / big) if big > 0.0 else 1.0
         r_try = prob.update(r, dw, scale)
-        e_try, ct = prob.energy_chords(r_try)
+        return (df, scale, r_try) + prob.energy_chords(r_try)
+
+    def _undamped(self, r: np.ndarray, ev: Evaluation, lin: ScaledHessian, g_all: np.ndarray,
+                  energy: float, roundoff: float
+                  ) -> tuple[np.ndarray, Evaluation, float] | None:
+        """The undamped (mixed) Newton step if it does not increase the exact reduced
+        energy: (frames, evaluation, energy), else None."""
+        prob, opt = self.prob, self.opt
+        trial = self._trial(r, lin, g_all, prob.clamp_increments(ev.gap))
+        if trial is None:
+            return None
+        df, scale, r_try, e_try, ct = trial
         # near convergence the energy decrease (~ residual^2 / stiffness) falls below the
         # round-off of the energy sum (~ N eps |E|): a full step whose energy is equal to
         # within ROUNDOFF_SLACK x that round-off is accepted if it halves the residual

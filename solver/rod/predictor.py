@@ -4,11 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 from .banded import ScaledHessian, sub_band
 from .geometry import logm
 from .model import Discretization
 from .newton import SolverOptions, full_hessian
-from .problem import Clamps, Problem, RodState, cached_evaluation, cached_hessian, linear_step
+from .problem import (
+    Clamps,
+    Problem,
+    RodState,
+    cached_evaluation,
+    cached_hessian,
+    cached_problem,
+    linear_step,
+)
 from .symmetry import pin_family
 from .threads import single_blas_thread
 
@@ -37,8 +46,10 @@ def predict(disc: Discretization, loads: np.ndarray, state: RodState,
     """:func:`tangent_predictor` for a caller that already limits BLAS threads."""
     opt = options or SolverOptions()
     r = state.frames
-    prob = Problem(disc, old, loads)
     ev = cached_evaluation(state, old, loads)
+    prob = cached_problem(state) if ev is not None and band is not None else None
+    if prob is None:
+        prob = Problem(disc, old, loads)
     if ev is None:
         ev = prob.evaluate(r, None)
     full_band = band if band is not None else prob.add_tip_hessian(
@@ -54,18 +65,38 @@ def predict(disc: Discretization, loads: np.ndarray, state: RodState,
     if lin is None:
         lin = ScaledHessian(pin_family(disc, old, loads, ev.x,
                                        sub_band(full_band, prob.lo, prob.hi)))
-    step = linear_step(full_band, lin, prob, g_all, zc)
+    step = _step(full_band, lin, prob, g_all, zc, r, opt.max_rotation_step)
     out = r.copy()
     force = None
     if step is not None:
-        dz, df = step
-        dw = dz.reshape(-1, 6)[prob.free, 3:]
-        big = float(np.abs(dw).max())
-        scale = min(1.0, opt.max_rotation_step / big) if big > 0.0 else 1.0
-        out = prob.update(r, dw, scale)
+        df, scale, out = step
         if not old.free_b and scale == 1.0:
             force = ev.t[0] + df
     out[0] = new.r_a
     if not new.free_b:
         out[-1] = new.r_b
     return out, force
+
+
+def _step(full_band: np.ndarray, lin: ScaledHessian, prob: Problem, g_all: np.ndarray,
+          zc: np.ndarray, r: np.ndarray, max_step: float
+          ) -> tuple[np.ndarray, float, np.ndarray] | None:
+    """The predictor's linear step from the frames ``r`` (:func:`problem.linear_step`), its
+    length (rotation increments capped at ``max_step`` rad) and the frames it leads to:
+    ``(df, scale, frames)``, None if the Hessian is not positive definite (one compiled
+    call, :func:`kernels.step_frames`)."""
+    if kernels.COMPILED:
+        cb = lin.factor(0.0)
+        if cb is None:
+            return None
+        _, df, scale, frames = kernels.step_frames(full_band, cb, lin.dsc, g_all, zc,
+                                                   prob.lo, prob.hi, r, prob.free, max_step)
+        return df, scale, frames
+    step = linear_step(full_band, lin, prob, g_all, zc)
+    if step is None:
+        return None
+    dz, df = step
+    dw = dz.reshape(-1, 6)[prob.free, 3:]
+    big = float(np.abs(dw).max())
+    scale = min(1.0, max_step / big) if big > 0.0 else 1.0
+    return df, scale, prob.update(r, dw, scale)

@@ -57,8 +57,8 @@ class RodState:
     frames: np.ndarray
     positions: np.ndarray
     # evaluation at these frames from the solve that produced the state (clamps, loads,
-    # frames, Evaluation, its last Hessian band, that band's ScaledHessian), reused by the
-    # tangent predictor when everything still matches
+    # frames, Evaluation, its last Hessian band, that band's ScaledHessian, its Problem),
+    # reused by the tangent predictor when everything still matches
     cache: tuple | None = field(default=None, repr=False, compare=False)
 
     def copy(self) -> RodState:
@@ -237,12 +237,24 @@ class Problem:
             flags, e, chords, _ = kernels.energy_chords(
                 r, disc.h, disc.axial, disc.bend, en.COS_MAX_ELEMENT_ROTATION, self.cum,
                 self.loads, c.p_a, c.p_b)
-            if flags & 2:
-                return np.inf, None
-            if flags == 0:
-                p, chord0, s, phi, pp, pp2, _ = chords
-                ct = (p, chord0, s, self.cum, phi, {"pp": pp, "pp2": pp2})
-                return e + self.tip_energy(r), ct
+            return self.compiled_energy(r, flags, e, chords)
+        return self._energy_chords_numpy(r)
+
+    def compiled_energy(self, r: np.ndarray, flags: int, e: float, chords: tuple
+                        ) -> tuple[float, tuple | None]:
+        """:meth:`energy_chords` from the ``(flags, energy, chords)`` of
+        :func:`kernels.energy_chords` at the frames ``r``."""
+        if flags & 2:
+            return np.inf, None
+        if flags == 0:
+            p, chord0, s, phi, pp, pp2, _ = chords
+            ct = (p, chord0, s, self.cum, phi, {"pp": pp, "pp2": pp2})
+            return e + self.tip_energy(r), ct
+        return self._energy_chords_numpy(r)
+
+    def _energy_chords_numpy(self, r: np.ndarray) -> tuple[float, tuple | None]:
+        """:meth:`energy_chords` by :func:`energy.chord_terms` (an element rotation near pi,
+        or no compiled kernels)."""
         try:
             ct = en.chord_terms(self.disc, r, self.loads, check=True, cum=self.cum)
         except en.GeometryError:
@@ -350,6 +362,17 @@ def cached_evaluation(state: RodState, clamps: Clamps, loads: np.ndarray) -> Eva
             and np.array_equal(ld, loads) and np.array_equal(frames, state.frames)):
         return None
     return ev
+
+
+def cached_problem(state: RodState) -> Problem | None:
+    """The :class:`Problem` of the solve that produced ``state``, None if not stored. Its
+    clamps equal the new ones only to round-off (:func:`cached_evaluation`): use it for
+    what depends on the discretisation, the loads and which ends are free (``lo``, ``hi``,
+    ``free``, :meth:`Problem.update`, :func:`linear_step`, fixed load sums), not for
+    anything evaluated at the clamps."""
+    if state.cache is None or len(state.cache) < 7:
+        return None
+    return state.cache[6]
 
 
 def cached_hessian(state: RodState, full_band: np.ndarray, prob: Problem):
