@@ -8,6 +8,7 @@ force rows, a few kB), so that `solver.outputs.plot_workers` can draw in other p
 from __future__ import annotations
 
 import io
+import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -32,6 +33,7 @@ if TYPE_CHECKING:  # the study is not imported at run time: the plot workers nee
 
 FIG_HEIGHT_IN = 4.2
 MARGINS_IN = (0.82, 0.1, 0.55, 0.3)   # left, right, bottom, top: room for the axis labels
+PNG_COMPRESS_LEVEL = 3
 
 
 def plot_gripper(ax, cab: CableResult | PlotCable, gr: GripperResult | PlotGripper, *,
@@ -44,8 +46,9 @@ def plot_gripper(ax, cab: CableResult | PlotCable, gr: GripperResult | PlotGripp
         f = np.asarray(pf.forces, float)
         finite = np.where(np.isfinite(f), f, np.nan)
         (line,) = ax.plot(x[:n], finite[:n], marker="o", ms=4, label=pf.surface_pair)
-        ax.plot(x[n - 1:], finite[n - 1:], ls=":", color=line.get_color())
-        ax.plot(x[n], finite[n], marker="*", ms=11, color=line.get_color(), ls="none")
+        # the dotted step to N+1* and its star in one artist (the star on the last point)
+        ax.plot(x[n - 1:], finite[n - 1:], ls=":", marker="*", ms=11, markevery=[1],
+                color=line.get_color())
         if mating_level and np.isfinite(pf.mating_only):
             ax.axhline(pf.mating_only, color=line.get_color(), lw=0.6, ls="--", alpha=0.5)
         bad = ~np.isfinite(f)
@@ -76,19 +79,50 @@ def write_plots(res: StudyResult, folder: Path) -> list[Path]:
 
 def render_png(cab: PlotCable) -> bytes:
     """The PNG file of one cable's figure (one panel per gripper with surface pairs)."""
-    grs = cab.grippers
-    width = 6.5 * len(grs)
-    # a bare Figure on the Agg canvas: no pyplot (its import and figure managers) needed
+    fig = _blank_figure(len(cab.grippers))
+    for ax, gr in zip(fig.axes, cab.grippers, strict=True):
+        plot_gripper(ax, cab, gr)
+    buf = io.BytesIO()
+    # zlib level 3 instead of Pillow's 6: a third less encoding time, files ~5 % larger
+    fig.savefig(buf, format="png", dpi=110, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    return buf.getvalue()
+
+
+#: this thread's figures by number of panels, kept between calls (:func:`_blank_figure`)
+_FIGURES = threading.local()
+
+
+def _blank_figure(n_panels: int) -> Figure:
+    """An empty figure of ``n_panels`` gripper panels, reused between the calls of one
+    thread: creating the axes' ticks and texts is about a third of a figure's time, and a
+    plot worker draws several cables. Each call empties the panels to their fresh state
+    (no curves, legend or marks, autoscaling on, colour cycle from the start)."""
+    figures = _FIGURES.__dict__.setdefault("by_panels", {})
+    fig = figures.get(n_panels)
+    if fig is None:
+        fig = figures[n_panels] = _new_figure(n_panels)
+        return fig
+    for ax in fig.axes:
+        for artist in [*ax.lines, *ax.collections, *ax.texts, *ax.patches]:
+            artist.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        ax.set_prop_cycle(None)
+        ax.relim()
+        ax.set_autoscale_on(True)
+    return fig
+
+
+def _new_figure(n_panels: int) -> Figure:
+    """A bare Figure on the Agg canvas (no pyplot, its import and figure managers), with
+    ``n_panels`` axes side by side, 6.5 in wide each and ``FIG_HEIGHT_IN`` high."""
+    width = 6.5 * n_panels
     fig = Figure(figsize=(width, FIG_HEIGHT_IN))
     FigureCanvasAgg(fig)
-    axes = fig.subplots(1, len(grs), squeeze=False)
-    for ax, gr in zip(axes[0], grs, strict=True):
-        plot_gripper(ax, cab, gr)
+    fig.subplots(1, n_panels, squeeze=False)
     # fixed margins (inches) instead of tight_layout, which draws the figure an
     # extra time to measure it (a third of the plotting time)
     fig.subplots_adjust(left=MARGINS_IN[0] / width, right=1 - MARGINS_IN[1] / width,
                         bottom=MARGINS_IN[2] / FIG_HEIGHT_IN,
                         top=1 - MARGINS_IN[3] / FIG_HEIGHT_IN, wspace=0.18)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    return buf.getvalue()
+    return fig
