@@ -247,9 +247,19 @@ _INDEXES: OrderedDict[bytes, TriangleIndex] = OrderedDict()
 _INDEXES_LOCK = threading.Lock()
 
 
+#: key of a mesh's index in its own trimesh cache (emptied by trimesh when the mesh changes)
+_INDEX_CACHE_KEY = "solver.contact.mesh.triangle_index"
+
+
 def triangle_index(mesh: trimesh.Trimesh) -> TriangleIndex:
-    """The :class:`TriangleIndex` of ``mesh``, reused while its triangles are unchanged
-    (keyed by a digest of their coordinates)."""
+    """The :class:`TriangleIndex` of ``mesh``, reused while its triangles are unchanged:
+    kept in the mesh's own cache, and across mesh objects keyed by a digest of the
+    triangles' coordinates (a mesh loaded again finds the index of the first load)."""
+    # trimesh verifies its cache against the mesh data (as for mesh.triangles), so the
+    # jaw patches of one plug look up the index without hashing its triangles each time
+    index = mesh._cache[_INDEX_CACHE_KEY]
+    if index is not None:
+        return index
     tri = np.ascontiguousarray(mesh.triangles, dtype=float)
     digest = hashlib.blake2b(repr(tri.shape).encode(), digest_size=16)
     digest.update(tri.data)
@@ -258,12 +268,13 @@ def triangle_index(mesh: trimesh.Trimesh) -> TriangleIndex:
         index = _INDEXES.get(key)
         if index is not None:
             _INDEXES.move_to_end(key)
-            return index
-    index = TriangleIndex.build(tri)
-    with _INDEXES_LOCK:
-        _INDEXES[key] = index
-        while len(_INDEXES) > INDEX_CACHE_SIZE:
-            _INDEXES.popitem(last=False)
+    if index is None:
+        index = TriangleIndex.build(tri)
+        with _INDEXES_LOCK:
+            _INDEXES[key] = index
+            while len(_INDEXES) > INDEX_CACHE_SIZE:
+                _INDEXES.popitem(last=False)
+    mesh._cache[_INDEX_CACHE_KEY] = index
     return index
 
 
@@ -272,21 +283,23 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
     """Closest points on ``mesh`` to ``points`` (k, 3): (closest, distance, triangle id).
 
     Exact point-triangle distances. A k-d tree of the triangle centroids gives an upper
-    bound ``ub`` from the nearest few triangles; then every triangle whose bounding sphere
-    could beat it (|p − c| − r ≤ ub) is evaluated exactly. Triangles are grouped by
-    bounding radius (factors of 2) with one tree per group, so big triangles do not widen
-    the search around every point (:func:`triangle_index`, built once per mesh).
+    bound ``ub``: the distance to the triangle of the nearest centroid. Then every triangle
+    whose bounding sphere could beat it (|p − c| − r ≤ ub) is evaluated exactly. Triangles
+    are grouped by bounding radius (factors of 2) with one tree per group, so big triangles
+    do not widen the search around every point (:func:`triangle_index`, built once per
+    mesh). The result does not depend on how tight ``ub`` is: every triangle at the least
+    distance passes the test, in the same order (group, then triangle id), and ties go to
+    the first of them. The patch points checked here lie on the mesh, where the nearest
+    centroid's triangle already gives ub ≈ 0.
     """
     index = triangle_index(mesh)
     tri = index.tri
     points = np.atleast_2d(np.asarray(points, float))
     n = len(points)
-    k = min(8, len(tri))
-    _, near = index.tree.query(points, k=k)
-    near = near.reshape(n, k)
-    pi = np.repeat(np.arange(n), k)
-    q = _closest_on_triangles(points[pi], *(tri[near.ravel(), j] for j in range(3)))
-    ub = np.linalg.norm(q - points[pi], axis=1).reshape(n, k).min(axis=1)
+    _, near = index.tree.query(points, k=1)
+    near = np.asarray(near).reshape(n)
+    q = _closest_on_triangles(points, tri[near, 0], tri[near, 1], tri[near, 2])
+    ub = np.linalg.norm(q - points, axis=1)
     pis, tis = [], []
     for ids, r_max, tree in index.groups:
         balls = tree.query_ball_point(points, ub + r_max * (1 + 1e-12) + 1e-15)
@@ -299,6 +312,11 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
                                    count=total)])
     pi = np.concatenate(pis)
     ti = np.concatenate(tis)
+    # the same test with each triangle's own radius instead of its group's largest: a
+    # triangle it drops is farther than ub, so it could neither win nor tie
+    gap = np.linalg.norm(index.cen[ti] - points[pi], axis=1) - index.rad[ti] * (1 + 1e-12)
+    keep = np.flatnonzero(gap <= ub[pi] + 1e-15)
+    pi, ti = pi[keep], ti[keep]
     q = _closest_on_triangles(points[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])
     d = np.linalg.norm(q - points[pi], axis=1)
     order = np.lexsort((d, pi))

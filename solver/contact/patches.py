@@ -142,9 +142,7 @@ class Patch:
         # winding consistency: each interior edge traversed once in each direction
         f = self.faces
         e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-        key = np.sort(e, axis=1)
-        _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-        inv = inv.ravel()
+        _, inv, counts = np.unique(_edge_keys(e), return_inverse=True, return_counts=True)
         if np.any(counts > 2):
             raise InputError("patch is non-manifold (an edge shared by more than two "
                              "triangles)", file=self.source, field=self.field)
@@ -206,3 +204,13 @@ class Patch:
         v = self.vertices @ np.asarray(rotation, float).T + np.asarray(translation, float)
         return Patch(v, self.faces.copy(), field=self.field, source=self.source,
                      notes=self.notes)
+
+
+def _edge_keys(edges: np.ndarray) -> np.ndarray:
+    """One integer per undirected edge (k, 2) of vertex ids, equal for equal vertex pairs
+    (a 1-D :func:`numpy.unique` is several times faster than one over rows)."""
+    edges = np.asarray(edges, np.int64)  # span² must not overflow a narrower dtype
+    lo, hi = edges.min(axis=1), edges.max(axis=1)
+    base = int(edges.min())
+    span = int(edges.max()) - base + 1
+    return (lo - base) * span + (hi - base)
