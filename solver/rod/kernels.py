@@ -344,23 +344,7 @@ def _rotate(r, lo, hi, dw, alpha, out):
     out[:] = r
     ex = np.empty((3, 3))
     for i in range(hi - lo):
-        v0, v1, v2 = alpha * dw[i, 0], alpha * dw[i, 1], alpha * dw[i, 2]
-        th = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-        if th < 1e-4:
-            a = 1.0 - th * th / 6.0
-            b = 0.5 - th * th / 24.0
-        else:
-            a = np.sin(th) / th
-            b = (1.0 - np.cos(th)) / (th * th)
-        ex[0, 0] = 1.0 - b * (v1 * v1 + v2 * v2)
-        ex[1, 1] = 1.0 - b * (v0 * v0 + v2 * v2)
-        ex[2, 2] = 1.0 - b * (v0 * v0 + v1 * v1)
-        ex[0, 1] = -a * v2 + b * v0 * v1
-        ex[1, 0] = a * v2 + b * v0 * v1
-        ex[0, 2] = a * v1 + b * v0 * v2
-        ex[2, 0] = -a * v1 + b * v0 * v2
-        ex[1, 2] = -a * v0 + b * v1 * v2
-        ex[2, 1] = a * v0 + b * v1 * v2
+        _exp3(alpha * dw[i, 0], alpha * dw[i, 1], alpha * dw[i, 2], ex)
         k = lo + i
         for p in range(3):
             for q in range(3):
@@ -752,7 +736,7 @@ def _log3(r, out):
 
 
 def _exp3(v0, v1, v2, out):
-    """``out = exp(hat(v))`` of one rotation vector (Rodrigues, as :func:`_rotate`)."""
+    """``out = exp(hat(v))`` of one rotation vector (Rodrigues, as :func:`geometry.expm`)."""
     th = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     if th < 1e-4:
         a = 1.0 - th * th / 6.0
