@@ -136,3 +136,76 @@ def test_cylinder_from_plug_faces_matches_analytic():
     model = SurfacePairModel.build(pa, pb, 0.5, n_twists=60)
     expected = 75 * math.sin(math.pi / 6) / (2 * 0.5 * math.pi / 6)
     assert model.required_force([0, 0, -75, 0, 0, 0]).force == pytest.approx(expected, rel=5e-3)
+
+
+def test_trimesh_comes_without_the_modules_it_never_needs_here(tmp_path):
+    """`import solver.contact` loads no trimesh (a run whose models come from the disk cache
+    reads no mesh); the first mesh imports it with scipy.optimize, networkx, scipy.ndimage,
+    Pillow's image modules and cascadio deferred (solver/contact/mesh.py DEFERRED_IMPORTS);
+    loading and checking meshes keeps them deferred, and trimesh's functions that need them
+    still work and get the real objects."""
+    import subprocess
+    import sys
+
+    trimesh.creation.box(extents=(20.0, 10.0, 30.0)).export(tmp_path / "plug.stl")
+    code = f"""
+import importlib.util, sys
+import numpy as np
+import solver.contact.pair
+from solver.contact import Patch, load_mesh, mesh as M
+
+heavy = ("trimesh", "networkx", "scipy.optimize", "scipy.spatial", "scipy.ndimage", "PIL")
+assert not [m for m in heavy if m in sys.modules], [m for m in heavy if m in sys.modules]
+
+def deferred():
+    return sorted(n for n in M.DEFERRED_IMPORTS if isinstance(sys.modules.get(n), M._Deferred))
+
+present = sorted(n for n in M.DEFERRED_IMPORTS if importlib.util.find_spec(n) is not None)
+plug = load_mesh({str(tmp_path / "plug.stl")!r}, 1e-3)
+top = np.flatnonzero(plug.face_normals[:, 2] > 0.9)
+Patch.from_faces(plug, top).on_plug(plug)
+assert plug.is_watertight and plug.volume > 0
+assert deferred() == present, deferred()
+
+import trimesh
+import scipy.optimize
+assert trimesh.nsphere.fit_nsphere(trimesh.creation.icosphere().vertices)[1] > 0.99
+assert trimesh.nsphere.leastsq is scipy.optimize.leastsq   # the forward was replaced
+assert not isinstance(object(), trimesh.base.Graph)          # loads networkx
+from networkx import Graph
+assert trimesh.base.Graph is Graph and type(Graph) is type
+assert isinstance(trimesh.creation.box().vertex_adjacency_graph, Graph)
+from PIL import Image
+assert type(Image.Image) is type
+assert deferred() == sorted(set(present) - {{"scipy.optimize", "networkx", "PIL.Image"}})
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+
+
+def test_a_merged_mesh_is_not_merged_again_with_the_same_result(tmp_path):
+    """load_mesh merges a file's vertices once (trimesh.load) instead of twice: the same
+    vertices, faces, normals and metadata as merging again, also where vertices agree
+    only to trimesh's merge tolerance; with a degenerate triangle dropped it merges again."""
+    from solver.contact.mesh import clean_mesh
+
+    box = _box_mm()
+    tri = box.triangles.copy()
+    tri[::3, 0] += 1e-10                     # duplicates within the merge tolerance
+    meshes = [trimesh.Trimesh(**trimesh.triangles.to_kwargs(tri))]
+    flat = np.concatenate([box.triangles, [[[0.0, 0, 0], [1, 1, 1], [2, 2, 2]]]])
+    meshes.append(trimesh.Trimesh(**trimesh.triangles.to_kwargs(flat)))
+    for mesh in meshes:
+        path = tmp_path / "m.stl"
+        mesh.export(path)
+        loaded = trimesh.load(path, force="mesh", process=True)
+        once = clean_mesh(loaded.copy(), merged=True)
+        twice = clean_mesh(loaded.copy())
+        assert np.array_equal(once.vertices, twice.vertices)
+        assert np.array_equal(once.faces, twice.faces)
+        assert np.array_equal(once.face_normals, twice.face_normals)
+        assert once.metadata == twice.metadata
+        assert np.array_equal(load_mesh(path, 1e-3).vertices, twice.vertices * 1e-3)
+    assert once.metadata["dropped_degenerate_faces"] == 1

@@ -77,3 +77,25 @@ def test_patch_check_finds_non_manifold_edges():
     with pytest.raises(InputError, match="non-manifold"):
         patch.check()
     Patch(v, np.array([[0, 1, 2], [1, 0, 3]])).check()   # two, wound consistently
+
+
+def test_closest_triangle_ties_and_both_search_branches():
+    """One call with points on the surface, within 1 µm of it (paired with the centroids
+    in one k-d tree call) and far off (a ball query each): the distances are the brute
+    force's, and among equally near triangles (a corner's) the first in the index's tie
+    order (its radius group, then its id) is returned."""
+    mesh = _plug()
+    rng = np.random.default_rng(11)
+    on = np.asarray(mesh.vertices)[::3]
+    points = np.concatenate([on, on[::4] + rng.normal(scale=1e-6, size=on[::4].shape),
+                             rng.uniform(-0.1, 0.1, (60, 3))])
+    _, dist, tri = closest_points(mesh, points)
+    np.testing.assert_array_equal(dist, _brute_force(mesh, points))
+    index = triangle_index(mesh)
+    all_tri = np.asarray(mesh.triangles)
+    for p, t in zip(on, tri[:len(on)], strict=True):
+        pp = np.repeat(p[None], len(all_tri), axis=0)
+        d = np.linalg.norm(_closest_on_triangles(pp, *all_tri.transpose(1, 0, 2)) - pp, axis=1)
+        tied = np.flatnonzero(d == d.min())
+        assert len(tied) > 1                               # a corner: several at 0
+        assert t == tied[np.argmin(index.rank[tied])]

@@ -12,10 +12,9 @@ Public API::
 Wrenches are ON the plug, EC frame, torque about the EC origin; forces in N.
 """
 
-# first: solver.contact.mesh defers the STEP reader before trimesh is imported
-from solver.contact.mesh import load_mesh, step_supported  # isort: skip
 from solver.contact.jaw import JawSurface
 from solver.contact.limit_surface import LimitSurface6D, fit_limit_surface
+from solver.contact.mesh import load_mesh, step_supported  # trimesh: on first use
 from solver.contact.pair import METHODS, ForceResult, SurfacePairModel, default_grasp_axis
 from solver.contact.patches import Patch
 

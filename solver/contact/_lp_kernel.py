@@ -186,6 +186,10 @@ def gauge_lp(cols, cost, x, warm_basis, have_warm, out_basis, max_iter):
     work = np.empty((3, _M))
     a = np.empty((_M, _M))
     total = 0
+    # the phase flags are run-time booleans: literal True / False arguments would make
+    # numba compile _simplex twice, once per literal (~2.6 s each on first use)
+    phase1 = n >= 0
+    phase2 = not phase1
     warm_ok = False
     if have_warm:
         warm_ok = True
@@ -205,7 +209,7 @@ def gauge_lp(cols, cost, x, warm_basis, have_warm, out_basis, max_iter):
         basis[6] = n - 2                        # s_A
         basis[7] = n - 1                        # s_B
         _refactor(cols, sgn, basis, binv, b, xb, a, work[2])
-        status, piv = _simplex(cols, sgn, cost, True, basis, binv, b, xb, max_iter, work)
+        status, piv = _simplex(cols, sgn, cost, phase1, basis, binv, b, xb, max_iter, work)
         total += piv
         if status != OPTIMAL:
             return status, np.nan, total
@@ -215,7 +219,7 @@ def gauge_lp(cols, cost, x, warm_basis, have_warm, out_basis, max_iter):
                 infeas += max(xb[r], 0.0)
         if infeas > 1e-9:
             return INFEASIBLE, np.inf, total
-    status, piv = _simplex(cols, sgn, cost, False, basis, binv, b, xb, max_iter, work)
+    status, piv = _simplex(cols, sgn, cost, phase2, basis, binv, b, xb, max_iter, work)
     total += piv
     if status != OPTIMAL:
         return status, np.nan, total

@@ -19,14 +19,16 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import clarabel
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, QhullError
 
 from solver.contact.conic import GaugeProgram, scaled, unit_direction
+
+if TYPE_CHECKING:
+    from scipy.spatial import ConvexHull
 
 
 def sphere_points(dim: int, n: int, seed: int = 0) -> np.ndarray:
@@ -81,6 +83,8 @@ class HullGWS:
     @classmethod
     def build(cls, va: np.ndarray, vb: np.ndarray, length: float) -> HullGWS:
         """Hull of ({0} ∪ va) ⊕ ({0} ∪ vb); va, vb (n, 6) physical EC coordinates."""
+        from scipy.spatial import ConvexHull, QhullError  # only the "hull" method needs Qhull
+
         t0 = time.perf_counter()
         sa = np.concatenate([np.zeros((1, 6)), scaled(va, length)])
         sb = np.concatenate([np.zeros((1, 6)), scaled(vb, length)])
@@ -124,6 +128,8 @@ class HullGWS:
 
 def lp_gauge(va: np.ndarray, vb: np.ndarray, x: np.ndarray, length: float) -> tuple[float, str]:
     """Gauge of x in conv({0}∪va) ⊕ conv({0}∪vb) as an LP (HiGHS). Returns (f, status)."""
+    from scipy.optimize import linprog  # scipy.optimize costs ~0.2 s to import; rarely used
+
     xs = scaled(x, length)
     nx = float(np.linalg.norm(xs))
     if nx == 0:

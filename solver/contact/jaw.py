@@ -125,6 +125,20 @@ class JawSurface:
         v + ω × rᵢ (zero where the element does not slip). Torque about the EC origin.
         Vectorised over twists × elements, in chunks of ``chunk`` twist-element pairs.
         """
+        return self.friction_and_dissipation(twists, chunk, dissipation=False)[0]
+
+    def friction_and_dissipation(self, twists: np.ndarray, chunk: int = 2_000_000,
+                                 dissipation: bool = True
+                                 ) -> tuple[np.ndarray, np.ndarray | None]:
+        """:meth:`friction_wrenches` (k, 6) and, with ``dissipation``,
+        :meth:`slip_support` (k,) of the same twists (k, 6), bit for bit.
+
+        When all twists fit in one chunk, both come from one product of the twists with
+        the point-velocity map (a third of the 6DLS sampling: a (k, 3m) array); with
+        more chunks the slip support makes its own one-block product, as
+        :meth:`slip_support` does (BLAS rounds a product of a different block shape
+        differently).
+        """
         from solver.contact import _jaw_kernel as kernel
 
         twists = np.atleast_2d(np.asarray(twists, float))
@@ -133,12 +147,17 @@ class JawSurface:
         step = max(1, chunk // max(self.m, 1))
         n = np.ascontiguousarray(self.n, dtype=float)
         muc = self.mu * self.c
+        slip = None
         for s in range(0, len(twists), step):
             vel = (twists[s:s + step] @ jac).reshape(-1, self.m, 3)      # v + ω × rᵢ
+            if dissipation and step >= len(twists):
+                slip = self._slip_support_of(vel, n)
             f = np.empty((len(vel), 3 * self.m))
             kernel.friction_forces(vel, n, muc, f)                      # −μcᵢ t̂ᵢ
             out[s:s + step] = f @ jac.T                                  # Σ [fᵢ, rᵢ × fᵢ]
-        return out
+        if dissipation and slip is None:
+            slip = self.slip_support(twists)
+        return out, slip
 
     def point_velocity_map(self) -> np.ndarray:
         """J (6, 3m): twist [v, ω] (row) → point velocities v + ω × rᵢ, element-major.
@@ -153,10 +172,14 @@ class JawSurface:
 
     def slip_support(self, twists: np.ndarray) -> np.ndarray:
         """μ Σ cᵢ |v_t,i| for twists (k, 6): the dissipation −ξ·w(ξ) of each twist."""
-        from solver.contact import _jaw_kernel as kernel
-
         twists = np.atleast_2d(np.asarray(twists, float))
         vel = (twists @ self.point_velocity_map()).reshape(len(twists), self.m, 3)
-        speeds = np.empty((len(twists), self.m))
-        kernel.slip_speeds(vel, np.ascontiguousarray(self.n, dtype=float), self.mu, speeds)
+        return self._slip_support_of(vel, np.ascontiguousarray(self.n, dtype=float))
+
+    def _slip_support_of(self, vel: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """μ Σ cᵢ |v_t,i| from the point velocities vel (k, m, 3) and normals n (m, 3)."""
+        from solver.contact import _jaw_kernel as kernel
+
+        speeds = np.empty((len(vel), self.m))
+        kernel.slip_speeds(vel, n, self.mu, speeds)
         return speeds @ self.c

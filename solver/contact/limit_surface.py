@@ -116,13 +116,12 @@ def fit_limit_surface(jaw: JawSurface, n_twists: int = 600, seed: int = 0,
 def _fit(jaw: JawSurface, n_twists: int, seed: int,
          twists: np.ndarray | None) -> tuple[LimitSurface6D, np.ndarray, np.ndarray]:
     tw = sample_twists(jaw, n_twists, seed) if twists is None else np.atleast_2d(twists)
-    w = jaw.friction_wrenches(tw)
+    w, slip = jaw.friction_and_dissipation(tw)
     length = patch_length(jaw)
     f0 = jaw.mu * jaw.total_normal
     centroid = jaw.centroid
     dissipation = -np.einsum("ki,ki->k", tw, w)
-    check = float(np.max(np.abs(dissipation - jaw.slip_support(tw)))) / max(f0, 1e-300) \
-        if f0 > 0 else 0.0
+    check = float(np.max(np.abs(dissipation - slip))) / max(f0, 1e-300) if f0 > 0 else 0.0
     if f0 <= 0:
         return (LimitSurface6D(np.zeros((6, 6)), np.zeros((6, 0)), np.zeros((6, 0)), 0, 0.0,
                                length, centroid, 0.0, 0.0, len(tw), check), tw, w)

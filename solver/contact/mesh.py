@@ -17,51 +17,142 @@ import types
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from solver.errors import InputError
+from solver.formats import MESH_SUFFIXES, STEP_SUFFIXES
+
+if TYPE_CHECKING:
+    import trimesh
+
+
+class _Forward:
+    """A name bound by ``from package import name`` while trimesh is imported, standing
+    for ``package.name`` of a :class:`_Deferred` package: calling it, reading an
+    attribute or an ``isinstance`` test imports the package, and then the real object
+    replaces it where trimesh bound it (:func:`trimesh_module`)."""
+
+    def __init__(self, owner: _Deferred, name: str) -> None:
+        self._owner, self._name = owner, name
+
+    def _target(self):
+        return getattr(self._owner._stand_in_load(), self._name)
+
+    def __call__(self, *args, **kwargs):
+        return self._target()(*args, **kwargs)
+
+    def __getattr__(self, attr: str):
+        if attr in ("_owner", "_name"):  # not set yet (a copy being made)
+            raise AttributeError(attr)
+        return getattr(self._target(), attr)
+
+    def __instancecheck__(self, obj) -> bool:
+        return isinstance(obj, self._target())
 
 
 class _Deferred(types.ModuleType):
     """Stands in ``sys.modules`` for a package that is imported for real on the first
     access to one of its attributes (then it replaces this stand-in there; names bound to
     the stand-in keep working through it). Unlike :class:`importlib.util.LazyLoader`,
-    importing the name again (``import cascadio``) does not load it."""
+    importing the name again (``import cascadio``) does not load it.
 
-    def __init__(self, spec) -> None:
+    ``names``: attributes handed out as :class:`_Forward` while trimesh is being
+    imported (``from networkx import Graph`` at trimesh's module level); afterwards every
+    attribute access loads the package."""
+
+    def __init__(self, spec, names: tuple[str, ...] = ()) -> None:
         super().__init__(spec.name)
         self.__spec__ = spec
-        self.__lock = threading.Lock()
+        if spec.submodule_search_locations is not None:
+            # a package: ``from pkg import name`` then asks for the name, not __path__
+            self.__path__ = list(spec.submodule_search_locations)
+        self.__lock = threading.RLock()
+        self.__names = set(names)
+        self.__sites: list[tuple[types.ModuleType, str, _Forward]] = []
 
-    def __getattr__(self, attr: str):
-        if attr.startswith("_Deferred"):
-            raise AttributeError(attr)
+    def _stand_in_load(self) -> types.ModuleType:
+        """Import the package for real (once) and put the real objects where trimesh bound
+        forwards to them; returns the package."""
         with self.__lock:
             if sys.modules.get(self.__name__) is self:
                 del sys.modules[self.__name__]
             module = importlib.import_module(self.__name__)
-        return getattr(module, attr)
+            sites, self.__sites = self.__sites, []
+        for where, name, forward in sites:
+            if getattr(where, name, None) is forward:
+                setattr(where, name, getattr(module, forward._name))
+        return module
+
+    def __getattr__(self, attr: str):
+        if attr.startswith("_Deferred"):  # own attributes not set yet
+            raise AttributeError(attr)
+        if attr in self.__names:
+            return _Forward(self, attr)
+        return getattr(self._stand_in_load(), attr)
+
+    def _stand_in_imported(self) -> None:
+        """trimesh is imported: hand out no more forwards, and find where it bound them."""
+        self.__names.clear()
+        for module in [m for k, m in sys.modules.items() if k.split(".")[0] == "trimesh"]:
+            for name, value in list(vars(module).items()):
+                if isinstance(value, _Forward) and value._owner is self:
+                    self.__sites.append((module, name, value))
 
 
-def _defer_step_reader() -> None:
-    """Defer the import of trimesh's STEP reader (``cascadio``, OpenCASCADE), which trimesh
-    imports with itself: 0.2-0.5 s of every run's start, needed only when a STEP file is
-    read (:class:`_Deferred`). Nothing changes where it is absent or already imported."""
-    if "cascadio" in sys.modules:
-        return
+#: What trimesh imports with itself but CableGrasp's use of it never needs: module →
+#: names trimesh binds from it at import time. Deferred, they cost nothing unless used:
+#: cascadio (OpenCASCADE, the STEP reader) 0.2-0.5 s CPU; scipy.optimize (trimesh.nsphere,
+#: trimesh.bounds), networkx (trimesh.graph, trimesh.base), scipy.ndimage (trimesh.voxel)
+#: and Pillow's image modules (trimesh.visual, trimesh.path.raster) ~0.5 s together
+#: (`import solver.contact` 0.85 → 0.37 s CPU at load 5.9, 1e7 loop 2.8 s).
+_TRIMESH_LOCK = threading.Lock()
+DEFERRED_IMPORTS: dict[str, tuple[str, ...]] = {
+    "cascadio": (),
+    "scipy.optimize": ("leastsq",),
+    "scipy.ndimage": (),
+    "networkx": ("Graph",),
+    "PIL.Image": ("Image", "fromarray"),
+    "PIL.ImageChops": (),
+    "PIL.ImageDraw": (),
+}
+
+
+def _defer(name: str, names: tuple[str, ...]) -> _Deferred | None:
+    """Put a :class:`_Deferred` stand-in for ``name`` in ``sys.modules``; None where the
+    module is absent or already imported (nothing changes then)."""
+    if name in sys.modules:
+        return None
     try:
-        spec = importlib.util.find_spec("cascadio")
+        spec = importlib.util.find_spec(name)
     except (ImportError, ValueError):
-        return
-    if spec is not None:
-        sys.modules["cascadio"] = _Deferred(spec)
+        return None
+    if spec is None:
+        return None
+    stand_in = _Deferred(spec, names)
+    sys.modules[name] = stand_in
+    return stand_in
 
 
-_defer_step_reader()
+def trimesh_module() -> types.ModuleType:
+    """trimesh, imported on the first call with :data:`DEFERRED_IMPORTS` deferred (the
+    contact stack imports it only when it reads or builds a mesh: a run whose contact
+    models come from the disk cache needs none). After its import no stand-in hands out
+    forwards any more, and each one knows where trimesh bound its forwards, to put the
+    real objects there when it loads."""
+    with _TRIMESH_LOCK:
+        if "trimesh" not in sys.modules:
+            stand_ins = [s for s in (_defer(n, names) for n, names in DEFERRED_IMPORTS.items())
+                         if s is not None]
+            try:
+                import trimesh
+            finally:
+                for stand_in in stand_ins:
+                    stand_in._stand_in_imported()
+    import trimesh  # waits if another thread is importing it
 
-import trimesh  # noqa: E402 - after the STEP reader is deferred
-
-from solver.errors import InputError  # noqa: E402
-from solver.formats import MESH_SUFFIXES, STEP_SUFFIXES  # noqa: E402
+    return trimesh
 
 
 def step_supported() -> bool:
@@ -107,19 +198,21 @@ def load_mesh(path: str | Path, unit_scale: float, field: str = "mesh") -> trime
                          file=p, field=field)
     if suffix in STEP_SUFFIXES:
         return clean_mesh(_load_step(p, field), file=p, field=field)
+    trimesh = trimesh_module()
     try:
         loaded = trimesh.load(str(p), force="mesh", process=True)
     except Exception as exc:  # noqa: BLE001 - trimesh raises many types
         raise InputError(f"cannot read mesh: {exc}", file=p, field=field) from exc
     if not isinstance(loaded, trimesh.Trimesh):
         raise InputError("file holds no triangle mesh", file=p, field=field)
-    mesh = clean_mesh(loaded, file=p, field=field)
+    mesh = clean_mesh(loaded, file=p, field=field, merged=True)
     mesh.apply_scale(float(unit_scale))
     return mesh
 
 
 def _load_step(p: Path, field: str) -> trimesh.Trimesh:
     """Tessellate a STEP file through trimesh/cascadio into one mesh in metres."""
+    trimesh = trimesh_module()
     try:
         loaded = trimesh.load(str(p), file_type="step", process=False)
     except Exception as exc:  # noqa: BLE001 - cascadio/trimesh raise many types
@@ -146,8 +239,13 @@ def _load_step(p: Path, field: str) -> trimesh.Trimesh:
 
 
 def clean_mesh(mesh: trimesh.Trimesh, *, file: str | Path | None = None,
-               field: str = "mesh") -> trimesh.Trimesh:
+               field: str = "mesh", merged: bool = False) -> trimesh.Trimesh:
     """Merge vertices, drop degenerate triangles, orient closed meshes outward.
+
+    ``merged``: the vertices of ``mesh`` are merged already (``trimesh.load(...,
+    process=True)``). Then, when no triangle is dropped, they are not merged again: a
+    second merge of merged vertices keeps every vertex in place (each one's rounded
+    coordinates are unique), so the result is the same, at half the cost.
 
     Raises :class:`InputError` for an empty mesh or one whose triangles are all
     degenerate.
@@ -165,7 +263,13 @@ def clean_mesh(mesh: trimesh.Trimesh, *, file: str | Path | None = None,
     if not np.any(keep):
         raise InputError("mesh is degenerate (all triangles have zero area)",
                          file=file, field=field)
-    out = trimesh.Trimesh(vertices=verts, faces=np.asarray(mesh.faces)[keep], process=True)
+    trimesh = trimesh_module()
+    if merged and keep.all():
+        out = trimesh.Trimesh(vertices=verts, faces=np.asarray(mesh.faces), process=False)
+        out.metadata["processed"] = True  # as Trimesh(..., process=True) records
+    else:
+        out = trimesh.Trimesh(vertices=verts, faces=np.asarray(mesh.faces)[keep],
+                              process=True)
     if out.is_watertight and out.volume < 0:
         out.invert()
     # Face indices (jaw_*_faces, GUI picks) refer to this cleaned mesh; record what differs
@@ -218,7 +322,9 @@ class TriangleIndex:
 
     ``tri`` (m, 3, 3) corners, ``cen`` (m, 3) centroids, ``rad`` (m,) bounding radii about
     them, ``tree`` over all centroids, and ``groups``: (triangle ids, largest radius,
-    tree of their centroids) per radius class (factors of 2).
+    tree of their centroids) per radius class (factors of 2). ``rank`` (m,): each
+    triangle's place in the order that breaks ties between equally near triangles (its
+    group, then its id). ``normal`` (m, 3): unit normals (zero for a degenerate triangle).
     """
 
     tri: np.ndarray
@@ -226,6 +332,8 @@ class TriangleIndex:
     rad: np.ndarray
     tree: object
     groups: tuple[tuple[np.ndarray, float, object], ...]
+    rank: np.ndarray
+    normal: np.ndarray
 
     @classmethod
     def build(cls, tri: np.ndarray) -> TriangleIndex:
@@ -238,7 +346,12 @@ class TriangleIndex:
         for gval in np.unique(group):
             ids = np.flatnonzero(group == gval)
             groups.append((ids, float(rad[ids].max()), cKDTree(cen[ids])))
-        return cls(tri, cen, rad, cKDTree(cen), tuple(groups))
+        rank = np.empty(len(tri), dtype=np.int64)
+        rank[np.concatenate([ids for ids, _, _ in groups])] = np.arange(len(tri))
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        length = np.linalg.norm(normal, axis=1, keepdims=True)
+        normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+        return cls(tri, cen, rad, cKDTree(cen), tuple(groups), rank, normal)
 
 
 #: indexes of the last few meshes searched (the jaw patches of one plug all search it)
@@ -284,7 +397,8 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
 
     Exact point-triangle distances. A k-d tree of the triangle centroids gives an upper
     bound ``ub``: the distance to the triangle of the nearest centroid. Then every triangle
-    whose bounding sphere could beat it (|p − c| − r ≤ ub) is evaluated exactly. Triangles
+    whose bounding sphere and plane could beat it (|p − c| − r ≤ ub and the distance to
+    its plane ≤ ub, both lower bounds of the distance) is evaluated exactly. Triangles
     are grouped by bounding radius (factors of 2) with one tree per group, so big triangles
     do not widen the search around every point (:func:`triangle_index`, built once per
     mesh). The result does not depend on how tight ``ub`` is: every triangle at the least
@@ -300,26 +414,20 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
     near = np.asarray(near).reshape(n)
     q = _closest_on_triangles(points, tri[near, 0], tri[near, 1], tri[near, 2])
     ub = np.linalg.norm(q - points, axis=1)
-    pis, tis = [], []
-    for ids, r_max, tree in index.groups:
-        balls = tree.query_ball_point(points, ub + r_max * (1 + 1e-12) + 1e-15)
-        counts = np.fromiter(map(len, balls), dtype=np.int64, count=n)
-        total = int(counts.sum())
-        if total == 0:
-            continue
-        pis.append(np.repeat(np.arange(n), counts))
-        tis.append(ids[np.fromiter(itertools.chain.from_iterable(balls), dtype=np.int64,
-                                   count=total)])
-    pi = np.concatenate(pis)
-    ti = np.concatenate(tis)
+    pi, ti = _candidates(index, points, ub)
     # the same test with each triangle's own radius instead of its group's largest: a
     # triangle it drops is farther than ub, so it could neither win nor tie
     gap = np.linalg.norm(index.cen[ti] - points[pi], axis=1) - index.rad[ti] * (1 + 1e-12)
     keep = np.flatnonzero(gap <= ub[pi] + 1e-15)
     pi, ti = pi[keep], ti[keep]
+    # and by the distance to the triangle's plane, also a lower bound of the distance to
+    # it (about 2/3 of the HV50 patch points' candidates lie on other planes)
+    plane = np.abs(np.einsum("ij,ij->i", points[pi] - tri[ti, 0], index.normal[ti]))
+    keep = np.flatnonzero(plane <= ub[pi] * (1 + 1e-12) + 1e-15)
+    pi, ti = pi[keep], ti[keep]
     q = _closest_on_triangles(points[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])
     d = np.linalg.norm(q - points[pi], axis=1)
-    order = np.lexsort((d, pi))
+    order = np.lexsort((index.rank[ti], d, pi))  # ties: group, then triangle id
     first = np.ones(len(order), bool)
     first[1:] = pi[order][1:] != pi[order][:-1]
     sel = order[first]
@@ -330,3 +438,37 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
     best_d[pi[sel]] = d[sel]
     best_t[pi[sel]] = ti[sel]
     return best_pt, best_d, best_t
+
+
+def _candidates(index: TriangleIndex, points: np.ndarray, ub: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(point, triangle) pairs: every triangle of each radius group whose centroid lies
+    within ub + r_max (its group's largest radius) of a point (k, 3), and possibly more
+    (the caller's test with each triangle's own radius drops those).
+
+    Points near the mesh (ub ≤ the smallest group's r_max: all points of a patch on the
+    plug) are paired with a group's centroids in one call over a tree of these points,
+    at one radius ≥ each one's (``sparse_distance_matrix`` returns arrays, where
+    ``query_ball_point`` builds a Python list per point: ~60 % of the search's time). The
+    others, whose radii can differ much, query their own.
+    """
+    from scipy.spatial import cKDTree
+
+    cut = min(r_max for _, r_max, _ in index.groups)
+    near, far = np.flatnonzero(ub <= cut), np.flatnonzero(ub > cut)
+    near_tree = cKDTree(points[near]) if len(near) else None
+    pis, tis = [], []
+    for ids, r_max, tree in index.groups:
+        reach = r_max * (1 + 1e-12) + 1e-15
+        if near_tree is not None:
+            radius = (float(ub[near].max()) + reach) * (1 + 1e-9)
+            pairs = near_tree.sparse_distance_matrix(tree, radius, output_type="ndarray")
+            pis.append(near[pairs["i"]])
+            tis.append(ids[pairs["j"]])
+        if len(far):
+            balls = tree.query_ball_point(points[far], ub[far] + reach)
+            counts = np.fromiter(map(len, balls), dtype=np.int64, count=len(far))
+            pis.append(np.repeat(far, counts))
+            tis.append(ids[np.fromiter(itertools.chain.from_iterable(balls), dtype=np.int64,
+                                       count=int(counts.sum()))])
+    return np.concatenate(pis), np.concatenate(tis)

@@ -7,15 +7,18 @@ against it, i.e. along the inward normal −n).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
-from trimesh.remesh import subdivide_to_size
 
-from solver.contact.mesh import clean_mesh, closest_points, load_mesh
+from solver.contact.mesh import clean_mesh, closest_points, load_mesh, trimesh_module
 from solver.errors import InputError
+
+if TYPE_CHECKING:
+    import trimesh
 
 
 @dataclass(frozen=True)
@@ -33,8 +36,8 @@ class Patch:
     def from_arrays(cls, vertices: np.ndarray, faces: np.ndarray, field: str = "patch",
                     source: str | None = None) -> Patch:
         """Patch from raw arrays (metres); checks it (see :meth:`check`)."""
-        mesh = trimesh.Trimesh(vertices=np.asarray(vertices, float),
-                               faces=np.asarray(faces, np.int64), process=False)
+        mesh = trimesh_module().Trimesh(vertices=np.asarray(vertices, float),
+                                        faces=np.asarray(faces, np.int64), process=False)
         mesh = clean_mesh(mesh, file=source, field=field)
         patch = cls(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64),
                     field=field, source=source)
@@ -91,10 +94,14 @@ class Patch:
         """Element centroids (m, 3), metres."""
         return self._corners().mean(axis=1)
 
-    @property
+    @functools.cached_property
     def area_vectors(self) -> np.ndarray:
+        """Area vectors (m, 3), m², along the outward normals; read-only, computed once
+        (the checks, the grasp axis and the jaw model ask for them ~9 times per patch)."""
         c = self._corners()
-        return 0.5 * np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+        av = 0.5 * np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+        av.flags.writeable = False
+        return av
 
     @property
     def areas(self) -> np.ndarray:
@@ -194,7 +201,9 @@ class Patch:
                              field=self.field)
         if self.max_edge <= max_edge_m:
             return self
-        v, f = subdivide_to_size(self.vertices, self.faces, max_edge=max_edge_m, max_iter=40)
+        trimesh = trimesh_module()
+        v, f = trimesh.remesh.subdivide_to_size(self.vertices, self.faces, max_edge=max_edge_m,
+                                                max_iter=40)
         mesh = trimesh.Trimesh(vertices=v, faces=f, process=True)
         return Patch(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64),
                      field=self.field, source=self.source, notes=self.notes)

@@ -105,9 +105,9 @@ def cylinder_patch(radius: float, half_angle: float, length: float, centre_angle
 
 def closed_box(size=(0.02, 0.01, 0.03), centre=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """Closed box (m) with outward normals (a plug stand-in)."""
-    import trimesh
+    from solver.contact.mesh import trimesh_module
 
-    box = trimesh.creation.box(extents=size)
+    box = trimesh_module().creation.box(extents=size)
     box.apply_translation(centre)
     return np.asarray(box.vertices), np.asarray(box.faces)
 
