@@ -1,4 +1,4 @@
-"""Rigid poses and wrench transport (SPEC section 3), built on SciPy's `Rotation`.
+"""Rigid poses and wrench transport (SPEC section 3), with SciPy's `Rotation` where needed.
 
 A `Pose` maps coordinates of a child frame B into a parent frame A:
 ``x_A = R @ x_B + p``. Wrenches are ``[Fx, Fy, Fz, Tx, Ty, Tz]`` (N, N·m), the torque
@@ -24,6 +24,38 @@ def scipy_rotation():
     return Rotation
 
 
+# Poses of a scenario (rpy, quaternions) are built without SciPy, whose import (~0.3-0.45 s
+# of CPU: scipy.spatial, .sparse, .linalg) would otherwise be a run's only reason to load
+# it when its contact models come from the disk cache. The arithmetic is SciPy's
+# ``Rotation`` (1.17: elementary quaternions, composed, then the matrix of the quaternion)
+# operation for operation, so the matrices are the ones it gives, bit for bit
+# (tests/test_frames.py compares them).
+def _elementary_quat(axis: int, angle: float) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a rotation by ``angle`` (rad) about basis axis ``axis``."""
+    q = [0.0, 0.0, 0.0, math.cos(angle / 2)]
+    q[axis] = math.sin(angle / 2)
+    return q[0], q[1], q[2], q[3]
+
+
+def _compose_quat(p, q) -> tuple[float, float, float, float]:
+    """The quaternion product p·q (x, y, z, w): first q, then p."""
+    c0 = p[1] * q[2] - p[2] * q[1]
+    c1 = p[2] * q[0] - p[0] * q[2]
+    c2 = p[0] * q[1] - p[1] * q[0]
+    return (p[3] * q[0] + q[3] * p[0] + c0, p[3] * q[1] + q[3] * p[1] + c1,
+            p[3] * q[2] + q[3] * p[2] + c2,
+            p[3] * q[3] - (p[0] * q[0] + p[1] * q[1] + p[2] * q[2]))
+
+
+def _quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Rotation matrix (3×3) of the unit quaternion (x, y, z, w)."""
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array([[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+                     [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+                     [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]])
+
+
 @dataclass(frozen=True, eq=False)
 class Pose:
     """Rotation ``R`` (3×3, orthonormal, det +1) and origin ``p`` (m) of a frame in its parent."""
@@ -47,8 +79,11 @@ class Pose:
     @staticmethod
     def from_rpy(position, rpy) -> Pose:
         """R = Rz(yaw)·Ry(pitch)·Rx(roll) (extrinsic xyz), angles in rad."""
-        R = scipy_rotation().from_euler("xyz", np.asarray(rpy, float)).as_matrix()
-        return Pose(R, position)
+        roll, pitch, yaw = (float(a) for a in np.asarray(rpy, float).reshape(3))
+        q = _elementary_quat(0, roll)
+        q = _compose_quat(_elementary_quat(1, pitch), q)
+        q = _compose_quat(_elementary_quat(2, yaw), q)
+        return Pose(_quat_matrix(*q), position)
 
     @staticmethod
     def from_quat_wxyz(position, quat_wxyz) -> Pose:
@@ -56,8 +91,9 @@ class Pose:
         norm = np.linalg.norm(q)
         if not np.isfinite(norm) or norm < 1e-12:
             raise InputError(f"quaternion {list(q)} has zero length")
-        w, x, y, z = q / norm
-        return Pose(scipy_rotation().from_quat([x, y, z, w]).as_matrix(), position)
+        w, x, y, z = (float(c) for c in q / norm)
+        again = math.sqrt(x * x + y * y + z * z + w * w)  # as SciPy's from_quat normalises
+        return Pose(_quat_matrix(x / again, y / again, z / again, w / again), position)
 
     @staticmethod
     def translation(x: float, y: float, z: float) -> Pose:

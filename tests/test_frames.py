@@ -101,3 +101,61 @@ def test_rot_x_pi_constant_is_bit_identical_to_scipy():
 
     assert np.array_equal(ROT_X_PI.rotation, Pose.rot_x(math.pi).rotation)
     assert np.array_equal(ROT_X_PI.position, np.zeros(3))
+
+
+def _scipy_quat_pose(q):
+    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
+    return Rotation.from_quat([x, y, z, w]).as_matrix()
+
+
+def test_rpy_and_quaternion_poses_are_scipys_matrices():
+    """Pose.from_rpy / from_quat_wxyz do SciPy's arithmetic without importing it (a run
+    whose contact models are cached loads no scipy.spatial): the same matrices, bit for bit
+    with SciPy 1.17 (asserted to 2 ulps of 1, so that another SciPy's rounding passes), on
+    random angles and quaternions, on the right angles scenarios use, and on the samples'
+    poses; each is a rotation (orthonormal, det +1) to round-off."""
+    rng = np.random.default_rng(7)
+    quarter = [0.0, math.pi / 2, -math.pi / 2, math.pi, math.pi / 4, math.radians(30)]
+    angles = np.concatenate([rng.uniform(-7, 7, (3000, 3)), rng.choice(quarter, (500, 3))])
+    for a in angles:
+        R = Pose.from_rpy([0, 0, 0], a).rotation
+        assert np.max(np.abs(R - Rotation.from_euler("xyz", a).as_matrix())) <= 4.5e-16
+    worst = 0.0
+    for q in rng.normal(size=(3000, 4)):
+        R = Pose.from_quat_wxyz([0, 0, 0], q).rotation
+        worst = max(worst, float(np.max(np.abs(R - _scipy_quat_pose(q)))))
+        assert np.allclose(R @ R.T, np.eye(3), atol=1e-15) and np.linalg.det(R) > 0
+    assert worst <= 4.5e-16
+    from pathlib import Path
+
+    from solver.errors import InputError
+    from solver.scenario import load_scenario
+
+    specs = []
+    for toml in sorted(Path(__file__).parent.parent.glob("samples/*/*.toml")):
+        try:
+            specs += _pose_specs(load_scenario(toml))
+        except InputError:  # the sweep spec is not a scenario
+            continue
+    assert len(specs) > 20
+    for spec in specs:
+        want = (_scipy_quat_pose(spec.quat_wxyz) if spec.quat_wxyz is not None
+                else Rotation.from_euler("xyz", spec.rpy or (0, 0, 0)).as_matrix())
+        assert np.array_equal(spec.pose().rotation, want)
+
+
+def _pose_specs(obj) -> list:
+    """Every PoseSpec in a scenario's dataclass tree."""
+    import dataclasses
+
+    from solver.scenario.model import PoseSpec
+
+    if isinstance(obj, PoseSpec):
+        return [obj]
+    if dataclasses.is_dataclass(obj):
+        return [s for f in dataclasses.fields(obj) for s in _pose_specs(getattr(obj, f.name))]
+    if isinstance(obj, tuple | list):
+        return [s for x in obj for s in _pose_specs(x)]
+    if isinstance(obj, dict):
+        return [s for x in obj.values() for s in _pose_specs(x)]
+    return []
