@@ -152,29 +152,46 @@ TEXT_SNIPPETS = [b"[", b"]", b"=", b'"', b"\n[settings]\n", b"\n[[cables]]\n", b
                  b"\r", b"# comment\n", b"x = 1\n"]
 
 
-def _paths(node, prefix=()):
-    """Every (container, key) in the document, depth first."""
+def _paths(node, out: list | None = None) -> list:
+    """Every (container, key) in the document, depth first (a container before its
+    contents). One list, no generator per level: listing the ~400 places of the study
+    was half of a mutation's cost."""
+    out = [] if out is None else out
     if isinstance(node, dict):
         for k in list(node):
-            yield node, k
-            yield from _paths(node[k], (*prefix, k))
+            out.append((node, k))
+            _paths(node[k], out)
     elif isinstance(node, list):
         for i in range(len(node)):
-            yield node, i
-            yield from _paths(node[i], (*prefix, i))
+            out.append((node, i))
+            _paths(node[i], out)
+    return out
+
+
+def _tree_copy(node):
+    """A deep copy of a document of dicts, lists and immutable leaves (what TOML reads
+    and the mutations put in); anything else goes through :func:`copy.deepcopy`. Shared
+    sub-objects are copied apart (the documents fuzzed here have none)."""
+    if isinstance(node, dict):
+        return {k: _tree_copy(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_tree_copy(v) for v in node]
+    if node is None or isinstance(node, str | int | float | bytes):
+        return node
+    return copy.deepcopy(node)
 
 
 def mutate(doc: dict, rng: random.Random) -> dict:
     """``doc`` changed at 1–3 random places (a deep copy)."""
-    doc = copy.deepcopy(doc)
+    doc = _tree_copy(doc)
     for _ in range(rng.choice((1, 1, 2, 3))):
-        places = list(_paths(doc))
+        places = _paths(doc)
         if not places:
             break
         parent, key = rng.choice(places)
         op = rng.random()
         if op < 0.55:
-            parent[key] = copy.deepcopy(rng.choice(HOSTILE))
+            parent[key] = _tree_copy(rng.choice(HOSTILE))
         elif op < 0.7:
             del parent[key]
         elif op < 0.8 and isinstance(parent, dict):

@@ -58,9 +58,22 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
     return max(1, min(cores or 1, MAX_WORKERS))
 
 
+#: Modules whose tests take minutes of one worker (the wheel's fresh install compiles every
+#: rod and LP kernel again; Dask clusters and process pools): collected first, so that they
+#: start beside the rest of the suite instead of running alone at its end (xdist hands
+#: tests out in collection order).
+LONG_MODULES = ("test_wheel", "test_sweep_run", "test_contact_kernel", "test_fuzz")
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Keep the tests of a module that share a module- or class-scoped fixture on one xdist
-    worker (``--dist loadgroup``), so the fixture is built once per run."""
+    worker (``--dist loadgroup``), so the fixture is built once per run; the
+    :data:`LONG_MODULES` first."""
+    def rank(item: pytest.Item) -> int:
+        name = getattr(getattr(item, "module", None), "__name__", "")
+        return LONG_MODULES.index(name) if name in LONG_MODULES else len(LONG_MODULES)
+
+    items.sort(key=rank)  # stable: each module keeps its own order
     for item in items:
         info, module = getattr(item, "_fixtureinfo", None), getattr(item, "module", None)
         if info is None or module is None:

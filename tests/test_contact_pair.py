@@ -198,10 +198,13 @@ def test_bench_smoke():
     from solver.contact import bench
 
     lines = []
-    out = bench.run(report=lines.append, sizes=(120,), n_wrenches=3, repeats=1)
+    # 6-D hulls over 16 vertices per jaw (133 hull vertices, ~8 000 facets; the bench's 40
+    # cost ~3 s each, four of them): hull = LP over the same vertices at any count
+    out = bench.run(report=lines.append, sizes=(120,), n_wrenches=3, repeats=1,
+                    hull_vertices=16)
     assert out["sizes"] and out["cases"] and lines
     row = next(iter(out["sizes"].values()))
-    assert row["hull_vs_lp_max_rel"] < 1e-6
+    assert row["hull_vertices"] > 100 and row["hull_vs_lp_max_rel"] < 1e-6
     assert abs(out["cases"]["cylinder 2x60 deg, 75 N axial"]["exact_vs_analytic"]) < 5e-3
     pattern = out["study_pattern"]
     assert set(pattern) == {"flat 20x16 mm", "cylinder 2x60 deg"}

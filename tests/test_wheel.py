@@ -100,8 +100,10 @@ def test_check_and_run_the_reference_study_outside_the_checkout(installed, tmp_p
     r = run([sys.executable, "-m", "solver", "check", str(al)], cwd=work, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
 
+    # the first run of a fresh install compiles the kernels: over 300 s at load 5 here (the
+    # timeout only catches a hang)
     r = run([sys.executable, "-m", "solver", "run", "study.toml", "--out", "out", "--quiet",
-             "--method", "lp"], cwd=work, env=env)
+             "--method", "lp"], cwd=work, env=env, timeout=900)
     assert r.returncode == 0, r.stdout + r.stderr
     check_run_output(work)
 

@@ -436,8 +436,13 @@ def _continuation(xh, zb, u0, delta, delta_end, warm_dual, params, normals, b, m
             delta = max(delta * delta_factor, delta_min)
             stalled = False
             d_abs = delta * _norm6(u)
-            val = _second_order(u, d_abs * d_abs, normals, b, muc, ma, wd, have_wd, grad,
-                                hess, jw_c, gh, hu)
+            # a constant use_wd each: a run-time one would compile a third variant
+            if have_wd:
+                val = _second_order(u, d_abs * d_abs, normals, b, muc, ma, wd, True, grad,
+                                    hess, jw_c, gh, hu)
+            else:
+                val = _second_order(u, d_abs * d_abs, normals, b, muc, ma, wd, False, grad,
+                                    hess, jw_c, gh, hu)
             continue
         if dec < 0:                 # not a descent direction: primal Hessian
             have_wd = False

@@ -49,6 +49,8 @@ from solver.jit import cache_enabled
 MU = 0.5
 ALPHA = math.pi / 6
 CYL_ANALYTIC = 75 * math.sin(ALPHA) / (2 * MU * ALPHA)
+#: vertices per jaw of the benchmark's 6-D hulls (the largest a hull builds in seconds)
+HULL_VERTICES = 40
 _JIT = {"cache": cache_enabled(__file__), "error_model": "numpy", "fastmath": {"reassoc"}}
 
 
@@ -132,8 +134,9 @@ def compile_times() -> dict:
     return {"first_call_s": out[0], "cached_call_s": out[1]}
 
 
-def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, with_hull: bool
+def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, hull_vertices: int
               ) -> dict:
+    """One size's figures; with the 6-D hull at ``hull_vertices`` per jaw unless 0."""
     n_theta, n_len = _cylinder_grid(size)
     pa, pb = shapes.cylinder_pair(n_theta=n_theta, n_len=n_len)
     t0 = time.perf_counter()
@@ -227,14 +230,15 @@ def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, with_hull: 
            f"LP (clarabel) {t_lpc * 1e3:.1f} ms ({t_lpc / t_lp:.0f}x), SOCP "
            f"{t_socp * 1e3:.2f} ms; simplex = clarabel LP to "
            f"{row['lp_vs_lp_clarabel_max_rel']:.0e}")
-    if with_hull:
-        row.update(_hull_row(model, wrenches, repeats, report))
+    if hull_vertices:
+        row.update(_hull_row(model, wrenches, repeats, report, hull_vertices))
     return row
 
 
-def _hull_row(model: SurfacePairModel, wrenches: np.ndarray, repeats: int, report) -> dict:
-    """The paper's 6-D hull at 40 vertices per jaw against the LP over the same vertices."""
-    nv = 40
+def _hull_row(model: SurfacePairModel, wrenches: np.ndarray, repeats: int, report,
+              nv: int = HULL_VERTICES) -> dict:
+    """The paper's 6-D hull at ``nv`` vertices per jaw against the LP over the same
+    vertices."""
     va, vb = (jaw_vertices(j.normal_wrench(), ls.shape, nv, k)
               for k, (j, ls) in enumerate(zip(model.jaws, model.limit_surfaces, strict=True)))
     lp = SimplexVertexLP(va, vb, model.length)
@@ -455,8 +459,14 @@ def _size_fit(rows: dict) -> dict:
 
 
 def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
-        n_wrenches: int = 20, repeats: int = 3, compile_time: bool | None = None) -> dict:
-    """Run the benchmark; ``report`` receives human-readable lines. Returns all figures."""
+        n_wrenches: int = 20, repeats: int = 3, compile_time: bool | None = None,
+        hull_vertices: int = HULL_VERTICES) -> dict:
+    """Run the benchmark; ``report`` receives human-readable lines. Returns all figures.
+
+    ``hull_vertices``: vertices per jaw of the 6-D hulls (the hull row and the deviation
+    table); the hull's cost grows steeply with it (2.9 s CPU for one hull at 40, 0.2 s at
+    16), its agreement with the LP over the same vertices does not depend on it.
+    """
     out: dict = {"mu": MU, "sizes": {}, "cases": {}}
     report(f"contact benchmark: mu = {MU}, uniform pressure, cylindrical jaws "
            "R = 10 mm, 2 x 60 deg, 20 mm long; wall-clock medians, best of "
@@ -469,7 +479,7 @@ def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
     wrenches = _wrenches(n_wrenches)
     for k, size in enumerate(sizes):
         row = _size_row(size, wrenches, repeats, report,
-                        with_hull=k == min(1, len(sizes) - 1))
+                        hull_vertices=hull_vertices if k == min(1, len(sizes) - 1) else 0)
         out["sizes"][str(row["elements_per_surface"])] = row
     if len(sizes) > 1:
         out["size_fit"] = fit = _size_fit(out["sizes"])
@@ -482,11 +492,12 @@ def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
         study_pattern(report, repeats=repeats, flat_grid=(6, 5), cylinder_elements=120)
     if len(sizes) > 1:
         out["per_row"] = per_row_cost(report, repeats=repeats)
-    out["cases"] = deviation_table(report)
+    out["cases"] = deviation_table(report, n_vertices=hull_vertices)
     return out
 
 
-def deviation_table(report: Callable[[str], None] = print, n_vertices: int = 40) -> dict:
+def deviation_table(report: Callable[[str], None] = print,
+                    n_vertices: int = HULL_VERTICES) -> dict:
     """Required force per method on every test case, deviation from the exact answer."""
     cases = []
     pa, pb = shapes.flat_pair()
