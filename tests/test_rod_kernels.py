@@ -329,3 +329,64 @@ def test_compiled_band_helpers_round_like_numpy(monkeypatch):
     assert list(fast["same"]) == [True, False, False]
     for key in ("log", "exp"):
         assert np.abs(fast[key] - ref[key]).max() <= 1e-14, key
+
+
+def _same(p, q) -> bool:
+    """Bit-for-bit equality of two field values (arrays with NaN in the same places)."""
+    if isinstance(p, np.ndarray) or isinstance(q, np.ndarray):
+        return (p is not None and q is not None and p.shape == q.shape
+                and np.array_equal(p, q, equal_nan=True))
+    if isinstance(p, float) and isinstance(q, float) and p != p and q != q:
+        return True
+    return p == q
+
+
+def _free_end_path():
+    """A cantilever (free end B) whose clamp turns by 40 deg about x in 3 waypoints."""
+    from solver.rod.geometry import expm
+
+    return [(np.zeros(3), expm(np.array([np.radians(a), 0.0, 0.0]))) for a in (0, 15, 40)]
+
+
+@pytest.mark.parametrize("case", ["ubend", "ubend_not_mixed", "free_end"])
+def test_compiled_newton_loop_equals_python_loop(case, monkeypatch):
+    """The compiled undamped Newton loop (:func:`kernels.undamped_newton`, used by
+    ``newton._Newton`` for the start and the undamped iterations) gives bit for bit the
+    path of the Python loop alone: every ``WaypointSolution`` field, on the rod bench's
+    U-bend from the straight start (whose first waypoints hand over to the globalised
+    Python steps), with ``SolverOptions(mixed=False)``, and on a cantilever with a free
+    end B. Also checks that the compiled loop ran, converged and handed over."""
+    from dataclasses import fields
+
+    from solver.rod.bench import GRAVITY, PROPS, ubend_path
+    from solver.rod.newton import SolverOptions, _Newton
+    from solver.rod.path import PathOptions, WaypointSolution, solve_path
+
+    if case == "free_end":
+        a, b = _free_end_path(), None
+        props = RodProperties(EA=1e6, EI1=0.5, EI2=0.8, GJ=0.4, rho_L=0.3, length=0.4)
+    else:
+        a, b = ubend_path(6)
+        props = PROPS
+    opts = PathOptions(newton=SolverOptions(mixed=case != "ubend_not_mixed"))
+    codes: list[int] = []
+    undamped = kernels.undamped_newton
+
+    def counted(*args):
+        out = undamped(*args)
+        codes.append(out[0])
+        return out
+
+    monkeypatch.setattr(kernels, "undamped_newton", counted)
+    fast = solve_path(props, 16, a, b, GRAVITY, options=opts)
+    assert kernels.FAST_CONVERGED in codes
+    if case != "free_end":
+        assert kernels.FAST_HANDOVER in codes
+    monkeypatch.setattr(_Newton, "_compiled_loop", lambda self: False)
+    calls = len(codes)
+    ref = solve_path(props, 16, a, b, GRAVITY, options=opts)
+    assert len(codes) == calls                    # the Python loop alone
+    assert all(s.converged for s in ref)
+    for got, want in zip(fast, ref, strict=True):
+        for f in fields(WaypointSolution):
+            assert _same(getattr(got, f.name), getattr(want, f.name)), f.name

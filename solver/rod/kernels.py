@@ -341,7 +341,12 @@ def _terms(a, dx, phi, pp, pp2, sig, h, axial, bend, energy, g_wa, g_wb, g_dx, j
 def _rotate(r, lo, hi, dw, alpha, out):
     """``out[lo+i] = r[lo+i] expm(alpha dw[i])`` (Rodrigues, as :func:`geometry.expm`);
     the other frames copied."""
-    out[:] = r
+    # (element loops, not ``out[:] = r``: an array assignment makes numba compile its
+    # shape-mismatch error message, seconds of compile time)
+    for k in range(r.shape[0]):
+        for p in range(3):
+            for q in range(3):
+                out[k, p, q] = r[k, p, q]
     ex = np.empty((3, 3))
     for i in range(hi - lo):
         _exp3(alpha * dw[i, 0], alpha * dw[i, 1], alpha * dw[i, 2], ex)
@@ -804,7 +809,9 @@ def _hessian_system(a, phi, u, sig, d, jli, th2, bt, dbt, g_phi, axial, bend, h,
     _assemble(h9, perm, sign, full.shape[1], full)
     _sub_band(full, lo, band)
     _jacobi(band, dsc, scaled)
-    cb[:, :] = scaled
+    for k in range(cb.shape[0]):      # (not ``cb[:, :] = scaled``: see _rotate)
+        for j in range(cb.shape[1]):
+            cb[k, j] = scaled[k, j]
     return _pbtrf(cb)
 
 
@@ -862,7 +869,8 @@ def _step_frames(full, cb, dsc, g_all, zc, lo, hi, r, node_lo, node_hi, max_step
     the free nodes ``node_lo:node_hi`` and ``scale = min(1, max_step / max |dw|)`` (1 where
     that max is 0 or NaN). Returns (df, scale)."""
     df = _linear_step(full, cb, dsc, g_all, zc, lo, hi, dz, y)
-    dw = dz.reshape(-1, 6)[node_lo:node_hi, 3:]
+    # a C-contiguous copy: _max_abs and _rotate are then compiled for one layout only
+    dw = np.ascontiguousarray(dz.reshape(-1, 6)[node_lo:node_hi, 3:])
     big = _max_abs(dw)
     scale = 1.0
     if big > 0.0:
@@ -941,6 +949,192 @@ def _max_abs(a):
     return m
 
 
+#: why :func:`_undamped_newton` stopped: converged at the top of the Newton loop (the
+#: residual within the tolerance at a positive definite Hessian, gap closed), ...
+FAST_CONVERGED = 0
+#: ... at the top of an iteration that the Python loop (:class:`newton._Newton`) must take
+#: (a rejected or indefinite undamped step, a non-finite residual or Hessian, an element
+#: rotation near pi, the iteration budget), ...
+FAST_HANDOVER = 1
+#: ... or before the first evaluation (the start frames need the Python path)
+FAST_NOT_STARTED = 2
+
+
+def _chord_buffers(n):
+    """Output arrays of :func:`_chords` for ``n`` elements."""
+    return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
+            np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty(n))
+
+
+def _state_buffers(n):
+    """Output arrays of :func:`_evaluate` for ``n`` elements: ``(x, t, sig, dx, energy,
+    g_wa, g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt, uu, g_x, g_w)``."""
+    return (np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+            np.empty(n), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+            np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
+            np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3, 3)), np.empty((n + 1, 3)),
+            np.empty((n + 1, 3)))
+
+
+def _hessian_buffers(n, m):
+    """Output arrays of :func:`_hessian_system`: ``(h9, full, band, dsc, scaled, cb)``
+    for ``n`` elements and ``m`` free dofs."""
+    return (np.empty((n, 9, 9)), np.empty((12, 6 * (n + 1))), np.empty((12, m)), np.empty(m),
+            np.empty((12, m)), np.empty((12, m)))
+
+
+def _undamped_newton(r, t0, start_mixed, mixed, free, lo, hi, node_lo, node_hi, h, axial,
+                     bend, climit, cum, loads, load_sum, p_a, p_b, perm, sign, rtol, scale,
+                     length, max_iterations, max_step, slack, at):
+    """The start and the undamped iterations of :meth:`newton._Newton.run` in one call,
+    for a problem without tip body, rotation family or condensed stability test: the
+    same operations in the same order (the same kernels), so the iterates are bit for bit
+    those of the Python loop. Stops at the top of the loop, where the Python loop takes
+    over with the returned state, when converged (:data:`FAST_CONVERGED`) or when the
+    next iteration needs it (:data:`FAST_HANDOVER`: it repeats that iteration and takes
+    the globalised path), or before the start (:data:`FAST_NOT_STARTED`).
+
+    ``r``: start frames (ends fixed; overwritten), ``t0``: start force of the mixed state
+    (``start_mixed``), ``mixed``: undamped steps update the force (clamped end B and
+    ``SolverOptions.mixed``), ``free``: free end B (then ``p_b`` = ``p_a``; ``load_sum``:
+    its sectional force, the loads on nodes 1..N), ``lo:hi`` the free dofs,
+    ``node_lo:node_hi`` the free nodes, ``scale``: the moment scale of
+    :class:`problem.Problem`, ``slack``: :data:`newton.ROUNDOFF_SLACK`.
+
+    ``at``: empty arrays, or the element terms ``(phi, u, sig, d, jli, th2, bt, dbt,
+    g_phi)`` of an iterate at the frames ``r``: then only the Hessian system there
+    (:func:`_hessian_system`; ``code`` = its ``info``, :func:`hessian_system`). One
+    compiled function for both: numba compiles the machine code of a function's callees
+    again into each compiled function that calls them (the element Hessians: ~9 s).
+
+    Returns ``(code, iterations, pd_here (-1: unknown, 0, 1), energy (J), roundoff (J),
+    has_gap, has_hessian, frames, chord data, state, Hessian)``: chord data and state as
+    the buffers of :func:`_chord_buffers`, :func:`_state_buffers` at the frames, the last
+    Hessian as :func:`_hessian_buffers` (valid if ``has_hessian``)."""
+    if at[0].shape[0] > 0:
+        m = at[0].shape[0]
+        hs = _hessian_buffers(m, hi - lo)
+        info = _hessian_system(r, at[0], at[1], at[2], at[3], at[4], at[5], at[6], at[7],
+                               at[8], axial, bend, h, perm, sign, lo, hs[0], hs[1], hs[2],
+                               hs[3], hs[4], hs[5])
+        none = min(m, 0)   # (not the literal 0: a second specialisation of the buffers)
+        return (info, 0, -1, np.nan, 0.0, False, info == 0, r, _chord_buffers(none),
+                _state_buffers(none), hs)
+    n = r.shape[0] - 1
+    ndof = 6 * (n + 1)
+    ch, ch_try = _chord_buffers(n), _chord_buffers(n)
+    st, st_new = _state_buffers(n), _state_buffers(n)
+    # one set of Hessian buffers: an iteration that stops after building its Hessian is
+    # repeated by the Python loop, which builds it again before anything reads it
+    # (``has_hess`` False)
+    hs = _hessian_buffers(n, hi - lo)
+    xts = (np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)))
+    dz, y, g_all, zc = np.empty(ndof), np.empty(ndof), np.empty(ndof), np.zeros(ndof)
+    no_zc = np.empty(0)
+    r_try = np.empty_like(r)
+    zero3 = np.zeros(3)
+    t_try = np.empty(3)
+    t0_energy = load_sum if free else zero3   # the exact elimination (energies, closure)
+    # True wherever it is used (a gap to close means a clamped end B); a variable, not the
+    # literal: numba compiles a callee once more for each literal argument
+    closing = not free
+    iterations = 0
+    pd_here = -1
+    energy = np.nan
+    roundoff = 0.0
+    has_gap = False
+    has_hess = False
+    code = FAST_NOT_STARTED
+    if _chords(r, h, axial, climit, *ch) == 0:
+        code = FAST_HANDOVER
+        has_gap = start_mixed and not free
+        t_eval, close = (load_sum, False) if free else ((t0, False) if has_gap
+                                                        else (zero3, True))
+        _evaluate(r, ch[0], ch[1], ch[2], cum, ch[3], ch[4], ch[5], p_a, p_b, t_eval, close,
+                  h, axial, bend, loads, *st)
+        x, t = st[0], st[1]
+        if has_gap:
+            _positions(ch[0], ch[1], ch[2], cum, p_a, p_b, zero3, closing, *xts)
+            x, t = xts[0], xts[1]
+        energy = _reduced_energy(ch[2], ch[3], t, x, loads, bend, h) + 0.0
+        if np.isfinite(energy):
+            roundoff = 1e-13 * (abs(energy) + scale * length)
+    while code == FAST_HANDOVER:
+        x, t, sig = st[0], st[1], st[2]
+        g_x, g_w = st[16], st[17]
+        res = _max_abs(g_w[node_lo:node_hi])
+        tol = rtol * (scale + _max_abs(t) * length)
+        if not np.isfinite(res):
+            break
+        if res <= tol and pd_here == 1:
+            if not has_gap:
+                code = FAST_CONVERGED
+                break
+            # close the gap exactly, then re-check
+            _evaluate(r, ch[0], ch[1], ch[2], cum, ch[3], ch[4], ch[5], p_a, p_b, zero3,
+                      closing, h, axial, bend, loads, *st_new)
+            st, st_new = st_new, st
+            has_gap = False
+            continue
+        if iterations >= max_iterations:
+            break
+        # (from here until the iteration is taken, the buffers hold no Hessian the Python
+        # loop may use: if it takes over, it repeats this iteration and builds it again)
+        has_hess = False
+        info = _hessian_system(r, ch[3], st[9], sig, st[10], st[8], st[12], st[13], st[14],
+                               st[11], axial, bend, h, perm, sign, lo, hs[0], hs[1], hs[2],
+                               hs[3], hs[4], hs[5])
+        if info != 0:
+            break   # not positive definite (or not finite): the Python loop's case
+        if res <= tol and not has_gap:
+            has_hess = True
+            iterations += 1
+            pd_here = 1
+            continue
+        for k in range(n + 1):
+            for i in range(3):
+                g_all[6 * k + i] = g_x[k, i]
+                g_all[6 * k + 3 + i] = g_w[k, i]
+        zc_step = no_zc
+        if has_gap:
+            for i in range(3):
+                zc[ndof - 6 + i] = p_b[i] - x[n, i]
+            zc_step = zc
+        df, step, flags, e_try = _trial(
+            hs[1], hs[5], hs[3], g_all, zc_step, lo, hi, r, node_lo, node_hi, max_step, h,
+            axial, bend, climit, cum, loads, p_a, p_b, t0_energy, not free, dz, y, r_try,
+            *ch_try, *xts)
+        if flags != 0:
+            break   # invalid geometry (rejected) or an angle near pi (numpy energy)
+        e_try = e_try + 0.0
+        near = step == 1.0 and e_try <= energy + slack * roundoff
+        if not (e_try <= energy + roundoff or near):
+            break
+        gap_new = mixed and not free
+        t_eval, close = load_sum, False
+        if gap_new:
+            for i in range(3):
+                t_try[i] = t[0, i] + step * df[i]
+            t_eval = t_try
+        elif not free:
+            t_eval, close = zero3, True
+        _evaluate(r_try, ch_try[0], ch_try[1], ch_try[2], cum, ch_try[3], ch_try[4],
+                  ch_try[5], p_a, p_b, t_eval, close, h, axial, bend, loads, *st_new)
+        if not e_try <= energy + roundoff:
+            res_new = _max_abs(st_new[17][node_lo:node_hi])
+            if not res_new <= 0.5 * res:
+                break
+        has_hess = True
+        iterations += 1
+        r, r_try = r_try, r
+        ch, ch_try = ch_try, ch
+        st, st_new = st_new, st
+        energy = e_try
+        has_gap = gap_new
+        pd_here = 1 if step == 1.0 else 0
+    return (code, iterations, pd_here, energy, roundoff, has_gap, has_hess, r, ch, st, hs)
+
+
 if numba is not None:
     _jit = numba.njit(cache=cache_enabled(__file__), error_model="numpy")
     _assemble = _jit(_assemble)
@@ -955,7 +1149,10 @@ if numba is not None:
     _scale_band = _jit(_scale_band)
     _jacobi = _jit(_jacobi)
     _sub_band = _jit(_sub_band)
-    _hessian_system = _jit(_hessian_system)
+    # inlined into its only caller, the compiled Newton loop (as a function of its own it
+    # would be compiled with its callees once more: ~9 s)
+    _hessian_system = numba.njit(cache=cache_enabled(__file__), error_model="numpy",
+                                 inline="always")(_hessian_system)
     _linear_step = _jit(_linear_step)
     _pbtrf_nodes = _jit(_pbtrf_nodes)
     _pbtrs_nodes = _jit(_pbtrs_nodes)
@@ -975,6 +1172,10 @@ if numba is not None:
     _node_curvature = _jit(_node_curvature)
     _log3 = _jit(_log3)
     _exp3 = _jit(_exp3)
+    _chord_buffers = _jit(_chord_buffers)
+    _state_buffers = _jit(_state_buffers)
+    _hessian_buffers = _jit(_hessian_buffers)
+    _undamped_newton = _jit(_undamped_newton)
 
 #: True when the compiled kernels are used
 COMPILED = numba is not None
@@ -1144,17 +1345,13 @@ def hessian_system(a: np.ndarray, phi: np.ndarray, u: np.ndarray, sig: np.ndarra
     """``(h9, full band, free-dof band, dsc, scaled band, factor or None)`` of one Newton
     iteration (see :func:`_hessian_system`; factor None if the scaled band is not
     positive definite). ValueError if the Hessian is not finite."""
-    n = phi.shape[0]
-    ndof = 6 * (n + 1)
-    h9 = np.empty((n, 9, 9))
-    full = np.empty((12, ndof))
-    band = np.empty((12, hi - lo))
-    dsc = np.empty(hi - lo)
-    scaled = np.empty((12, hi - lo))
-    cb = np.empty((12, hi - lo))
-    info = _hessian_system(np.ascontiguousarray(a), phi, u, sig, d, jli, th2, bt, dbt, g_phi,
-                           axial, bend, float(h), perm, sign, int(lo), h9, full, band, dsc,
-                           scaled, cb)
+    none2, zero3 = np.empty((0, 3)), np.zeros(3)
+    out = _undamped_newton(
+        np.ascontiguousarray(a), zero3, False, False, False, int(lo), int(hi), 0, 0, float(h),
+        axial, bend, 0.0, none2, none2, zero3, zero3, zero3, perm, sign, 0.0, 0.0, 0.0, 0,
+        0.0, 0.0, (phi, u, sig, d, jli, th2, bt, dbt, g_phi))
+    info = out[0]
+    h9, full, band, dsc, scaled, cb = out[10]
     if info < 0:
         raise ValueError("array must not contain infs or NaNs")
     return h9, full, band, dsc, scaled, cb if info == 0 else None
@@ -1270,3 +1467,33 @@ def evaluate(r: np.ndarray, ct: tuple, p_a: np.ndarray, p_b: np.ndarray | None,
 def max_abs(a: np.ndarray) -> float:
     """``max |a|`` of a non-empty 2-D array (see :func:`_max_abs`)."""
     return float(_max_abs(a))
+
+
+def undamped_newton(r: np.ndarray, t0: np.ndarray | None, mixed: bool, free: slice,
+                    lo: int, hi: int, h: float, axial: np.ndarray, bend: np.ndarray,
+                    climit: float, cum: np.ndarray, loads: np.ndarray, p_a: np.ndarray,
+                    p_b: np.ndarray | None, perm: np.ndarray, sign: np.ndarray, rtol: float,
+                    scale: float, length: float, max_iterations: int, max_step: float,
+                    slack: float) -> tuple:
+    """The start and undamped iterations of a Newton solve in one call (see
+    :func:`_undamped_newton`, whose tuple it returns): start frames ``r`` (ends fixed;
+    used as a buffer), start force ``t0`` of the mixed state (None: the exact
+    elimination), ``mixed``: steps update the force, ``free``: the free nodes, ``p_b``
+    None: free end B."""
+    n = r.shape[0] - 1
+    node_lo, node_hi, _ = free.indices(n + 1)
+    p_a = np.asarray(p_a, dtype=float)
+    is_free = p_b is None
+    return _undamped_newton(
+        np.ascontiguousarray(r), np.zeros(3) if t0 is None else np.asarray(t0, dtype=float),
+        t0 is not None, bool(mixed) and not is_free, is_free, int(lo), int(hi), node_lo,
+        node_hi, float(h), axial, bend, float(climit), cum, np.ascontiguousarray(loads),
+        loads[1:].sum(axis=0) if is_free else np.zeros(3), p_a,
+        p_a if is_free else np.asarray(p_b, dtype=float), perm, sign, float(rtol),
+        float(scale), float(length), int(max_iterations), float(max_step), float(slack),
+        _NO_TERMS)
+
+
+#: ``at`` of :func:`_undamped_newton` for the loop (no given iterate)
+_NO_TERMS = (np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 3, 3)),
+             np.empty((0, 3, 3)), np.empty(0), np.empty(0), np.empty(0), np.empty((0, 3)))

@@ -227,13 +227,18 @@ class _Newton:
         t0 = None
         if force0 is not None and opt.mixed and not self.clamps.free_b:
             t0 = np.asarray(force0, dtype=float).copy()
-        try:
-            ev = prob.evaluate(r, t0)
-        except en.GeometryError as exc:
-            return self._failure(r, f"initial state invalid: {exc}", np.inf, np.nan, None)
-        energy = prob.energy_at(ev)
         length = self.disc.props.length
-        roundoff = 1e-13 * (abs(energy) + prob.scale * length) if np.isfinite(energy) else 0.0
+        fast = self._undamped_start(r, t0) if self._compiled_loop() else None
+        if fast is not None:
+            r, ev, energy, roundoff = fast
+        else:
+            try:
+                ev = prob.evaluate(r, t0)
+            except en.GeometryError as exc:
+                return self._failure(r, f"initial state invalid: {exc}", np.inf, np.nan, None)
+            energy = prob.energy_at(ev)
+            roundoff = (1e-13 * (abs(energy) + prob.scale * length) if np.isfinite(energy)
+                        else 0.0)
         while True:
             g_red = prob.free_rotation_gradient(ev.g_w)
             if kernels.COMPILED:
@@ -313,6 +318,45 @@ class _Newton:
             r = out.frames
             ev = self._restart(r, None)
             energy = out.energy
+
+    def _compiled_loop(self) -> bool:
+        """Whether the start and the undamped iterations run as one compiled loop
+        (:meth:`_undamped_start`): the compiled kernels, exact Hessians, no tip body, no
+        rotation family (its pin changes the band) and no condensed stability test."""
+        return (kernels.COMPILED and self.opt.analytic_hessian and self.clamps.tip is None
+                and self.axis is None and not self._condensed_test())
+
+    def _undamped_start(self, r: np.ndarray, t0: np.ndarray | None
+                        ) -> tuple[np.ndarray, Evaluation, float, float] | None:
+        """The start evaluation and the undamped iterations from the frames ``r`` (ends
+        fixed) and the mixed state's force ``t0`` in one compiled call
+        (:func:`kernels.undamped_newton`), bit for bit the iterations :meth:`run` would
+        take: sets the iteration count, :attr:`pd_here` and the last Hessian, and returns
+        ``(frames, evaluation, energy, roundoff)`` of the loop top where :meth:`run`
+        continues (converged, or an iteration that needs a globalised step, which it
+        repeats); None if the start needs the Python path (invalid geometry, an element
+        rotation near pi)."""
+        disc, prob, opt, c = self.disc, self.prob, self.opt, self.clamps
+        code, its, pd, energy, roundoff, has_gap, has_hess, r, ch, st, hs = \
+            kernels.undamped_newton(
+                r, t0, opt.mixed, prob.free, prob.lo, prob.hi, disc.h, disc.axial, disc.bend,
+                en.COS_MAX_ELEMENT_ROTATION, prob.cum, prob.loads, c.p_a, c.p_b,
+                en.NODE_PERM, en.NODE_SIGN, opt.rtol, prob.scale, disc.props.length,
+                opt.max_iterations, opt.max_rotation_step, ROUNDOFF_SLACK)
+        if code == kernels.FAST_NOT_STARTED:
+            return None
+        self.iterations = its
+        self.pd_here = None if pd < 0 else pd == 1
+        if has_hess:
+            _, self.full_band, band, dsc, scaled, cb = hs
+            self.lin = ScaledHessian.from_parts(band, dsc, scaled, cb)
+        p, chord0, s, phi, pp, pp2, _ = ch
+        ct = (p, chord0, s, prob.cum, phi, {"pp": pp, "pp2": pp2})
+        x, t, sig, _, e, g_wa, g_wb, g_dx, jli, u, d, g_phi, th2, bt, dbt, uu, g_x, g_w = st
+        et = en.ElementTerms(e, g_wa, g_wb, g_dx, jli, phi, u, sig, d, g_phi, th2, bt, dbt,
+                             uu)
+        gap = c.p_b - x[-1] if has_gap else None
+        return r, Evaluation(x, t, sig, gap, g_x, g_w, et, ct), energy, roundoff
 
     def _hessian(self, r: np.ndarray, ev: Evaluation) -> tuple[np.ndarray, ScaledHessian]:
         """Element Hessians at the iterate ``(r, ev)``; sets the full band
