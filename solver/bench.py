@@ -99,7 +99,8 @@ rc = main(["run", sys.argv[1], "--out", sys.argv[2], "--quiet"])
 t2 = time.perf_counter()
 workers = resource.getrusage(resource.RUSAGE_CHILDREN)
 own = resource.getrusage(resource.RUSAGE_SELF)
-print("STAGES " + json.dumps({"rc": rc, "imports": [t1 - t0, c1 - c0],
+stats = [vars(x) for x in solver.runner.CACHE_STATS]
+print("STAGES " + json.dumps({"rc": rc, "imports": [t1 - t0, c1 - c0], "cache": stats,
                               "stages": solver.runner.STAGES, "inside": t2 - t0,
                               "cpu": own.ru_utime + own.ru_stime,
                               "workers_cpu": workers.ru_utime + workers.ru_stime}))
@@ -134,12 +135,17 @@ RUN_MODES = {
 }
 
 
+#: not passed to the runs: the bytecode switch (see `_timed_run`) and the cache's switches (each run
+#: gets its cache folder from `bench_run`)
+_NOT_INHERITED = frozenset({"PYTHONDONTWRITEBYTECODE", "CABLEGRASP_CACHE", "CABLEGRASP_CACHE_DIR"})
+
+
 def _timed_run(scenario: Path, out: Path, mode_env: dict[str, str]) -> tuple[float, dict]:
     # PYTHONDONTWRITEBYTECODE (set on some build and CI machines) would make every run
     # compile the solver's sources again (~0.3 s); an installed or used copy has its
     # bytecode cache, which the warm-up run writes here
     env = {k: v for k, v in os.environ.items()
-           if k not in RUN_MODES_KEYS and k != "PYTHONDONTWRITEBYTECODE"}
+           if k not in RUN_MODES_KEYS and k not in _NOT_INHERITED}
     env.update(mode_env)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", _TIMED_RUN, str(scenario), str(out)],
@@ -155,59 +161,87 @@ def _timed_run(scenario: Path, out: Path, mode_env: dict[str, str]) -> tuple[flo
 #: the environment variables RUN_MODES set (removed from the runs' environment otherwise)
 RUN_MODES_KEYS = frozenset(k for env in RUN_MODES.values() for k in env)
 
+#: the states of the persistent cache of contact data (solver/cache.py) `bench_run` runs
+#: each mode in: "cold" = an empty cache folder for every run (the run computes the plug
+#: facts, jaw patches and contact models and writes them), "warm" = the folder a previous
+#: run of the same scenario filled (the run reads them: no mesh is loaded)
+CACHE_STATES = ("cold", "warm")
+
 
 def bench_run(report=print, repeats: int = 3, scenario: Path = REFERENCE) -> dict:
     """The CLI ``python -m solver run`` of the reference study, a fresh process each time
     (imports, numba's cache loading, the study, every output file, the plot workers):
     best and median wall time and the CPU time (the run's process and its plot workers,
-    user + system) of ``repeats`` runs per :data:`RUN_MODES` (in turn, so that all see the
-    same load) after one warm-up run (disk cache), each mode's best as a ratio to the
-    first mode's, the stages of the fastest run, the load average, :func:`python_speed`
-    and what a run would choose now (:func:`solver.outputs.plot_workers.worker_count`,
-    :func:`solver.study.study_threads`)."""
+    user + system) of ``repeats`` runs per :data:`RUN_MODES` and
+    :data:`CACHE_STATES` (in turn, so that all see the same load) after one warm-up run
+    (numba's cache, the warm cache folder), each mode's best as a ratio to the first
+    mode's of the same cache state, the stages of the fastest run of each state, the load average,
+    :func:`python_speed` and what a run would choose now
+    (:func:`solver.outputs.plot_workers.worker_count`, :func:`solver.study.study_threads`)."""
     from solver.outputs.plot_workers import worker_count
     from solver.study import study_threads
 
     load0 = os.getloadavg() if hasattr(os, "getloadavg") else None
     speed = python_speed()
-    walls: dict[str, list[float]] = {m: [] for m in RUN_MODES}
-    runs: dict[str, list[dict]] = {m: [] for m in RUN_MODES}
+    configs = [(state, mode) for state in CACHE_STATES for mode in RUN_MODES]
+    walls: dict[tuple, list[float]] = {c: [] for c in configs}
+    runs: dict[tuple, list[dict]] = {c: [] for c in configs}
     default = worker_count(3)
     first = next(iter(RUN_MODES))
     with tempfile.TemporaryDirectory(prefix="cablegrasp-bench-run-") as tmp:
-        _timed_run(scenario, Path(tmp) / "warm-up", RUN_MODES[first])
+        warm = {"CABLEGRASP_CACHE_DIR": str(Path(tmp) / "cache-warm")}
+        _timed_run(scenario, Path(tmp) / "warm-up", {**RUN_MODES[first], **warm})
         for k in range(repeats):
-            for mode, mode_env in RUN_MODES.items():
-                wall, stages = _timed_run(scenario, Path(tmp) / f"out{k}", mode_env)
-                walls[mode].append(wall)
-                runs[mode].append(stages)
+            for state, mode in configs:
+                cache = warm if state == "warm" else \
+                    {"CABLEGRASP_CACHE_DIR": str(Path(tmp) / f"cache-cold-{k}-{mode}")}
+                wall, stages = _timed_run(scenario, Path(tmp) / f"out{k}",
+                                          {**RUN_MODES[mode], **cache})
+                walls[(state, mode)].append(wall)
+                runs[(state, mode)].append(stages)
     load1 = os.getloadavg() if hasattr(os, "getloadavg") else None
     load = "" if load0 is None else f"load average {load0[0]:.2f} → {load1[0]:.2f} on " \
         f"{os.cpu_count()} cores, "
     report(f"CLI run of {scenario.name}, a fresh process each ({load}pure-Python 1e7 loop "
            f"{speed:.2f} s; a run now would use {study_threads()} study thread(s) and start "
            f"{default} plot workers):")
-    cpus = {m: [r["cpu"] + r["workers_cpu"] for r in rs] for m, rs in runs.items()}
-    for mode, w in walls.items():
-        report(f"  {mode:<28} wall best {min(w):6.2f} s, median {statistics.median(w):6.2f} s"
-               f" ({min(w) / min(walls[first]):.2f}×); CPU best {min(cpus[mode]):6.2f} s "
-               f"({min(cpus[mode]) / min(cpus[first]):.2f}×) over {repeats} runs")
-    mode = min(walls, key=lambda m: min(walls[m]))
-    i = walls[mode].index(min(walls[mode]))
-    best = runs[mode][i]
-    stages = {"interpreter start + exit": [walls[mode][i] - best["inside"], None],
-              "imports (solver.runner)": best["imports"], **best["stages"]}
-    report(f"  stages of the fastest run ({mode}; wall / CPU of the main process; the plot "
-           f"workers' CPU, {best['workers_cpu']:.2f} s, runs beside them):")
-    for name, (wall, cpu) in stages.items():
-        report(f"    {name:<54} {wall:6.2f} s" + ("" if cpu is None else f" / {cpu:5.2f} s"))
-    return {"modes": {m: {"best_s": min(w), "median_s": statistics.median(w), "runs_s": w,
-                          "cpu_s": cpus[m], "environment": RUN_MODES[m]}
-                      for m, w in walls.items()},
-            "best_s": min(walls[mode]), "fastest_mode": mode, "stages_best_s": stages,
+    cpus = {c: [r["cpu"] + r["workers_cpu"] for r in rs] for c, rs in runs.items()}
+    out: dict = {}
+    for state in CACHE_STATES:
+        report(f"  {state} cache of contact data (solver/cache.py: "
+               + ("an empty folder each run" if state == "cold" else
+                  "filled by an earlier run") + "):")
+        ref = (state, first)
+        for mode in RUN_MODES:
+            c = (state, mode)
+            w = walls[c]
+            report(f"    {mode:<28} wall best {min(w):6.2f} s, median "
+                   f"{statistics.median(w):6.2f} s ({min(w) / min(walls[ref]):.2f}×); CPU best "
+                   f"{min(cpus[c]):6.2f} s ({min(cpus[c]) / min(cpus[ref]):.2f}×) over "
+                   f"{repeats} runs")
+        mode = min(RUN_MODES, key=lambda m, s=state: min(walls[(s, m)]))
+        c = (state, mode)
+        i = walls[c].index(min(walls[c]))
+        best = runs[c][i]
+        stages = {"interpreter start + exit": [walls[c][i] - best["inside"], None],
+                  "imports (solver.runner)": best["imports"], **best["stages"]}
+        hits = ", ".join(f"{k} {v}" for x in best.get("cache", []) for k, v in x.items())
+        report(f"    stages of the fastest run ({mode}; wall / CPU of the main process; the "
+               f"plot workers' CPU, {best['workers_cpu']:.2f} s, runs beside them; cache: "
+               f"{hits or 'off'}):")
+        for name, (wall, cpu) in stages.items():
+            report(f"      {name:<54} {wall:6.2f} s"
+                   + ("" if cpu is None else f" / {cpu:5.2f} s"))
+        out[state] = {"modes": {m: {"best_s": min(walls[(state, m)]),
+                                    "median_s": statistics.median(walls[(state, m)]),
+                                    "runs_s": walls[(state, m)], "cpu_s": cpus[(state, m)],
+                                    "environment": RUN_MODES[m]} for m in RUN_MODES},
+                      "best_s": min(walls[c]), "fastest_mode": mode, "stages_best_s": stages,
+                      "workers_cpu_s": best["workers_cpu"], "cache": best.get("cache")}
+    return {"cache_states": out, "best_s": out["cold"]["best_s"],
+            "best_warm_cache_s": out["warm"]["best_s"],
             "default_workers": default, "default_study_threads": study_threads(),
-            "workers_cpu_s": best["workers_cpu"], "load_average": [load0, load1],
-            "python_loop_1e7_s": speed}
+            "load_average": [load0, load1], "python_loop_1e7_s": speed}
 
 
 def machine_now(report=print) -> dict:

@@ -38,6 +38,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true",
                    help="overwrite results in --out even if a report there looks open")
     r.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    r.add_argument("--no-cache", action="store_true",
+                   help="neither read nor write the cache of checked jaw patches and contact "
+                        "models (as CABLEGRASP_CACHE=0; solver/cache.py)")
     r.add_argument("--verify", action="store_true",
                    help="discretisation check: re-solve each cable at 2x elements and 2x "
                         "sub-steps, flag waypoints whose wrench changes > 1 %% "

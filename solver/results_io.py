@@ -6,6 +6,8 @@ import csv
 import io
 import json
 import platform
+import sys
+import types
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -78,13 +80,24 @@ def provenance(res: StudyResult) -> dict:
     files = dict(res.inputs) or input_hashes(res.scenario)
     import numpy
     import scipy
-    import trimesh
 
     return {"program": "cablegrasp", "version": __version__,
             "date": datetime.now(UTC).isoformat(timespec="seconds"),
             "python": platform.python_version(), "numpy": numpy.__version__,
-            "scipy": scipy.__version__, "trimesh": trimesh.__version__,
+            "scipy": scipy.__version__, "trimesh": _trimesh_version(),
             "sha256": files}
+
+
+def _trimesh_version() -> str:
+    """trimesh's version (its ``__version__``) without importing it: a run whose contact
+    data came from the persistent cache (solver/cache.py) has not imported it, and the
+    import costs ~1 s of CPU on the 2-core benchmark machine."""
+    module = sys.modules.get("trimesh")
+    if isinstance(module, types.ModuleType) and "__version__" in vars(module):
+        return module.__version__
+    from importlib.metadata import version
+
+    return version("trimesh")
 
 
 def _cable_json(cab: CableResult, res: StudyResult) -> dict:

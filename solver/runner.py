@@ -28,6 +28,9 @@ OUTPUT_FILES = ("grasp_forces.csv", "results.json", "report.xlsx")
 #: `write_outputs` in this process, in order (``python -m solver bench run`` reports them)
 STAGES: dict[str, tuple[float, float]] = {}
 _mark = [0.0, 0.0]
+#: the persistent cache's counts of the last `run_command` (:class:`solver.cache.CacheStats`;
+#: empty when the cache was off)
+CACHE_STATS: list = []
 
 
 def _stage(name: str | None = None) -> None:
@@ -238,31 +241,37 @@ def _ranges(labels: list[str]) -> str:
 
 
 def run_command(args) -> int:
+    from solver.cache import default_cache
     from solver.validation import resolve_mesh_defaults, validate_geometry
 
     STAGES.clear()
     _stage()
     check_out_path(args.out)  # a bad --out is refused before anything is read
     sc = load_scenario(args.scenario)
+    # the plug facts, checked jaw patches and contact models of earlier runs (solver.cache)
+    disk = None if getattr(args, "no_cache", False) else default_cache()
+    if disk is not None and _inside(disk.folder, Path(args.out)):
+        disk = None  # never in the result folder, which is replaced as a whole
+    CACHE_STATS[:] = [] if disk is None else [disk.stats]
     _stage("read scenario")
     # the PNGs' process starts now: it imports matplotlib while this one checks the
     # geometry (on a core the run leaves idle until the study), then draws each cable's
     # figure as soon as the study has solved that cable
     with PlotWorkers(worker_count(figure_count(sc))) as plotters:
         _stage("plot worker started")
-        sc = resolve_mesh_defaults(sc)
+        sc = resolve_mesh_defaults(sc, disk)
         if getattr(args, "verify", False):  # run --verify = settings.verify (solver.verify)
             from solver.verify import with_verify
 
             sc = with_verify(sc)
         # bad geometry fails here, before any progress output
-        warnings = [*sc.warnings, *validate_geometry(sc)]
+        warnings = [*sc.warnings, *validate_geometry(sc, disk)]
         out = check_output_folder(args.out)
         if not args.force:
             check_not_open(out)
         _stage("check geometry")
         t0 = time.perf_counter()
-        res, selection, written, numeric = _solve_and_write(args, sc, out, plotters)
+        res, selection, written, numeric = _solve_and_write(args, sc, out, plotters, disk)
     _stage("plot worker ended")
     print(f"{sc.name}: {len(sc.cables)} cable(s), method {res.method}, "
           f"{time.perf_counter() - t0:.2f} s")
@@ -281,6 +290,15 @@ def run_command(args) -> int:
     return 0
 
 
+def _inside(folder: Path, out: Path) -> bool:
+    """Whether ``folder`` is ``out`` or inside it."""
+    try:
+        folder.resolve().relative_to(out.resolve())
+    except ValueError:
+        return False
+    return True
+
+
 def _import_outputs() -> None:
     """Import what :func:`write_outputs` needs (openpyxl: ~0.2 s), while the study's
     worker thread solves the last cable's grasp forces in compiled code beside it."""
@@ -288,10 +306,10 @@ def _import_outputs() -> None:
     import solver.results_io  # noqa: F401
 
 
-def _solve_and_write(args, sc, out: Path, plotters: PlotWorkers):
+def _solve_and_write(args, sc, out: Path, plotters: PlotWorkers, disk=None):
     """The study of a checked scenario and its result folder: (result, selection, written
     files, warnings of the solve). Each cable's figure goes to ``plotters`` as soon as
-    the study has solved the cable."""
+    the study has solved the cable; ``disk``: the persistent cache of contact data."""
     from solver.plot_data import cable_plot_data
     from solver.selection.select import prepare_selection, select
 
@@ -316,7 +334,7 @@ def _solve_and_write(args, sc, out: Path, plotters: PlotWorkers):
         with warnings_module.catch_warnings(record=True) as numeric:
             warnings_module.simplefilter("always", RuntimeWarning)
             res = run_study(sc, progress=progress, method=args.method, on_cable=plot,
-                            meanwhile=_import_outputs)
+                            meanwhile=_import_outputs, disk=disk)
         _stage("study")
         selection = None if chosen is None else select(res, *chosen)
         _stage("selection")

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from solver import cache as disk_cache
 from solver.errors import CableGraspError, Cancelled, InputError, SolveError
 from solver.frames import ROT_X_PI, Pose, transport_wrench
 from solver.scenario import (
@@ -391,21 +392,21 @@ def _used_pairs(sc: Scenario) -> list[tuple[Plug, SurfacePair]]:
 
 
 def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
-                      cancel: CancelFn | None = None, *, cache: bool = True
+                      cancel: CancelFn | None = None, *, cache: bool = True,
+                      disk: disk_cache.DiskCache | None = None
                       ) -> dict[tuple[str, str], object]:
     """One contact model per (plug, surface pair) used by a cable.
 
     ``progress(done, total)`` after each model; with ``cache`` models of identical inputs
-    (:func:`model_key`) come from a bounded in-process cache.
+    (:func:`model_key`) come from a bounded in-process cache. ``disk``: the persistent
+    cache (:mod:`solver.cache`) the models and their jaw patches are looked up in, and
+    stored in when built (:func:`disk_model_key`); a model from it needs no mesh file.
     """
-    from solver.contact import SurfacePairModel, load_mesh
-
     todo = _used_pairs(sc)
     n_build = sum(not cache or model_key(sc, p, sp) not in _MODELS for p, sp in todo)
     built = 0
     meshes = {}
     models: dict[tuple[str, str], object] = {}
-    s = sc.settings
     for plug, sp in todo:
         _check(cancel)
         key = model_key(sc, plug, sp)
@@ -413,21 +414,15 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
         if hit is not None:
             models[(plug.name, sp.name)] = hit
             continue
-        i = sc.plugs.index(plug)
-        if plug.name not in meshes and not _patches_cached(sc, plug, sp):
-            meshes[plug.name] = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
-        try:
-            pa, pb = load_pair_patches(sc, plug, sp, meshes.get(plug.name))
-            mu_a, mu_b = pair_friction(sc, sp)
-            model = SurfacePairModel.build(
-                pa, pb, mu=mu_a, mu_b=mu_b, pressure=s.pressure,
-                grasp_axis=None if sp.grasp_axis is None else np.array(sp.grasp_axis),
-                n_twists=s.twists, n_vertices=s.ls_vertices, name=sp.name,
-                max_edge=s.element_size if s.element_size is not None else "auto")
-        except InputError as exc:
-            j = plug.surface_pairs.index(sp)
-            raise exc.with_context(file=sc.path, field=f"plugs[{i}].surface_pairs[{j}]"
-                                   ) from None
+        dkey = None if disk is None else disk_model_key(sc, plug, sp)
+        t0 = time.perf_counter()
+        model = None if disk is None else disk.load("model", dkey)
+        if model is not None:  # its build times are those of another run: say so instead
+            model.build_times = {"read_from_cache_s": time.perf_counter() - t0}
+        else:
+            model = _build_model(sc, plug, sp, meshes, disk)
+            if disk is not None:
+                disk.store("model", dkey, model)  # as built: before any solve used it
         models[(plug.name, sp.name)] = model
         if cache:
             _cache_model(key, model)
@@ -435,6 +430,32 @@ def build_pair_models(sc: Scenario, progress: ProgressFn | None = None,
         if progress:
             progress(built, n_build)
     return models
+
+
+def _build_model(sc: Scenario, plug: Plug, sp: SurfacePair, meshes: dict,
+                 disk: disk_cache.DiskCache | None):
+    """Build one pair's contact model from its jaw patches (``meshes``: the plug meshes
+    loaded so far, by plug name)."""
+    from solver.contact import SurfacePairModel, load_mesh
+
+    s = sc.settings
+    i = sc.plugs.index(plug)
+    patches = None if disk is None else cached_pair_patches(disk, sc, plug, sp)
+    if patches is None and plug.name not in meshes and not _patches_cached(sc, plug, sp):
+        meshes[plug.name] = load_mesh(plug.mesh, plug.mesh_scale, field=f"plugs[{i}].mesh")
+    try:
+        pa, pb = patches or load_pair_patches(sc, plug, sp, meshes.get(plug.name), disk=disk)
+        mu_a, mu_b = pair_friction(sc, sp)
+        model = SurfacePairModel.build(
+            pa, pb, mu=mu_a, mu_b=mu_b, pressure=s.pressure,
+            grasp_axis=None if sp.grasp_axis is None else np.array(sp.grasp_axis),
+            n_twists=s.twists, n_vertices=s.ls_vertices, name=sp.name,
+            max_edge=s.element_size if s.element_size is not None else "auto")
+    except InputError as exc:
+        j = plug.surface_pairs.index(sp)
+        raise exc.with_context(file=sc.path, field=f"plugs[{i}].surface_pairs[{j}]"
+                               ) from None
+    return model
 
 
 def clear_model_cache() -> None:
@@ -451,24 +472,92 @@ PATCH_CACHE_SIZE = 16
 _PATCHES: OrderedDict[tuple, list] = OrderedDict()
 
 
-def load_pair_patches(sc: Scenario, plug: Plug, sp: SurfacePair, mesh=None):
+def load_pair_patches(sc: Scenario, plug: Plug, sp: SurfacePair, mesh=None, *,
+                      disk: disk_cache.DiskCache | None = None):
     """Both jaw patches of a pair (EC frame, m), checked to lie on the plug mesh.
 
-    ``mesh``: the plug mesh if already loaded (metres). Patches of unchanged files (name,
-    size, mtime) come from a small in-process cache.
+    ``mesh``: the plug mesh if already loaded (metres), or a function that loads it
+    (called only when the patches are not cached). Patches of unchanged files (name,
+    size, mtime) come from a small in-process cache, else from ``disk`` (the persistent
+    cache, :func:`cached_pair_patches`), which the patches computed here are stored in.
     """
+    hit = cached_pair_patches(disk, sc, plug, sp)
+    if hit is not None:
+        return hit
+    i = sc.plugs.index(plug)
+    patches = _load_pair_patches(plug, sp, _patch_key(sc, plug, sp)[0], i,
+                                 mesh() if callable(mesh) else mesh)
+    _remember_patches(sc, plug, sp, patches)
+    if disk is not None:
+        disk.store("patches", disk_patches_key(sc, plug, sp), patches)
+    return list(patches)
+
+
+def cached_pair_patches(disk: disk_cache.DiskCache | None, sc: Scenario, plug: Plug,
+                        sp: SurfacePair) -> list | None:
+    """A pair's jaw patches from the in-process cache, else from ``disk`` (kept in the
+    in-process cache then), else None. Patches in the persistent cache passed the checks
+    of :func:`load_pair_patches` for the same file contents and code."""
     key = _patch_key(sc, plug, sp)
     with _MODELS_LOCK:
         if key in _PATCHES:
             _PATCHES.move_to_end(key)
             return list(_PATCHES[key])
-    i = sc.plugs.index(plug)
-    patches = _load_pair_patches(plug, sp, key[0], i, mesh)
+    if disk is None:
+        return None
+    patches = disk.load("patches", disk_patches_key(sc, plug, sp))
+    if patches is None:
+        return None
+    _remember_patches(sc, plug, sp, patches)
+    return list(patches)
+
+
+def _remember_patches(sc: Scenario, plug: Plug, sp: SurfacePair, patches: list) -> None:
     with _MODELS_LOCK:
-        _PATCHES[key] = patches
+        _PATCHES[_patch_key(sc, plug, sp)] = patches
         while len(_PATCHES) > PATCH_CACHE_SIZE:
             _PATCHES.popitem(last=False)
-    return list(patches)
+
+
+# ------------------------------------------------------------------ persistent cache keys
+def plug_facts_key(plug: Plug) -> str | None:
+    """Key of a plug mesh's facts in the persistent cache (:mod:`solver.cache`): the mesh
+    file's content, its format and the unit scale; None when the file cannot be read."""
+    return disk_cache.entry_key("plug", _plug_mesh_parts(plug))
+
+
+def _plug_mesh_parts(plug: Plug) -> tuple:
+    return (disk_cache.file_part(plug.mesh), Path(plug.mesh).suffix.lower(),
+            float(plug.mesh_scale))
+
+
+def _patches_parts(sc: Scenario, plug: Plug, sp: SurfacePair) -> tuple:
+    """Every input of a pair's jaw patches: the key path and file names (named in the
+    patches and their errors), the contents of the plug mesh and the patch files, the
+    unit scale and the face indices."""
+    def faces(f):
+        return None if f is None else tuple(int(x) for x in f)
+
+    jaws = tuple((None if f is None else str(f), disk_cache.file_part(f))
+                 for f in (sp.jaw_a, sp.jaw_b))
+    return (_patch_key(sc, plug, sp)[0], _plug_mesh_parts(plug), jaws,
+            faces(sp.jaw_a_faces), faces(sp.jaw_b_faces))
+
+
+def disk_patches_key(sc: Scenario, plug: Plug, sp: SurfacePair) -> str | None:
+    """Key of a pair's checked jaw patches in the persistent cache."""
+    return disk_cache.entry_key("patches", _patches_parts(sc, plug, sp))
+
+
+def disk_model_key(sc: Scenario, plug: Plug, sp: SurfacePair) -> str | None:
+    """Key of a pair's contact model in the persistent cache: the patches' inputs and
+    every setting :meth:`solver.contact.SurfacePairModel.build` is given."""
+    s = sc.settings
+    axis = None if sp.grasp_axis is None else tuple(float(v) for v in sp.grasp_axis)
+    settings = (sp.name, axis, tuple(float(v) for v in pair_friction(sc, sp)), s.pressure,
+                int(s.twists), int(s.ls_vertices),
+                None if s.element_size is None else float(s.element_size))
+    return disk_cache.entry_key("model", (_patches_parts(sc, plug, sp), settings))
 
 
 def _patch_key(sc: Scenario, plug: Plug, sp: SurfacePair) -> tuple:
@@ -515,44 +604,81 @@ def _clamped(progress: ProgressFn | None) -> ProgressFn | None:
 
 
 def prepare(sc: Scenario, *, progress: ProgressFn | None = None,
-            cancel: CancelFn | None = None, method: str | None = None) -> Prepared:
+            cancel: CancelFn | None = None, method: str | None = None,
+            disk: disk_cache.DiskCache | None = None) -> Prepared:
     """Trajectories and clamp poses per cable, contact models per (plug, surface pair).
 
     ``progress``: contact models built of their total; ``method``: the contact method
-    :func:`solve_cable` uses (default the scenario's).
+    :func:`solve_cable` uses (default the scenario's); ``disk``: the persistent cache of
+    contact data to use (:mod:`solver.cache`; default none).
     """
     t0 = time.perf_counter()
-    sc = resolve_mesh_defaults(sc)
+    sc = resolve_mesh_defaults(sc, disk)
     plans = _plans(sc, cancel)
-    return _prepare(sc, plans, time.perf_counter() - t0, _clamped(progress), cancel, method)
+    return _prepare(sc, plans, time.perf_counter() - t0, _clamped(progress), cancel, method,
+                    disk)
 
 
-def resolve_mesh_defaults(sc: Scenario) -> Scenario:
+def resolve_mesh_defaults(sc: Scenario, disk: disk_cache.DiskCache | None = None
+                          ) -> Scenario:
     """``sc`` with what parsing leaves to the meshes filled in: each plug's default CCI
     (SPEC section 3: on the plug axis at the back face, z = the mesh's lowest z) and, for a
     plug with a mass, its default centre of mass (SPEC 7.2: the mesh's, of its volume when
-    closed, else of its surface). Reads only the meshes of plugs that need it; returns
-    ``sc`` itself when none does."""
-    from solver.contact import load_mesh
-    from solver.selection.loads import mesh_center_of_mass
-
+    closed, else of its surface). Reads only the meshes of plugs that need it (not even
+    those when their facts are in ``disk``, :func:`plug_mesh_facts`); returns ``sc``
+    itself when none does."""
     plugs = []
     for i, plug in enumerate(sc.plugs):
         need_com = bool(plug.mass) and plug.center_of_mass is None
         if plug.cci is None or need_com:
-            field_ = f"plugs[{i}].mesh"
-            try:
-                mesh = load_mesh(plug.mesh, plug.mesh_scale, field=field_)
-            except InputError as exc:
-                raise exc.with_context(file=sc.path, field=field_) from None
+            facts = plug_mesh_facts(disk, plug, sc.path, f"plugs[{i}].mesh", com=need_com)[0]
             if plug.cci is None:
-                plug = dataclasses.replace(plug, cci=default_cci(float(mesh.bounds[0][2])))
+                plug = dataclasses.replace(plug, cci=default_cci(facts["lo"][2]))
             if need_com:
-                plug = dataclasses.replace(plug, center_of_mass=mesh_center_of_mass(mesh))
+                plug = dataclasses.replace(plug, center_of_mass=facts["com"])
         plugs.append(plug)
     if all(a is b for a, b in zip(plugs, sc.plugs, strict=True)):
         return sc
     return dataclasses.replace(sc, plugs=tuple(plugs))
+
+
+def load_plug_mesh(plug: Plug, file, field_: str):
+    """A plug's mesh (metres, EC frame); errors name ``file`` and ``field_``."""
+    from solver.contact import load_mesh
+
+    try:
+        return load_mesh(plug.mesh, plug.mesh_scale, field=field_)
+    except InputError as exc:
+        raise exc.with_context(file=file, field=field_) from None
+
+
+def plug_mesh_facts(disk: disk_cache.DiskCache | None, plug: Plug, file, field_: str, *,
+                    com: bool = False) -> tuple[dict, object | None]:
+    """What the check and the mesh defaults need of a plug mesh, and the mesh if it was
+    loaded for it (None when the facts came from ``disk``, the persistent cache): a dict
+    of ``triangles``, ``lo`` / ``hi`` (bounds, m, EC frame), ``watertight``, ``dropped``
+    (zero-area triangles removed by :func:`solver.contact.load_mesh`) and ``com`` (the
+    default centre of mass, m, EC frame; computed when ``com`` is asked, else maybe None).
+    Errors of the mesh name ``file`` and ``field_``."""
+    key = None if disk is None else plug_facts_key(plug)
+    facts = None if disk is None else disk.load("plug", key)
+    if facts is not None and (not com or facts.get("com") is not None):
+        return facts, None
+    mesh = load_plug_mesh(plug, file, field_)
+    facts = _mesh_facts(mesh, com or (facts or {}).get("com") is not None)
+    if disk is not None:
+        disk.store("plug", key, facts)
+    return facts, mesh
+
+
+def _mesh_facts(mesh, com: bool) -> dict:
+    from solver.selection.loads import mesh_center_of_mass
+
+    lo, hi = (tuple(float(v) for v in b) for b in mesh.bounds)
+    return {"triangles": len(mesh.faces), "lo": lo, "hi": hi,
+            "watertight": bool(mesh.is_watertight),
+            "dropped": int(mesh.metadata.get("dropped_degenerate_faces", 0)),
+            "com": mesh_center_of_mass(mesh) if com else None}
 
 
 def hanging_plug_load(sc: Scenario, cable: Cable) -> tuple[float, np.ndarray] | None:
@@ -612,7 +738,7 @@ def _plans(sc: Scenario, cancel: CancelFn | None) -> dict[str, CablePlan]:
 
 def _prepare(sc: Scenario, plans: dict[str, CablePlan], t_plans: float,
              progress: ProgressFn | None, cancel: CancelFn | None,
-             method: str | None) -> Prepared:
+             method: str | None, disk: disk_cache.DiskCache | None = None) -> Prepared:
     def model_progress(done: int, total: int) -> None:
         if progress:
             progress(done / total, f"contact model {done}/{total}")
@@ -620,7 +746,7 @@ def _prepare(sc: Scenario, plans: dict[str, CablePlan], t_plans: float,
     if progress:
         progress(0.0, "building contact models")
     t0 = time.perf_counter()
-    models = build_pair_models(sc, model_progress, cancel)
+    models = build_pair_models(sc, model_progress, cancel, disk=disk)
     return Prepared(sc, method or sc.settings.contact_method, plans, models,
                     {"trajectories_s": t_plans, "contact_models_s": time.perf_counter() - t0},
                     input_hashes(sc))
@@ -819,7 +945,8 @@ def waypoint_status(sol, EA: float) -> str:
 
 def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn | None = None,
               method: str | None = None, on_cable: Callable[[CableResult], None] | None = None,
-              meanwhile: Callable[[], None] | None = None) -> StudyResult:
+              meanwhile: Callable[[], None] | None = None,
+              disk: disk_cache.DiskCache | None = None) -> StudyResult:
     """Solve the whole study: :func:`prepare`, then :func:`solve_cable` for every cable.
 
     ``progress(fraction, message)``: fraction of the work units (contact models built,
@@ -828,11 +955,12 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     cable's result as soon as it is solved, in the cables' order (from the thread that
     solved it; it must not raise). ``meanwhile()`` is called once in this thread when it
     has solved the last cable's rod while the grasp forces are still being solved beside
-    it (:func:`study_threads` = 2), e.g. to import what the outputs need.
+    it (:func:`study_threads` = 2), e.g. to import what the outputs need. ``disk``: the
+    persistent cache of contact data (:mod:`solver.cache`; default none).
     """
     progress = _clamped(progress)
     t0 = time.perf_counter()
-    sc = resolve_mesh_defaults(sc)
+    sc = resolve_mesh_defaults(sc, disk)
     plans = _plans(sc, cancel)
     t_plans = time.perf_counter() - t0
     to_build = sum(model_key(sc, p, sp) not in _MODELS for p, sp in _used_pairs(sc))
@@ -840,7 +968,7 @@ def run_study(sc: Scenario, progress: ProgressFn | None = None, cancel: CancelFn
     parts = _ProgressParts(progress, [to_build] + [_plan_units(sc, plans[c.name], per_wrench)
                                                    for c in sc.cables])
     prep, results = _solve_cables(
-        lambda: _prepare(sc, plans, t_plans, parts.part(0), cancel, method),
+        lambda: _prepare(sc, plans, t_plans, parts.part(0), cancel, method, disk),
         Prepared(sc, method or sc.settings.contact_method, plans, {}),
         [c.name for c in sc.cables], parts, cancel, on_cable, meanwhile)
     timings = dict(prep.timings)

@@ -104,30 +104,51 @@ def _first_native_line(buf) -> str:
     return ""
 
 
-def _plug_info(plug, field_: str, file) -> tuple[MeshInfo, object | None]:
-    """The plug's mesh facts, and the loaded mesh unless it is large and not needed."""
-    from solver.contact import load_mesh
+@dataclass
+class _PlugMesh:
+    """A plug mesh as the check sees it: its facts (:func:`solver.study.plug_mesh_facts`;
+    None for a large mesh read only by :func:`stl_info`) and the mesh once loaded
+    (:meth:`get` loads it when a pair's patches are not cached)."""
+
+    plug: object
+    field: str
+    file: object
+    info: MeshInfo
+    facts: dict | None
+    mesh: object | None = None
+
+    def get(self):
+        if self.mesh is None:
+            from solver.study import load_plug_mesh
+
+            self.mesh = load_plug_mesh(self.plug, self.file, self.field)
+        return self.mesh
+
+
+def _plug_info(plug, field_: str, file, disk=None) -> _PlugMesh:
+    """The plug's mesh facts, from ``disk`` (the persistent cache) or from the loaded
+    mesh, unless it is large and not needed (then only its size is read)."""
+    from solver.study import plug_mesh_facts
 
     info = stl_info(plug.mesh, plug.mesh_scale)
     needs_mesh = plug.cci is None or any(sp.jaw_a_faces or sp.jaw_b_faces
                                          for sp in plug.surface_pairs)
     if info is not None and info.triangles > LARGE_MESH_TRIANGLES and not needs_mesh:
-        return info, None
-    try:
-        mesh = load_mesh(plug.mesh, plug.mesh_scale, field=field_)
-    except InputError as exc:
-        raise exc.with_context(file=file, field=field_) from None
-    lo, hi = (np.asarray(b, float) for b in mesh.bounds)
-    return MeshInfo(len(mesh.faces), lo, hi), mesh
+        return _PlugMesh(plug, field_, file, info, None)
+    facts, mesh = plug_mesh_facts(disk, plug, file, field_)
+    info = MeshInfo(facts["triangles"], np.asarray(facts["lo"], float),
+                    np.asarray(facts["hi"], float))
+    return _PlugMesh(plug, field_, file, info, facts, mesh)
 
 
-def resolve_mesh_defaults(sc: Scenario) -> Scenario:
+def resolve_mesh_defaults(sc: Scenario, disk=None) -> Scenario:
     """:func:`solver.study.resolve_mesh_defaults` with what a native mesh reader prints
-    folded into the one-line error (STEP files)."""
+    folded into the one-line error (STEP files). ``disk``: the persistent cache of contact
+    data (:mod:`solver.cache`) to take the meshes' facts from; default none."""
     from solver.study import resolve_mesh_defaults as resolve
 
     with native_output_captured():
-        return resolve(sc)
+        return resolve(sc, disk)
 
 
 @dataclass
@@ -139,21 +160,28 @@ class GeometryReport:
     estimate: WorkEstimate | None = None
 
 
-def validate_geometry(sc: Scenario) -> list[str]:
+def validate_geometry(sc: Scenario, disk=None) -> list[str]:
     """Load every plug mesh and jaw patch; raise InputError (naming file and key path) on
     bad geometry or on a run that would exceed the machine. Returns warnings: things
-    that are allowed but worth a look."""
-    return check_geometry(sc).warnings
+    that are allowed but worth a look. ``disk``: see :func:`check_geometry`."""
+    return check_geometry(sc, disk).warnings
 
 
-def check_geometry(sc: Scenario) -> GeometryReport:
-    """`validate_geometry` with the facts (plug sizes, triangle counts) and the estimate."""
+def check_geometry(sc: Scenario, disk=None) -> GeometryReport:
+    """`validate_geometry` with the facts (plug sizes, triangle counts) and the estimate.
+
+    ``disk``: the persistent cache of contact data (:class:`solver.cache.DiskCache`;
+    default none). Mesh facts and jaw patches found there passed these same checks for
+    the same file contents, settings and code (its key), so they are not loaded and
+    checked again; the jaws' facing and pressure (``build_jaws``), the chords and the
+    work estimate are checked every time. ``python -m solver check`` does not use it.
+    """
 
     with native_output_captured():
-        return _check_geometry(sc)
+        return _check_geometry(sc, disk)
 
 
-def _check_geometry(sc: Scenario) -> GeometryReport:
+def _check_geometry(sc: Scenario, disk=None) -> GeometryReport:
     from solver.contact.pair import build_jaws
     from solver.study import load_pair_patches
 
@@ -161,8 +189,8 @@ def _check_geometry(sc: Scenario) -> GeometryReport:
     used = {n for c in sc.cables for n in (c.plug_a, c.plug_b) if n is not None}
     patches: dict[tuple[str, str], tuple] = {}
     for i, plug in enumerate(sc.plugs):
-        info, mesh = _plug_info(plug, f"plugs[{i}].mesh", sc.path)
-        _plug_facts(rep, i, plug, info, mesh)
+        plug_mesh = _plug_info(plug, f"plugs[{i}].mesh", sc.path, disk)
+        _plug_facts(rep, i, plug, plug_mesh.info, plug_mesh.facts)
         if plug.name not in used:
             rep.warnings.append(f"plug {plug.name!r} is not used by any cable")
         if not plug.surface_pairs:
@@ -170,8 +198,8 @@ def _check_geometry(sc: Scenario) -> GeometryReport:
         for j, sp in enumerate(plug.surface_pairs):
             where = f"plugs[{i}].surface_pairs[{j}]"
             try:
-                pa, pb = load_pair_patches(sc, plug, sp, mesh) if mesh is not None else (
-                    _free_patches(plug, sp, where))
+                pa, pb = (load_pair_patches(sc, plug, sp, plug_mesh.get, disk=disk)
+                          if plug_mesh.facts is not None else _free_patches(plug, sp, where))
                 axis = None if sp.grasp_axis is None else np.array(sp.grasp_axis)
                 build_jaws(pa, pb, sc.settings.friction, sc.settings.pressure, axis)
             except InputError as exc:
@@ -196,7 +224,8 @@ def _free_patches(plug, sp, where: str):
                  for jaw in ("jaw_a", "jaw_b"))
 
 
-def _plug_facts(rep: GeometryReport, i: int, plug, info: MeshInfo, mesh) -> None:
+def _plug_facts(rep: GeometryReport, i: int, plug, info: MeshInfo, facts: dict | None
+                ) -> None:
     dims = " × ".join(f"{v * 1e3:.4g}" for v in info.size)
     rep.facts.append(f"plug {plug.name!r}: {info.triangles} triangles, {dims} mm "
                      f"(mesh_unit {plug.mesh_unit!r})")
@@ -206,17 +235,17 @@ def _plug_facts(rep: GeometryReport, i: int, plug, info: MeshInfo, mesh) -> None
             f"plugs[{i}].mesh_unit: the plug is {dims} mm with mesh_unit "
             f"{plug.mesh_unit!r} — implausible for a connector plug (expected "
             f"{PLUG_SIZE_MIN * 1e3:g} mm … {PLUG_SIZE_MAX * 1e3:g} mm); is the unit right?")
-    if mesh is None:
+    if facts is None:
         rep.warnings.append(f"plugs[{i}].mesh has {info.triangles} triangles: check reads "
                             "only its size; run checks that the patches lie on it")
     else:
-        dropped = mesh.metadata.get("dropped_degenerate_faces", 0)
+        dropped = facts["dropped"]
         if dropped and any(sp.jaw_a_faces or sp.jaw_b_faces for sp in plug.surface_pairs):
             rep.warnings.append(
                 f"plugs[{i}].mesh has {dropped} zero-area triangles, which are dropped: face "
                 "indices count the remaining triangles (as the desktop app shows them), not "
                 "the file's order")
-        if not mesh.is_watertight:
+        if not facts["watertight"]:
             rep.warnings.append(f"plugs[{i}].mesh ({plug.mesh.name}) is not watertight")
 
 

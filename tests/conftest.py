@@ -15,7 +15,8 @@ forbids them. Shared state of parallel workers, and why it is safe:
 - Qt's test-mode settings (``~/.qttest``, the recent-files list of the main window): one
   folder per test session, see :func:`_private_qt_settings`.
 - X displays: pytest-xvfb starts one Xvfb per worker (``-displayfd``, a free display each).
-- Result folders, locks, autosaves, scratch files: below ``tmp_path`` (one base per worker).
+- Result folders, locks, autosaves, scratch files: below ``tmp_path`` (one base per worker);
+  the persistent cache of contact data (solver/cache.py) in one folder of the session.
 - Dask LocalClusters: random scheduler ports, no dashboard (solver.sweep.executor).
 
 Tests of one module that share a module-scoped fixture (a solved study, a built wheel)
@@ -140,6 +141,23 @@ def _compiled_kernels(tmp_path_factory):
             except Exception:  # noqa: BLE001 - the tests that use the kernel report it
                 pass
     yield
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_derived_cache(tmp_path_factory):
+    """The persistent cache of contact data (solver/cache.py) of every run in this session,
+    and of the CLI subprocesses it starts, is one folder of the session's (shared by its
+    workers), not the user's: the suite neither reads another session's entries nor leaves
+    its own behind."""
+    from solver.cache import DIR_ENV
+
+    old = os.environ.get(DIR_ENV)
+    os.environ[DIR_ENV] = str(tmp_path_factory.getbasetemp().parent / "derived-cache")
+    yield
+    if old is None:
+        os.environ.pop(DIR_ENV, None)
+    else:
+        os.environ[DIR_ENV] = old
 
 
 @pytest.fixture(scope="session", autouse=True)

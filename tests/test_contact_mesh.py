@@ -165,7 +165,11 @@ plug = load_mesh({str(tmp_path / "plug.stl")!r}, 1e-3)
 top = np.flatnonzero(plug.face_normals[:, 2] > 0.9)
 Patch.from_faces(plug, top).on_plug(plug)
 assert plug.is_watertight and plug.volume > 0
-assert deferred() == present, deferred()
+# DEFERRED_IMPORTS lists what trimesh 5.2 imports with itself: another release may
+# import other modules (then they load for real: slower, still correct)
+from importlib.metadata import version
+listed = version("trimesh").startswith("5.2.")
+assert deferred() == present or not listed, deferred()
 
 import trimesh
 import scipy.optimize
@@ -177,7 +181,8 @@ assert trimesh.base.Graph is Graph and type(Graph) is type
 assert isinstance(trimesh.creation.box().vertex_adjacency_graph, Graph)
 from PIL import Image
 assert type(Image.Image) is type
-assert deferred() == sorted(set(present) - {{"scipy.optimize", "networkx", "PIL.Image"}})
+assert deferred() == sorted(set(present) - {{"scipy.optimize", "networkx", "PIL.Image"}}) \
+    or not listed
 print("ok")
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

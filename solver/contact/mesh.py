@@ -95,7 +95,9 @@ class _Deferred(types.ModuleType):
     def _stand_in_imported(self) -> None:
         """trimesh is imported: hand out no more forwards, and find where it bound them."""
         self.__names.clear()
-        for module in [m for k, m in sys.modules.items() if k.split(".")[0] == "trimesh"]:
+        # a copy first: another thread may be importing something meanwhile
+        loaded = list(sys.modules.items())
+        for module in [m for k, m in loaded if k.split(".")[0] == "trimesh"]:
             for name, value in list(vars(module).items()):
                 if isinstance(value, _Forward) and value._owner is self:
                     self.__sites.append((module, name, value))
