@@ -175,14 +175,15 @@ import trimesh
 import scipy.optimize
 assert trimesh.nsphere.fit_nsphere(trimesh.creation.icosphere().vertices)[1] > 0.99
 assert trimesh.nsphere.leastsq is scipy.optimize.leastsq   # the forward was replaced
-assert not isinstance(object(), trimesh.base.Graph)          # loads networkx
-from networkx import Graph
-assert trimesh.base.Graph is Graph and type(Graph) is type
-assert isinstance(trimesh.creation.box().vertex_adjacency_graph, Graph)
+if "networkx" in present:  # an optional dependency of trimesh's
+    assert not isinstance(object(), trimesh.base.Graph)      # loads networkx
+    from networkx import Graph
+    assert trimesh.base.Graph is Graph and type(Graph) is type
+    assert isinstance(trimesh.creation.box().vertex_adjacency_graph, Graph)
 from PIL import Image
 assert type(Image.Image) is type
-assert deferred() == sorted(set(present) - {{"scipy.optimize", "networkx", "PIL.Image"}}) \
-    or not listed
+loaded = {{"scipy.optimize", "networkx", "PIL.Image"}}
+assert deferred() == sorted(set(present) - loaded) or not listed, deferred()
 print("ok")
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
