@@ -123,25 +123,46 @@ def file_digest(path: str | Path | None) -> str | None:
     return digest
 
 
-_CODE: list[str] = []
+_CODE: list[str | None] = []
 
 
-def code_digest() -> str:
+def code_digest() -> str | None:
     """SHA-256 of the solver version, the Python version, the sources of
-    :data:`CODE_FILES` and the stamps of :data:`LIBRARIES` (computed once per process)."""
+    :data:`CODE_FILES` and the stamps of :data:`LIBRARIES` (computed once per process).
+
+    In a frozen bundle (installer/) the solver's modules live inside its executable, so
+    the executable's stamp stands for their sources (a rebuilt bundle is another file).
+    None (nothing is cached) when a source is missing otherwise, e.g. an install of
+    bytecode only: the code that computed an entry could not be told apart."""
     if _CODE:
         return _CODE[0]
     h = hashlib.sha256(f"{__version__}\0{sys.version}\0".encode())
-    for name in CODE_FILES:
-        p = _SOLVER / name
-        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
-        for f in files:
-            h.update(f.relative_to(_SOLVER).as_posix().encode() + b"\0")
-            h.update(f.read_bytes())
+    if getattr(sys, "frozen", False):
+        h.update(repr(_file_stamp(sys.executable)).encode())
+    else:
+        for name in CODE_FILES:
+            p = _SOLVER / name
+            files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
+            try:
+                for f in files:
+                    h.update(f.relative_to(_SOLVER).as_posix().encode() + b"\0")
+                    h.update(f.read_bytes())
+            except OSError:
+                _CODE.append(None)
+                return None
     for lib in LIBRARIES:
         h.update(repr(_library_stamp(lib)).encode())
     _CODE.append(h.hexdigest())
     return _CODE[0]
+
+
+def _file_stamp(path: str | Path) -> tuple:
+    """(path, size, mtime in ns) of a file; (path,) when it cannot be read."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return (str(path),)
+    return (str(path), st.st_size, st.st_mtime_ns)
 
 
 def _library_stamp(name: str) -> tuple:
@@ -165,10 +186,12 @@ def entry_key(kind: str, parts: tuple) -> str | None:
     """The key of an entry of ``kind`` computed from ``parts``: a tuple of plain values
     (str, int, float, bool, None, nested tuples), with files given by
     :func:`file_digest`. None (do not cache) when a part is None where a file digest
-    should be, i.e. when any part is the marker :data:`NO_FILE`."""
-    if _contains(parts, NO_FILE):
+    should be, i.e. when any part is the marker :data:`NO_FILE`, or when the code cannot
+    be identified (:func:`code_digest`)."""
+    code = code_digest()
+    if code is None or _contains(parts, NO_FILE):
         return None
-    h = hashlib.sha256(f"{kind}\0{code_digest()}\0".encode())
+    h = hashlib.sha256(f"{kind}\0{code}\0".encode())
     h.update(repr(parts).encode())
     return h.hexdigest()
 

@@ -72,6 +72,31 @@ def test_keys_differ_for_any_changed_part_and_code():
     assert cache.entry_key("model", base + (cache.NO_FILE,)) is None  # unreadable file
 
 
+def test_code_of_a_bundle_is_its_executable_and_missing_sources_disable_the_cache(
+        monkeypatch, tmp_path):
+    """A frozen bundle keeps the solver's modules inside its executable (installer/): the
+    executable's stamp identifies the code, and another build gives other keys. Where a
+    source is missing otherwise, nothing is cached (entry_key None, so no store)."""
+    exe = tmp_path / "cablegrasp-solver"
+    exe.write_bytes(b"build 1")
+    monkeypatch.setattr(cache.sys, "frozen", True, raising=False)
+    monkeypatch.setattr(cache.sys, "executable", str(exe))
+    monkeypatch.setattr(cache, "_SOLVER", tmp_path / "no-sources")
+    monkeypatch.setattr(cache, "_CODE", [])
+    first = cache.entry_key("model", ("x",))
+    assert first is not None and cache.entry_key("model", ("x",)) == first
+    exe.write_bytes(b"build 2, another size")
+    monkeypatch.setattr(cache, "_CODE", [])
+    assert cache.entry_key("model", ("x",)) not in (None, first)
+    monkeypatch.delattr(cache.sys, "frozen")
+    monkeypatch.setattr(cache, "_CODE", [])
+    assert cache.code_digest() is None and cache.entry_key("model", ("x",)) is None
+    disk = DiskCache(tmp_path / "c")
+    disk.store("model", None, 1)
+    assert not (tmp_path / "c").exists()
+    monkeypatch.setattr(cache, "_CODE", [])
+
+
 def test_code_digest_covers_the_contact_sources(monkeypatch):
     key = cache.entry_key("model", ("x",))
     monkeypatch.setattr(cache, "_CODE", ["another version of the code"])
