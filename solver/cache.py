@@ -173,13 +173,7 @@ def _library_stamp(name: str) -> tuple:
     except (ImportError, ValueError):
         spec = None
     origin = None if spec is None else spec.origin
-    if origin is None:
-        return (name, None)
-    try:
-        st = os.stat(origin)
-    except OSError:
-        return (name, origin)
-    return (name, origin, st.st_size, st.st_mtime_ns)
+    return (name, None) if origin is None else (name, *_file_stamp(origin))
 
 
 def entry_key(kind: str, parts: tuple) -> str | None:

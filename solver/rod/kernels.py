@@ -949,6 +949,9 @@ def _max_abs(a):
     return m
 
 
+#: the energy's round-off unit, relative to |E| + scale · L: below ROUNDOFF · (|E| + scale L)
+#: an energy change is not told from rounding (the Newton and damped steps' acceptance)
+ROUNDOFF = 1e-13
 #: why :func:`_undamped_newton` stopped: converged at the top of the Newton loop (the
 #: residual within the tolerance at a positive definite Hessian, gap closed), ...
 FAST_CONVERGED = 0
@@ -1058,7 +1061,7 @@ def _undamped_newton(r, t0, start_mixed, mixed, free, lo, hi, node_lo, node_hi, 
             x, t = xts[0], xts[1]
         energy = _reduced_energy(ch[2], ch[3], t, x, loads, bend, h) + 0.0
         if np.isfinite(energy):
-            roundoff = 1e-13 * (abs(energy) + scale * length)
+            roundoff = ROUNDOFF * (abs(energy) + scale * length)
     while code == FAST_HANDOVER:
         x, t, sig = st[0], st[1], st[2]
         g_x, g_w = st[16], st[17]

@@ -34,7 +34,7 @@ from .steps import Corrector, damped_step, escape_step
 from .symmetry import family_pin, pin_family, rotation_axis
 from .threads import single_blas_thread
 
-#: energy round-off allowance (multiples of 1e-13 (|E| + scale L)) within which a full
+#: energy round-off allowance (multiples of kernels.ROUNDOFF (|E| + scale L)) within which a full
 #: Newton step is judged by its residual instead (see _Newton._undamped)
 ROUNDOFF_SLACK = 1e3
 
@@ -237,8 +237,8 @@ class _Newton:
             except en.GeometryError as exc:
                 return self._failure(r, f"initial state invalid: {exc}", np.inf, np.nan, None)
             energy = prob.energy_at(ev)
-            roundoff = (1e-13 * (abs(energy) + prob.scale * length) if np.isfinite(energy)
-                        else 0.0)
+            roundoff = (kernels.ROUNDOFF * (abs(energy) + prob.scale * length)
+                        if np.isfinite(energy) else 0.0)
         while True:
             g_red = prob.free_rotation_gradient(ev.g_w)
             if kernels.COMPILED:

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .banded import ScaledHessian
+from .kernels import ROUNDOFF
 from .problem import Problem, closure_correction
 from .stability import lowest_scaled_eigenpair, rotation_mode
 
@@ -69,7 +70,7 @@ def damped_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
                 corr: Corrector | None = None) -> StepOutcome:
     """Levenberg-Marquardt step on a positive definite Hessian (Armijo on the energy);
     ``corr``: second-order closure correction of rejected trials."""
-    roundoff = 1e-13 * (abs(energy) + prob.scale * prob.disc.props.length)
+    roundoff = ROUNDOFF * (abs(energy) + prob.scale * prob.disc.props.length)
     for _ in range(30):
         d = lin.solve(-g_full, shift)
         if d is None:
