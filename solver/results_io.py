@@ -6,8 +6,6 @@ import csv
 import io
 import json
 import platform
-import sys
-import types
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -89,12 +87,10 @@ def provenance(res: StudyResult) -> dict:
 
 
 def _trimesh_version() -> str:
-    """trimesh's version (its ``__version__``) without importing it: a run whose contact
-    data came from the persistent cache (solver/cache.py) has not imported it, and the
-    import costs ~1 s of CPU on the 2-core benchmark machine."""
-    module = sys.modules.get("trimesh")
-    if isinstance(module, types.ModuleType) and "__version__" in vars(module):
-        return module.__version__
+    """trimesh's version without importing it (trimesh takes its ``__version__`` from the
+    same package metadata): a run whose contact data came from the persistent cache
+    (solver/cache.py) has not imported it, and the import costs ~1 s of CPU on the 2-core
+    benchmark machine."""
     from importlib.metadata import version
 
     return version("trimesh")
