@@ -907,6 +907,9 @@ def _solve_rod(sc: Scenario, cab: Cable, plan: CablePlan, step, cancel, *,
         last[0] = k
 
     ca, cb = plan.clamps
+    # the phase is shown before the first waypoint, which on a fresh installation also
+    # compiles the rod kernels (about a minute, once)
+    step(0, f"cable mechanics, waypoint 0/{len(ca)}")
     # plug B dangling on a free end B: a tip body
     tip_mass, tip_offset = (hanging_plug_load(sc, cab) if cb is None else None) or (0.0, None)
     try:

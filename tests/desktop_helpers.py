@@ -9,6 +9,10 @@ from pathlib import Path
 
 import pytest
 
+# how long a test waits for a study run in the window: on a fresh installation the first
+# run also compiles the numba kernels (over a minute of CPU on a busy 2-core machine)
+STUDY_TIMEOUT_MS = 300_000
+
 SMALL_SCENARIO = """\
 schema = "cablegrasp.scenario/1"
 name = "desktop test"

@@ -155,8 +155,11 @@ def test_progress_counts_work_done(reference):
     study.run_study(small, progress=lambda f, m: seen.append((f, m)))
     fracs = [f for f, _ in seen]
     assert fracs == sorted(fracs) and fracs[-1] == 1.0
-    rod = [f for f, m in seen if "cable mechanics" in m]
-    assert len(rod) == sc.settings.waypoints  # one report per waypoint solved
+    rod = [(f, m) for f, m in seen if "cable mechanics" in m]
+    # the phase announced before the first waypoint, then one report per waypoint solved
+    assert rod[0][1].endswith(f"waypoint 0/{sc.settings.waypoints}")
+    rod = [f for f, _ in rod[1:]]
+    assert len(rod) == sc.settings.waypoints
     # one unit per waypoint solved and per force evaluation: the rod share is
     # N / (N + pairs * 2 * (N + 2)) of the cable's work (models came from the cache)
     n, pairs = sc.settings.waypoints, 8

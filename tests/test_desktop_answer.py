@@ -16,7 +16,12 @@ import pytest
 os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("pyvistaqt")
 
-from desktop_helpers import open_main_window, when_open, write_small_scenario  # noqa: E402
+from desktop_helpers import (  # noqa: E402
+    STUDY_TIMEOUT_MS,
+    open_main_window,
+    when_open,
+    write_small_scenario,
+)
 from PySide6.QtCore import Qt  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
@@ -32,7 +37,7 @@ def window(qtbot, tmp_path, monkeypatch):
 
 @pytest.fixture
 def solved(window, qtbot):
-    with qtbot.waitSignal(window.study_finished, timeout=120_000):
+    with qtbot.waitSignal(window.study_finished, timeout=STUDY_TIMEOUT_MS):
         window.run_study()
     qtbot.waitUntil(lambda: window.worker is None, timeout=10_000)
     return window
@@ -113,7 +118,7 @@ def test_export_of_unsaved_edits_writes_what_was_solved(window, qtbot, tmp_path)
 
     w = window
     w.cable_table.set_cell(0, "rho_L", "0.5 kg/m")  # unsaved edit, then solve it
-    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS):
         w.run_study()
     qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
     out = tmp_path / "export"

@@ -12,12 +12,10 @@ os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("PySide6")
 pytest.importorskip("pyvistaqt")
 
-from desktop_helpers import write_small_scenario  # noqa: E402
+from desktop_helpers import STUDY_TIMEOUT_MS, write_small_scenario  # noqa: E402
 from PySide6.QtCore import QStandardPaths  # noqa: E402
 
 pytestmark = pytest.mark.gui
-
-RUN_TIMEOUT_MS = 60_000
 
 
 @pytest.fixture(autouse=True)
@@ -106,7 +104,7 @@ def test_length_with_units_and_trajectory_settings(window):
 def test_run_in_worker_then_export_excel(window, qtbot, tmp_path):
     import openpyxl
 
-    with qtbot.waitSignal(window.study_finished, timeout=RUN_TIMEOUT_MS) as blocker:
+    with qtbot.waitSignal(window.study_finished, timeout=STUDY_TIMEOUT_MS) as blocker:
         assert window.run_study()
         assert not window.run_study()  # one at a time
     res = blocker.args[0]
@@ -141,7 +139,7 @@ def test_cancel_stops_the_worker(window, qtbot):
     window.doc.apply(dataclasses.replace(
         window.doc.scenario, settings=dataclasses.replace(window.doc.scenario.settings,
                                                           waypoints=30)), "more waypoints")
-    with qtbot.waitSignal(window.study_cancelled, timeout=RUN_TIMEOUT_MS):
+    with qtbot.waitSignal(window.study_cancelled, timeout=STUDY_TIMEOUT_MS):
         window.run_study()
         window.cancel_study()
     qtbot.waitUntil(lambda: window.worker is None, timeout=10_000)

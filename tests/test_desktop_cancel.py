@@ -13,7 +13,7 @@ import pytest
 os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("pyvistaqt")
 
-from desktop_helpers import write_small_scenario  # noqa: E402
+from desktop_helpers import STUDY_TIMEOUT_MS, write_small_scenario  # noqa: E402
 from PySide6.QtCore import QStandardPaths, Qt  # noqa: E402
 
 pytestmark = pytest.mark.gui
@@ -22,15 +22,15 @@ CANCEL_LIMIT_S = 0.5
 
 @pytest.fixture(scope="module")
 def _warm(tmp_path_factory):
-    """Compile the contact kernels (numba, first use in a process) outside the measured
-    runs: a JIT compile holds the interpreter lock and would freeze any GUI."""
+    """Compile the contact and rod kernels (numba; on a fresh installation over a minute,
+    once) outside the measured runs: a whole study of the small scenario."""
     from solver.scenario import load_scenario
-    from solver.study import clear_model_cache, prepare
+    from solver.study import clear_model_cache, run_study
     from solver.validation import resolve_mesh_defaults
 
     sc = resolve_mesh_defaults(load_scenario(write_small_scenario(
         tmp_path_factory.mktemp("warm"))))
-    prepare(sc)
+    run_study(sc)
     clear_model_cache()
 
 
@@ -115,7 +115,7 @@ def test_next_run_after_cancel_and_rerun_of_one_changed_cable(window, qtbot):
     qtbot.waitUntil(lambda: "cable mechanics" in w.status.text(), timeout=60_000)
     w.cancel_study()
     _settings(w, waypoints=3, elements=12)
-    with qtbot.waitSignal(w.study_finished, timeout=120_000) as first:
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS) as first:
         assert w.run_study()  # waits for the cancelled thread, then solves
     res1 = first.args[0]
     assert res1.cables[0].n_waypoints == 3
@@ -125,7 +125,7 @@ def test_next_run_after_cancel_and_rerun_of_one_changed_cable(window, qtbot):
     sc = w.doc.scenario
     c2 = dataclasses.replace(sc.cables[0], name="cable 2")
     w.doc.apply(dataclasses.replace(sc, cables=sc.cables + (c2,)), "add cable 2")
-    with qtbot.waitSignal(w.study_finished, timeout=120_000) as second:
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS) as second:
         w.run_study()
     res2 = second.args[0]
     assert res2.cable("cable 1") is res1.cable("cable 1")
@@ -134,7 +134,7 @@ def test_next_run_after_cancel_and_rerun_of_one_changed_cable(window, qtbot):
     longer = dataclasses.replace(sc.cables[1], length=sc.cables[1].length * 1.05)
     w.doc.apply(dataclasses.replace(sc, cables=(sc.cables[0], longer)), "longer cable 2")
     t0 = time.perf_counter()
-    with qtbot.waitSignal(w.study_finished, timeout=120_000) as third:
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS) as third:
         w.run_study()
     res3 = third.args[0]
     assert res3.cable("cable 1") is res2.cable("cable 1")

@@ -14,7 +14,12 @@ import pytest
 os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("pyvistaqt")
 
-from desktop_helpers import filleted_prism, open_main_window, write_small_scenario  # noqa: E402
+from desktop_helpers import (  # noqa: E402
+    STUDY_TIMEOUT_MS,
+    filleted_prism,
+    open_main_window,
+    write_small_scenario,
+)
 from PySide6.QtCore import QStandardPaths, Qt  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 from PySide6.QtWidgets import QApplication  # noqa: E402
@@ -209,7 +214,7 @@ def test_edit_and_rerun_touch_only_what_changed(plain_window, qtbot):
     from desktop.render import RenderCounter
 
     w = plain_window
-    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS):
         QTest.keyClick(w, Qt.Key.Key_F5)
     qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
     click_tab(w.editors, w.cable_table)  # a new layout: the views resize (and render)
@@ -237,7 +242,7 @@ def test_edit_and_rerun_touch_only_what_changed(plain_window, qtbot):
     assert w.scene._actors["cable 1"].tube_scalars is None  # stale: the grey stand-in
     assert "out of date" in w.results.stale.text()
 
-    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS):
         QTest.keyClick(w, Qt.Key.Key_F5)
     qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
     qtbot.wait(50)

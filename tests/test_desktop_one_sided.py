@@ -13,7 +13,7 @@ import pytest
 os.environ.setdefault("QT_API", "pyside6")
 pytest.importorskip("pyvistaqt")
 
-from desktop_helpers import open_main_window  # noqa: E402
+from desktop_helpers import STUDY_TIMEOUT_MS, open_main_window  # noqa: E402
 from PySide6.QtCore import Qt  # noqa: E402
 from PySide6.QtTest import QTest  # noqa: E402
 
@@ -33,7 +33,7 @@ def test_one_sided_study_in_the_desktop(window, qtbot):
     w = window
     cable = w.doc.scenario.cables[0]
     assert cable.free_end_b and set(cable.grippers) == {"a"}
-    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS):
         QTest.keyClick(w, Qt.Key.Key_F5)
     qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
     res = w.result.cables[0]
@@ -65,7 +65,7 @@ def test_plug_dangling_on_the_free_end_is_drawn_at_the_rod_end(window, qtbot):
     w = window
     cable = w.doc.scenario.cables[0]
     assert cable.free_end_b and cable.plug_b
-    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS):
         QTest.keyClick(w, Qt.Key.Key_F5)
     qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
     rod = w.result.cable(cable.name).rod
@@ -111,7 +111,7 @@ def test_first_result_widens_the_automatic_framing(window, qtbot):
     hangs: the first result widens the framing so the whole cable is in view, at every
     waypoint (it used to hang below the view until the camera was reset)."""
     w = window
-    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS):
         QTest.keyClick(w, Qt.Key.Key_F5)
     qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
     assert _outside_view(w.scene.plotter, _every_centre_line(w.result)) == 0
@@ -126,7 +126,7 @@ def test_a_camera_the_user_moved_is_kept_by_a_result(window, qtbot):
     p.camera.zoom(3.0)  # the user's own view (as a wheel zoom leaves it)
     p.render()
     mine = np.asarray(p.camera_position.to_list())
-    with qtbot.waitSignal(w.study_finished, timeout=120_000):
+    with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS):
         QTest.keyClick(w, Qt.Key.Key_F5)
     qtbot.waitUntil(lambda: w.worker is None, timeout=10_000)
     np.testing.assert_allclose(np.asarray(p.camera_position.to_list()), mine, atol=1e-12)
