@@ -24,12 +24,14 @@ def scipy_rotation():
     return Rotation
 
 
-# Poses of a scenario (rpy, quaternions) are built without SciPy, whose import (~0.3-0.45 s
-# of CPU: scipy.spatial, .sparse, .linalg) would otherwise be a run's only reason to load
-# it when its contact models come from the disk cache. The arithmetic is SciPy's
-# ``Rotation`` (1.17: elementary quaternions, composed, then the matrix of the quaternion)
-# operation for operation, so the matrices are the ones it gives, bit for bit
-# (tests/test_frames.py compares them).
+# Poses of a scenario (rpy, quaternions) and the rotations of the trajectories are computed
+# without SciPy, whose import (~0.5-0.8 s of CPU: scipy.spatial, .sparse, .linalg) would
+# otherwise be a run's only reason to load it when its contact models come from the disk
+# cache. The arithmetic is SciPy's ``Rotation`` (1.17: elementary quaternions, composed,
+# the matrix of a quaternion; Markley's quaternion of a matrix; the rotation vector of a
+# quaternion and back, with their Taylor series below 1e-3 rad) operation for operation,
+# with libm's sin/cos as its Cython code calls them, so the results are the ones it gives,
+# bit for bit (tests/test_frames.py compares them).
 def _elementary_quat(axis: int, angle: float) -> tuple[float, float, float, float]:
     """Quaternion (x, y, z, w) of a rotation by ``angle`` (rad) about basis axis ``axis``."""
     q = [0.0, 0.0, 0.0, math.cos(angle / 2)]
@@ -54,6 +56,64 @@ def _quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     return np.array([[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
                      [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
                      [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]])
+
+
+def quat_of_matrix(matrix) -> tuple[float, float, float, float]:
+    """Unit quaternion (x, y, z, w) of a rotation matrix (3×3, det > 0), as SciPy's
+    ``Rotation.from_matrix``: a matrix that is not orthonormal to 1e-12 is first replaced by
+    the nearest orthonormal one (SVD), then Markley's formula on the largest of the
+    diagonal and the trace."""
+    m = np.asarray(matrix, dtype=float).reshape(3, 3)
+    if np.linalg.det(m) <= 0.0:
+        raise ValueError(f"not a rotation (determinant ≤ 0): {m.tolist()}")
+    if not np.isclose(m @ m.T, np.eye(3), atol=1e-12).all():
+        u, _, vt = np.linalg.svd(m)
+        m = u @ vt
+    r = m.tolist()
+    trace = r[0][0] + r[1][1] + r[2][2]
+    decision = (r[0][0], r[1][1], r[2][2], trace)
+    choice = max(range(4), key=lambda i: (decision[i], -i))  # the first largest
+    if choice == 3:
+        q = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1], 1 + trace]
+    else:
+        i = choice
+        j, k = (i + 1) % 3, (i + 2) % 3
+        q = [0.0, 0.0, 0.0, r[k][j] - r[j][k]]
+        q[i] = 1 - trace + 2 * r[i][i]
+        q[j] = r[j][i] + r[i][j]
+        q[k] = r[k][i] + r[i][k]
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm
+
+
+def rotvec_of(matrix) -> np.ndarray:
+    """Rotation vector (3,), rad: axis × angle with the angle in [0, π], of a rotation
+    matrix (SciPy's ``Rotation.from_matrix(matrix).as_rotvec()``)."""
+    x, y, z, w = quat_of_matrix(matrix)
+    if w < 0:
+        x, y, z, w = -x, -y, -z, -w
+    angle = 2 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
+    if angle <= 1e-3:  # angle / sin(angle / 2), its Taylor series near 0
+        a2 = angle * angle
+        scale = 2 + a2 / 12 + 7 * a2 * a2 / 2880
+    else:
+        scale = angle / math.sin(angle / 2)
+    return np.array([scale * x, scale * y, scale * z])
+
+
+def matrices_of(rotvecs) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of rotation vectors (n, 3), rad (SciPy's
+    ``Rotation.from_rotvec(rotvecs).as_matrix()``)."""
+    out = []
+    for rx, ry, rz in np.asarray(rotvecs, dtype=float).reshape(-1, 3).tolist():
+        angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if angle <= 1e-3:  # sin(angle / 2) / angle, its Taylor series near 0
+            a2 = angle * angle
+            scale = 0.5 - a2 / 48 + a2 * a2 / 3840
+        else:
+            scale = math.sin(angle / 2) / angle
+        out.append(_quat_matrix(scale * rx, scale * ry, scale * rz, math.cos(angle / 2)))
+    return np.array(out).reshape(-1, 3, 3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,15 +161,15 @@ class Pose:
 
     @staticmethod
     def rot_x(angle: float) -> Pose:
-        return Pose(scipy_rotation().from_rotvec([angle, 0.0, 0.0]).as_matrix())
+        return Pose(matrices_of([angle, 0.0, 0.0])[0])
 
     @staticmethod
     def rot_y(angle: float) -> Pose:
-        return Pose(scipy_rotation().from_rotvec([0.0, angle, 0.0]).as_matrix())
+        return Pose(matrices_of([0.0, angle, 0.0])[0])
 
     @staticmethod
     def rot_z(angle: float) -> Pose:
-        return Pose(scipy_rotation().from_rotvec([0.0, 0.0, angle]).as_matrix())
+        return Pose(matrices_of([0.0, 0.0, angle])[0])
 
     # --- algebra ------------------------------------------------------------------------
     def __matmul__(self, other: Pose) -> Pose:
@@ -129,7 +189,7 @@ class Pose:
         return scipy_rotation().from_matrix(self.rotation).as_euler("xyz")
 
     def quat_wxyz(self) -> np.ndarray:
-        x, y, z, w = scipy_rotation().from_matrix(self.rotation).as_quat()
+        x, y, z, w = quat_of_matrix(self.rotation)
         return np.array([w, x, y, z])
 
     def is_close(self, other: Pose, atol: float = 1e-9) -> bool:
@@ -184,7 +244,7 @@ def transport_twist(pose_b_in_a: Pose, twist_b) -> np.ndarray:
 
 def slerp_rotation(Ra: np.ndarray, Rb: np.ndarray, s: float | np.ndarray) -> np.ndarray:
     """Rotation at fraction ``s`` of the shortest arc from ``Ra`` to ``Rb`` (constant rate)."""
-    rel = scipy_rotation().from_matrix(Ra.T @ Rb).as_rotvec()
+    rel = rotvec_of(Ra.T @ Rb)
     s_arr = np.atleast_1d(np.asarray(s, dtype=float))
-    out = Ra @ scipy_rotation().from_rotvec(s_arr[:, None] * rel).as_matrix()
+    out = Ra @ matrices_of(s_arr[:, None] * rel)
     return out[0] if np.ndim(s) == 0 else out

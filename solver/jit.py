@@ -18,9 +18,12 @@ So the compile time (tens of seconds) is paid once per installation and user, no
 
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
 import os
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 
@@ -50,8 +53,50 @@ def user_cache_dir() -> Path:
     return user_cache_root() / "numba"
 
 
+#: SciPy's compiled tables of BLAS and LAPACK function pointers, which numba imports
+#: (numba.np.linalg ``ensure_blas``/``ensure_lapack``): when it first compiles or loads a
+#: function from its cache, its array-math registry checks that BLAS is there
+_SCIPY_TABLES = ("scipy.linalg.cython_blas", "scipy.linalg.cython_lapack")
+_TABLES_LOCK = threading.Lock()
+
+
+def load_scipy_tables() -> None:
+    """Load :data:`_SCIPY_TABLES` alone (~10 ms) and register them in ``sys.modules``.
+
+    Importing ``scipy.linalg.cython_blas`` the usual way first imports the package
+    ``scipy.linalg`` (~0.5 s of CPU, more than any other import of a run whose contact
+    models come from the disk cache), of which numba uses nothing; numba then finds the
+    tables registered. The package itself imports as usual when something uses it (the
+    tables are then reached with ``from scipy.linalg import cython_blas`` or through
+    ``sys.modules``, not as attributes of the package). Nothing happens where SciPy or
+    the tables are missing or the package is already imported."""
+    with _TABLES_LOCK:
+        if "scipy.linalg" in sys.modules or all(n in sys.modules for n in _SCIPY_TABLES):
+            return
+        try:
+            package = importlib.util.find_spec("scipy.linalg")
+        except (ImportError, ValueError):
+            return
+        if package is None or not package.submodule_search_locations:
+            return
+        for name in _SCIPY_TABLES:
+            spec = importlib.machinery.PathFinder.find_spec(
+                name, list(package.submodule_search_locations))
+            if spec is None or spec.loader is None or name in sys.modules:
+                continue
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except ImportError:
+                del sys.modules[name]
+
+
 def cache_enabled(module_file: str) -> bool:
     """Whether the kernels of ``module_file`` can use numba's cache (see module doc)."""
+    # every kernel module asks this before its first compile or cache load: the moment to
+    # give numba SciPy's tables without SciPy's package
+    load_scipy_tables()
     if os.environ.get("NUMBA_CACHE_DIR"):
         return True
     source = Path(module_file)

@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -159,3 +160,53 @@ def _pose_specs(obj) -> list:
     if isinstance(obj, dict):
         return [s for x in obj.values() for s in _pose_specs(x)]
     return []
+
+
+def _rotvec_cases(rng) -> np.ndarray:
+    """Rotation vectors where the conversions branch or lose digits: general, below the
+    Taylor threshold (1e-3 rad), close to π, about one axis, and zero."""
+    unit = rng.normal(size=(4000, 3))
+    unit /= np.linalg.norm(unit, axis=1)[:, None]
+    angles = np.concatenate([rng.uniform(0, math.pi, 1000), rng.uniform(0, 2e-3, 1000),
+                             math.pi - rng.uniform(0, 1e-3, 1000), rng.uniform(-7, 7, 1000)])
+    vecs = unit * angles[:, None]
+    vecs[3000:] = 0.0
+    vecs[3000:, 0] = angles[3000:]  # about x only
+    return np.vstack([vecs, np.zeros((1, 3))])
+
+
+def test_rotation_vector_conversions_are_scipys():
+    """frames.matrices_of / rotvec_of / quat_of_matrix, which the trajectories use instead of
+    SciPy's Rotation (a run whose contact models are cached imports no scipy.spatial), give
+    SciPy's results: bit for bit with SciPy 1.17, asserted to a few ulps so that another
+    SciPy's rounding passes; rotation vectors within 1e-3 rad of π, whose axis is
+    ill-conditioned, are compared as rotations."""
+    from solver.frames import matrices_of, quat_of_matrix, rotvec_of
+
+    rng = np.random.default_rng(11)
+    vecs = _rotvec_cases(rng)
+    mats = matrices_of(vecs)
+    assert mats.shape == (len(vecs), 3, 3)
+    assert np.max(np.abs(mats - Rotation.from_rotvec(vecs).as_matrix())) <= 4.5e-16
+    turn = Rotation.from_rotvec(rng.normal(size=(len(vecs), 3))).as_matrix()
+    worst_vec = worst_quat = 0.0
+    for R in np.concatenate([mats, turn @ mats]):
+        want = Rotation.from_matrix(R)
+        got = rotvec_of(R)
+        if np.linalg.norm(got) < math.pi - 1e-3:
+            worst_vec = max(worst_vec, float(np.max(np.abs(got - want.as_rotvec()))))
+        np.testing.assert_allclose(matrices_of(got)[0], R, atol=2e-15)
+        worst_quat = max(worst_quat, float(np.max(np.abs(np.array(quat_of_matrix(R))
+                                                         - want.as_quat()))))
+    assert worst_vec <= 2e-15 and worst_quat <= 4.5e-16
+
+
+def test_rotation_of_a_matrix_that_is_not_quite_orthonormal_and_of_a_reflection():
+    from solver.frames import rotvec_of
+
+    R = Rotation.from_rotvec([0.3, -0.2, 0.9]).as_matrix()
+    bent = R + 1e-9 * np.arange(9.0).reshape(3, 3)  # orthonormalised first, as SciPy does
+    np.testing.assert_allclose(rotvec_of(bent), Rotation.from_matrix(bent).as_rotvec(),
+                               atol=1e-15)
+    with pytest.raises(ValueError, match="determinant"):
+        rotvec_of(np.diag([1.0, 1.0, -1.0]))

@@ -9,9 +9,13 @@ cost a fraction of a millisecond.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import clarabel
 import numpy as np
-import scipy.sparse as sp
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 
 def scaled(w: np.ndarray, length: float) -> np.ndarray:
@@ -39,7 +43,11 @@ def unit_direction(x: np.ndarray, length: float) -> tuple[np.ndarray, float]:
 class GaugeProgram:
     """``min f`` over ``z = [f, …]`` with ``A z + s = b(d)``, ``s ∈ cones``."""
 
-    def __init__(self, A: sp.csc_matrix, cones: list, tol: float):
+    def __init__(self, A: sp.csc_matrix | np.ndarray, cones: list, tol: float):
+        # SciPy's sparse matrices (~0.3 s of import) only where a conic program is built:
+        # a run whose contact models come from the disk cache may never build one
+        import scipy.sparse as sp
+
         self.A = sp.csc_matrix(A)
         nvar = self.A.shape[1]
         self.P = sp.csc_matrix((nvar, nvar))

@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 import clarabel
 import numpy as np
-import scipy.sparse as sp
 
 from solver.contact.blas import single_threaded_blas
 from solver.contact.conic import GaugeProgram, scaled, unit_direction, unscaled
@@ -90,6 +89,8 @@ class ConicExactSolver:
 
     def __init__(self, jaws: tuple[JawSurface, JawSurface], length: float | None = None,
                  tol: float = 1e-9):
+        import scipy.sparse as sp  # see solver.contact.conic.GaugeProgram
+
         self.length = characteristic_length(jaws) if length is None else length
         data = [_jaw_data(j, self.length) for j in jaws]
         friction = any(j.mu > 0 for j in jaws)       # per-jaw μ (a jaw may be frictionless)

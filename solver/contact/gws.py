@@ -23,7 +23,6 @@ from typing import TYPE_CHECKING
 
 import clarabel
 import numpy as np
-import scipy.sparse as sp
 
 from solver.contact.conic import GaugeProgram, scaled, unit_direction
 
@@ -180,7 +179,7 @@ class EllipsoidSOCP:
             blk[1:, off:off + k] = -np.eye(k)
             rows.append(blk)
             cones.append(clarabel.SecondOrderConeT(k + 1))
-        self.program = GaugeProgram(sp.csc_matrix(np.concatenate(rows)), cones, tol)
+        self.program = GaugeProgram(np.concatenate(rows), cones, tol)
         self.last_dual: np.ndarray | None = None
 
     def solve(self, x: np.ndarray) -> tuple[float, str]:
@@ -219,7 +218,7 @@ class VertexLP:
         ub[1, 1 + na:] = 1.0
         nn = np.concatenate([np.zeros((nvar - 1, 1)), -np.eye(nvar - 1)], axis=1)
         cones = [clarabel.ZeroConeT(6), clarabel.NonnegativeConeT(2 + nvar - 1)]
-        self.program = GaugeProgram(sp.csc_matrix(np.concatenate([eq, ub, nn])), cones, tol)
+        self.program = GaugeProgram(np.concatenate([eq, ub, nn]), cones, tol)
 
     def solve(self, x: np.ndarray) -> tuple[float, str]:
         xh, nx = unit_direction(x, self.length)

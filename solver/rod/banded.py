@@ -10,8 +10,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import LinAlgError
-from scipy.linalg.lapack import dpbtrf, dpbtrs
+from numpy.linalg import LinAlgError  # SciPy's LinAlgError is this class
 
 from . import kernels
 
@@ -74,6 +73,8 @@ def cholesky(mat: np.ndarray, shift: float = 0.0) -> np.ndarray:
         if info > 0:
             raise LinAlgError(f"{info}-th leading minor not positive definite")
         return cb
+    from scipy.linalg.lapack import dpbtrf  # without numba only (SciPy: ~0.4 s of import)
+
     if shift != 0.0:
         mat = mat.copy()
         mat[0] += shift
@@ -92,6 +93,8 @@ def cho_solve(cb: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     equivalent :func:`kernels.pbtrs`); ``rhs`` (m,) or (m, k)."""
     if kernels.COMPILED:
         return kernels.pbtrs(cb, rhs)
+    from scipy.linalg.lapack import dpbtrs
+
     x, info = dpbtrs(cb, rhs, lower=1)
     if info != 0:
         raise ValueError(f"illegal value in {-info}-th argument of internal pbtrs")

@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import LinAlgError
-from scipy.sparse.linalg import LinearOperator, eigsh
+from numpy.linalg import LinAlgError  # SciPy's LinAlgError is this class
 
 from .banded import ScaledHessian, band_matvec, cho_solve, cholesky
 
@@ -241,6 +240,9 @@ def condensed_lowest_eigenvalue(cond: Condensed, tol: float = 1e-12) -> float:
         inv = np.column_stack([apply(e) for e in np.eye(m)])
         mu_inv = float(np.linalg.eigvalsh(0.5 * (inv + inv.T)).max())
     else:
+        # SciPy's Lanczos (~0.4 s of import) only for the condensed test of a long rod
+        from scipy.sparse.linalg import LinearOperator, eigsh
+
         op = LinearOperator((m, m), matvec=apply, dtype=float)
         v0 = np.cos(np.arange(m) * _ROT_START_FREQ) + 0.2
         mu_inv = float(eigsh(op, k=1, which="LA", v0=v0, tol=tol,

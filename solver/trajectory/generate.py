@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from solver.errors import InputError
-from solver.frames import ROT_X_PI, Pose, scipy_rotation
+from solver.frames import ROT_X_PI, Pose, matrices_of, rotvec_of
 from solver.trajectory.plan import EndPlan, TrajectoryPlan
 from solver.trajectory.relaxed import (
     CableGeometry,
@@ -59,8 +59,8 @@ class TransferPath:
         lat = np.cross(_UP, mid)
         n = np.linalg.norm(lat)
         self.lateral = lat / n if n > 1e-12 else np.array([1.0, 0.0, 0.0])
-        self._rel = {g: scipy_rotation().from_matrix(e.supply.rotation.T @ e.mating.rotation
-                                             ).as_rotvec() for g, e in self.ends.items()}
+        self._rel = {g: rotvec_of(e.supply.rotation.T @ e.mating.rotation)
+                     for g, e in self.ends.items()}
 
     # ----------------------------------------------------------------------------------
     def rotation_progress(self, g: str, s: np.ndarray) -> np.ndarray:
@@ -71,7 +71,7 @@ class TransferPath:
         """(n, 3, 3) EC orientations of plug g: slerp on its rotation schedule."""
         r = self.rotation_progress(g, s)
         R0 = self.ends[g].supply.rotation
-        return R0 @ scipy_rotation().from_rotvec(r[:, None] * self._rel[g]).as_matrix()
+        return R0 @ matrices_of(r[:, None] * self._rel[g])
 
     def via(self, g: str, s: np.ndarray) -> np.ndarray:
         e = self.plan.end(g)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solver.frames import Pose, scipy_rotation, skew
+from solver.frames import Pose, rotvec_of, skew
 
 _E3 = np.array([0.0, 0.0, 1.0])
 
@@ -61,11 +61,11 @@ def force_free_offset(phi: np.ndarray, length: float) -> np.ndarray:
 def continuous_rotvecs(R: np.ndarray) -> np.ndarray:
     """Rotation vectors of the (n, 3, 3) rotations, continuous along the sequence.
 
-    SciPy returns the principal vector (|φ| ≤ π), which flips its axis when the angle
-    passes π; of the two equivalent vectors φ and φ − 2π φ/|φ| the one closer to the
-    previous entry is kept (the first entry is principal).
+    :func:`~solver.frames.rotvec_of` returns the principal vector (|φ| ≤ π), which flips
+    its axis when the angle passes π; of the two equivalent vectors φ and φ − 2π φ/|φ|
+    the one closer to the previous entry is kept (the first entry is principal).
     """
-    phi = scipy_rotation().from_matrix(R).as_rotvec()
+    phi = np.array([rotvec_of(r) for r in R]).reshape(-1, 3)
     out = phi.copy()
     for k in range(1, len(phi)):
         th = np.linalg.norm(phi[k])

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from solver.errors import InputError
-from solver.frames import Pose, scipy_rotation
+from solver.frames import Pose, matrices_of, rotvec_of
 
 PHASES: tuple[str, str, str] = ("removal", "transfer", "mating")
 """Names of the three phases, in order."""
@@ -100,10 +100,11 @@ class EndMotion:
     def transfer_angle(self) -> float:
         """Angle (rad, in [0, π]) of the shortest rotation from supply to mating orientation.
 
-        For a turn of exactly π the axis is ambiguous; SciPy's choice is used consistently.
+        For a turn of exactly π the axis is ambiguous; SciPy's choice
+        (:func:`solver.frames.rotvec_of`) is used consistently.
         """
         rel = self.supply.rotation.T @ self.mating.rotation
-        return float(np.linalg.norm(scipy_rotation().from_matrix(rel).as_rotvec()))
+        return float(np.linalg.norm(rotvec_of(rel)))
 
     def nominal_durations(self, settings: MotionSettings) -> tuple[float, float, float]:
         """Durations (s) of removal, transfer and mating of this plug alone at nominal speeds."""
@@ -277,8 +278,8 @@ def poses_at(end: EndMotion, phase_times: Sequence[float], taus: Sequence[float]
     pos = (p0 + s1[:, None] * (p1 - p0) + s2[:, None] * (p2 - p1)
            + s3[:, None] * (p3 - p2))
     R0, R3 = end.supply.rotation, end.mating.rotation
-    rel = scipy_rotation().from_matrix(R0.T @ R3).as_rotvec()
-    rot = R0 @ scipy_rotation().from_rotvec(s2[:, None] * rel).as_matrix()
+    rel = rotvec_of(R0.T @ R3)
+    rot = R0 @ matrices_of(s2[:, None] * rel)
     return tuple(Pose(r, p) for r, p in zip(rot, pos, strict=True))
 
 
