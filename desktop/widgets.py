@@ -7,10 +7,11 @@ from PySide6.QtCore import QPoint, QRect, QSize, Qt, Signal
 from PySide6.QtGui import QColor
 from PySide6.QtWidgets import QFormLayout, QLabel, QLayout, QLineEdit, QWidget
 
+from solver import units
 from solver.errors import InputError
 from solver.scenario.limits import Limit
 from solver.scenario.write import unit_of
-from solver.units import Q_, Dimension, parse_quantity
+from solver.units import Dimension, parse_quantity
 
 INVALID_COLOR = QColor(255, 200, 200)
 INVALID_STYLE = "QLineEdit { background: #ffc8c8; }"
@@ -21,7 +22,7 @@ def display_text(value_si: float, unit: str, digits: int = 6) -> str:
     """A short text of an SI value in ``unit`` (``digits`` significant digits)."""
     if not unit:
         return f"{value_si:.{digits}g}"
-    factor = Q_(1.0, unit).to_base_units().magnitude
+    factor = units.Q_(1.0, unit).to_base_units().magnitude
     return f"{value_si / factor:.{digits}g} {unit}"
 
 

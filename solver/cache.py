@@ -151,7 +151,7 @@ def code_digest() -> str | None:
                 _CODE.append(None)
                 return None
     for lib in LIBRARIES:
-        h.update(repr(_library_stamp(lib)).encode())
+        h.update(repr(library_stamp(lib)).encode())
     _CODE.append(h.hexdigest())
     return _CODE[0]
 
@@ -165,7 +165,7 @@ def _file_stamp(path: str | Path) -> tuple:
     return (str(path), st.st_size, st.st_mtime_ns)
 
 
-def _library_stamp(name: str) -> tuple:
+def library_stamp(name: str) -> tuple:
     """(name, file, size, mtime) of a library's package file, without importing it (an
     upgrade rewrites it); ``(name, None)`` when it is not installed."""
     try:
@@ -347,4 +347,4 @@ def default_cache() -> DiskCache | None:
 
 __all__ = ["DIR_ENV", "ENV", "NO_FILE", "SIZE_ENV", "CacheStats", "DiskCache", "cache_folder",
            "code_digest", "default_cache", "enabled", "entry_key", "file_digest", "file_part",
-           "max_bytes"]
+           "library_stamp", "max_bytes"]

@@ -19,7 +19,7 @@ import numpy as np
 from solver.errors import InputError
 from solver.library import RESOURCES  # the shipped data: checkout, wheel or bundle
 from solver.tomlfile import read_toml
-from solver.units import FORCE, LENGTH, Q_, TORQUE, Dimension, parse_quantity
+from solver.units import FORCE, LENGTH, TORQUE, Dimension, format_quantity, parse_quantity
 
 GRIPPER_SCHEMA = "cablegrasp.grippers/1"
 ILLUSTRATIVE = "illustrative"
@@ -248,4 +248,4 @@ def display(value: float, unit: str, digits: int = 3) -> str:
     """``value`` (SI) in ``unit`` for messages, e.g. ``0.75 N*m``."""
     if unit in ("N", "N*m", "kg", ""):
         return f"{value:.{digits}g} {unit}".strip()
-    return f"{Q_(value, Q_(1, unit).to_base_units().units).to(unit).magnitude:.{digits}g} {unit}"
+    return format_quantity(value, unit, digits, exact=False)

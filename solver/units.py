@@ -3,24 +3,39 @@
 Every quantity a user types or a file holds may carry a unit (``"50 mm^2"``,
 ``"1.2 N*m^2"``, ``"90 deg"``). A bare number means SI, except angles read from files,
 which must carry a unit. Everything returned is a plain SI float.
+
+pint and its registry (~0.4 s of CPU, a tenth of a run) load on first use, and what pint
+answered for :func:`parse_quantity`'s texts and :func:`format_quantity` is remembered per
+user in the disk cache (:mod:`solver.cache`, keyed by pint's installed files and this
+module's source), so a start that meets only texts it has seen before does not import
+pint at all. ``ureg`` and ``Q_`` (pint's registry and its Quantity) are module attributes
+that load pint when read.
 """
 
 from __future__ import annotations
 
+import atexit
 import math
 import re
 import sys
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache, lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from solver.errors import InputError
 from solver.jit import user_cache_root
+
+if TYPE_CHECKING:
+    import pint
 
 #: optional packages pint imports when they are installed, for features CableGrasp does not
 #: use: dask (our [dask] extra, for sweeps) only gives pint Quantity.compute()/persist()
 #: of dask arrays, and importing dask.base costs 0.1-0.3 s of CPU at every start
 PINT_SKIPS = ("dask",)
+_PINT_LOCK = threading.RLock()
 
 
 def _import_pint():
@@ -43,10 +58,7 @@ def _import_pint():
     return pint
 
 
-pint = _import_pint()
-
-
-def _registry() -> pint.UnitRegistry:
+def _registry(pint) -> pint.UnitRegistry:
     """pint's registry, its parsed definitions cached per user (~10× faster start).
 
     pint writes that cache without a lock, so a start that meets a half-written or
@@ -63,8 +75,92 @@ def _registry() -> pint.UnitRegistry:
         return pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
 
 
-ureg = _registry()
-Q_ = ureg.Quantity
+_PINT: dict[str, object] = {}
+
+
+def _pint():
+    """The pint module and, made with it, the program's registry (once, thread-safe)."""
+    with _PINT_LOCK:
+        if not _PINT:
+            module = _import_pint()
+            _PINT["ureg"] = _registry(module)
+            _PINT["pint"] = module
+        return _PINT["pint"]
+
+
+def _ureg() -> pint.UnitRegistry:
+    _pint()
+    return _PINT["ureg"]
+
+
+def _quantity(*args, **kwargs):
+    return _ureg().Quantity(*args, **kwargs)
+
+
+def __getattr__(name: str):
+    """``ureg``, ``Q_`` and ``pint``: loaded on first use (see the module doc)."""
+    if name == "ureg":
+        return _ureg()
+    if name == "Q_":
+        return _ureg().Quantity
+    if name == "pint":
+        return _pint()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+class _Memo:
+    """What pint answered, kept between starts: ``kind`` ("parse", "format") → arguments →
+    result, one entry of the disk cache (:class:`solver.cache.DiskCache`, kind "units"),
+    read on first use and written back at exit when it has grown. Off with the disk cache
+    (``CABLEGRASP_CACHE=0``); a missing, corrupt or unwritable entry only means pint is
+    asked again."""
+
+    #: at most this many results are kept (a scenario has a few hundred texts)
+    MAX_ITEMS = 20_000
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._table: dict[str, dict] | None = None
+        self._disk = self._key = None
+        self._dirty = False
+
+    def _load(self) -> dict[str, dict]:
+        if self._table is None:
+            from solver import cache
+
+            self._table = {"parse": {}, "format": {}}
+            self._disk = cache.default_cache()
+            if self._disk is not None:
+                self._key = cache.entry_key("units", (cache.library_stamp("pint"),
+                                                      cache.file_part(Path(__file__))))
+                stored = self._disk.load("units", self._key)
+                if isinstance(stored, dict) and set(stored) == set(self._table):
+                    self._table = stored
+        return self._table
+
+    def get(self, kind: str, args: tuple):
+        with self._lock:
+            return self._load()[kind].get(args)
+
+    def put(self, kind: str, args: tuple, result) -> None:
+        with self._lock:
+            table = self._load()
+            if self._disk is None or sum(map(len, table.values())) >= self.MAX_ITEMS:
+                return
+            table[kind][args] = result
+            if not self._dirty:
+                self._dirty = True
+                atexit.register(self.flush)
+
+    def flush(self) -> None:
+        """Write the table back if it has grown (at exit; also callable any time)."""
+        with self._lock:
+            if self._dirty and self._disk is not None:
+                self._dirty = False
+                self._disk.store("units", self._key, self._table)
+
+
+_MEMO = _Memo()
 
 
 @dataclass(frozen=True)
@@ -81,7 +177,7 @@ class Dimension:
 
 @cache
 def _dimensionality(unit: str):
-    return ureg.parse_units(unit).dimensionality
+    return _ureg().parse_units(unit).dimensionality
 
 
 LENGTH = Dimension("length", "m")
@@ -132,7 +228,19 @@ def parse_quantity(value: object, dim: Dimension, *, field: str | None = None,
 @lru_cache(maxsize=8192)
 def _parse_text(value: str, dim: Dimension, require_unit: bool) -> tuple[float, str]:
     """(SI value, "") or (nan, the reason it cannot be read) for a quantity text; cached,
-    since a scenario repeats its texts and pint's parser dominates reading a file."""
+    since a scenario repeats its texts and pint's parser dominates reading a file, and
+    remembered between starts (:class:`_Memo`)."""
+    args = (value, dim.si_unit, require_unit)
+    known = _MEMO.get("parse", args)
+    if known is None:
+        known = _parse_with_pint(value, dim, require_unit)
+        _MEMO.put("parse", args, known)
+    return known
+
+
+def _parse_with_pint(value: str, dim: Dimension, require_unit: bool) -> tuple[float, str]:
+    pint = _pint()
+    Q_ = _quantity
     text = value.strip()
     if not text:
         return math.nan, f"empty value, expected {_a(dim.name)}"
@@ -189,6 +297,7 @@ def same_quantity(a: str, b: str) -> bool:
     """Whether two quantity texts mean the very same SI value ("0.30 m", "300 mm")."""
     if _unsafe_expression(a) or _unsafe_expression(b):
         return False
+    pint, Q_ = _pint(), _quantity
     try:
         qa, qb = Q_(a), Q_(b)
         if not (isinstance(qa, pint.Quantity) and isinstance(qb, pint.Quantity)):
@@ -246,7 +355,17 @@ def format_quantity(value_si: float, unit: str, digits: int = 6, *, exact: bool 
     """
     if not unit:
         return repr(float(value_si))
-    si = ureg.parse_units(_si_for(unit))
+    args = (float(value_si), unit, digits, exact)
+    known = _MEMO.get("format", args)
+    if known is None:
+        known = _format_with_pint(*args)
+        _MEMO.put("format", args, known)
+    return known
+
+
+def _format_with_pint(value_si: float, unit: str, digits: int, exact: bool) -> str:
+    Q_ = _quantity
+    si = _ureg().parse_units(_si_for(unit))
     mag = float(Q_(value_si, si).to(unit).magnitude)
 
     def back(x: float) -> float:
@@ -274,4 +393,4 @@ def format_quantity(value_si: float, unit: str, digits: int = 6, *, exact: bool 
 @cache
 def _si_for(unit: str) -> str:
     """The SI (base-unit) expression of ``unit``: values in it equal our SI floats."""
-    return str(Q_(1.0, unit).to_base_units().units)
+    return str(_quantity(1.0, unit).to_base_units().units)

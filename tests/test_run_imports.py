@@ -1,6 +1,7 @@
-"""What a `run` imports (issue 11: the CLI run in ≤ 4 s): with its contact models in the
-disk cache, a fresh `python -m solver run` loads no mesh library and none of SciPy's big
-packages (linalg, sparse, spatial: ~0.8 s of CPU together), and gives the same bytes."""
+"""What a `run` imports (issue 11: the CLI run in ≤ 4 s): with its contact models and
+pint's answers in the disk cache, a fresh `python -m solver run` loads no mesh library, no
+pint and none of SciPy's big packages (linalg, sparse, spatial: ~0.8 s of CPU together;
+pint ~0.4 s), and gives the same bytes."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ _RUN = """
 import json, sys
 from solver.cli import main
 rc = main(["run", sys.argv[1], "--out", sys.argv[2], "--quiet"])
-names = ("trimesh", "scipy.linalg", "scipy.sparse", "scipy.spatial", "scipy.optimize")
+names = ("trimesh", "pint", "scipy.linalg", "scipy.sparse", "scipy.spatial", "scipy.optimize")
 print("IMPORTED " + json.dumps({"rc": rc, "modules": [n for n in names if n in sys.modules],
                                 "tables": "scipy.linalg.cython_blas" in sys.modules}))
 """
@@ -31,13 +32,14 @@ def _run(scenario, out, env) -> dict:
     return json.loads(line.removeprefix("IMPORTED "))
 
 
-def test_a_warm_run_imports_no_mesh_library_and_no_big_scipy_package(tmp_path):
+def test_a_warm_run_imports_no_mesh_library_no_pint_and_no_big_scipy_package(tmp_path):
     scenario = write_small_scenario(tmp_path / "study")
     env = {**os.environ, "CABLEGRASP_CACHE_DIR": str(tmp_path / "cache"),
            "CABLEGRASP_PLOT_WORKERS": "0"}
     env.pop("CABLEGRASP_CACHE", None)
     cold = _run(scenario, tmp_path / "cold", env)
-    assert cold["rc"] == 0 and "trimesh" in cold["modules"]  # the meshes were read
+    # the meshes were read, pint parsed the texts
+    assert cold["rc"] == 0 and {"trimesh", "pint"} <= set(cold["modules"])
     warm = _run(scenario, tmp_path / "warm", env)
     assert warm == {"rc": 0, "modules": [], "tables": True}
     for name in ("grasp_forces.csv", "plots"):

@@ -2,7 +2,7 @@ import math
 import shutil
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from solver.errors import InputError
@@ -58,6 +58,7 @@ def test_vector_length_checked():
         parse_vector(["1 m", "2 m"], LENGTH, 3, field="position")
 
 
+@settings(deadline=None)  # the first example may import pint (loaded on first use)
 @given(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False))
 def test_format_round_trips_exactly(x):
     for unit, dim in (("deg", ANGLE), ("mm", LENGTH), ("MN", FORCE), ("N*m^2",
@@ -101,7 +102,8 @@ def test_pint_cache_is_used_and_a_broken_one_is_survived(tmp_path):
 
     probe = ("import solver.units as u; "
              "print(u.parse_quantity('3 mm', u.LENGTH), u.parse_quantity('90 deg', u.ANGLE))")
-    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
+    # without the memo of pint's answers, which would spare later starts pint altogether
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path), CABLEGRASP_CACHE="0")
 
     def start() -> str:
         out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
@@ -120,3 +122,51 @@ def test_pint_cache_is_used_and_a_broken_one_is_survived(tmp_path):
     shutil.rmtree(tmp_path / "cablegrasp")
     (tmp_path / "cablegrasp").write_text("not a folder")
     assert start() == expected
+
+
+_MEMO_PROBE = """
+import json, sys
+import solver.units as u
+out = [u.parse_quantity("3 mm", u.LENGTH), u.parse_quantity("90 deg", u.ANGLE),
+       u.parse_quantity("1.2 N*m^2", u.BENDING_STIFFNESS), u.format_quantity(0.3, "mm"),
+       u.format_quantity(math_pi := 3.141592653589793, "deg"),
+       u.format_quantity(1e-3, "mm", 3, exact=False)]
+try:
+    u.parse_quantity("3 kg", u.LENGTH, field="plugs[0].size")
+except Exception as exc:
+    out.append(str(exc))
+print(json.dumps({"out": out, "pint": "pint" in sys.modules}))
+"""
+
+
+def _memo_start(env) -> dict:
+    import json
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _MEMO_PROBE], env=env, capture_output=True,
+                          text=True, check=True)
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_pints_answers_are_remembered_between_starts(tmp_path):
+    """A start that meets only texts an earlier start parsed or formatted gets pint's very
+    answers (values, texts, error messages) without importing pint; with the disk cache
+    off (or another pint or units.py: another key) pint answers again."""
+    import os
+
+    env = {**os.environ, "CABLEGRASP_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop("CABLEGRASP_CACHE", None)
+    first = _memo_start(env)
+    assert first["pint"]
+    assert first["out"][:3] == [0.003, math.pi / 2, 1.2]
+    assert "plugs[0].size" in first["out"][-1] and "mass" in first["out"][-1]
+    again = _memo_start(env)
+    assert again == {"out": first["out"], "pint": False}
+    off = _memo_start({**env, "CABLEGRASP_CACHE": "0"})
+    assert off == {"out": first["out"], "pint": True}
+    # a damaged entry is ignored: pint answers, and the entry is written again
+    for p in (tmp_path / "cache" / "units").glob("*.pkl"):
+        p.write_bytes(p.read_bytes()[:-7])
+    assert _memo_start(env) == first
+    assert _memo_start(env) == again

@@ -30,12 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
+from solver import units
 from solver.errors import InputError
 from solver.scenario import Scenario, scenario_from_dict
 from solver.sweep import keypath
 from solver.sweep.keypath import KeyPathError, Target
 from solver.tomlfile import read_toml
-from solver.units import Q_
 
 SCHEMA = "cablegrasp.sweep/1"
 MODES = ("grid", "random", "latin")
@@ -413,7 +413,7 @@ def _read_numbers(r: _Errors, values, where: str, n: int, unit: str | None = Non
         if not _is_quantity_text(x):
             raise r(at, f"expected a number or a quantity such as \"0.2 N*m^2\", got {x!r}")
         try:
-            q = Q_(x.strip())
+            q = units.Q_(x.strip())
         except Exception as exc:  # pint raises several unrelated error types
             raise r(at, f"cannot read {x!r} as a quantity: {exc}") from None
         if unit is None:
