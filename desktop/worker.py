@@ -8,6 +8,7 @@ import traceback
 
 from PySide6.QtCore import QThread, Signal
 
+from solver.cache import default_cache
 from solver.errors import Cancelled, InputError, SolveError
 from solver.scenario import Cable, Scenario
 from solver.study import CableResult, StudyResult, prepare, solve_cable
@@ -83,8 +84,10 @@ class StudyWorker(QThread):
         self.reused = [c.name for c in sc.cables if c.name in keep]
         todo = [c for c in sc.cables if c.name not in keep]
         share = 0.1 if todo else 1.0  # of the bar for the contact models
+        # the contact data of earlier sessions and runs (solver.cache): an unchanged plug's
+        # jaw patches and contact models are read, not built again
         prep = prepare(sc, progress=lambda f, m: self._report(share * f, m),
-                       cancel=self._cancel.is_set)
+                       cancel=self._cancel.is_set, disk=default_cache())
         results = []
         for cable in sc.cables:
             if cable.name in keep:

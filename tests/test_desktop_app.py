@@ -101,6 +101,38 @@ def test_length_with_units_and_trajectory_settings(window):
     assert window.doc.scenario.cables[0].end_a.removal_height == pytest.approx(0.08)
 
 
+def test_a_new_session_reads_the_contact_models_of_an_earlier_one(window, qtbot,
+                                                                  monkeypatch):
+    """The window's runs use the disk cache of contact data (solver.cache): after the
+    in-process models are gone (a new session), an unchanged plug's models are read,
+    not built, and give the same forces."""
+    from solver.contact import SurfacePairModel
+    from solver.study import clear_model_cache
+
+    with qtbot.waitSignal(window.study_finished, timeout=STUDY_TIMEOUT_MS) as first:
+        assert window.run_study()
+    qtbot.waitUntil(lambda: window.worker is None, timeout=10_000)
+    clear_model_cache()
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("a contact model was built again")
+
+    monkeypatch.setattr(SurfacePairModel, "build", staticmethod(no_build))
+    sc = window.doc.scenario
+    window.doc.apply(dataclasses.replace(sc, settings=dataclasses.replace(
+        sc.settings, waypoints=3)), "fewer waypoints")
+    finished, failed = [], []
+    window.study_finished.connect(finished.append)
+    window.study_failed.connect(failed.append)
+    assert window.run_study()
+    qtbot.waitUntil(lambda: bool(finished or failed), timeout=STUDY_TIMEOUT_MS)
+    assert not failed, failed[0]
+    qtbot.waitUntil(lambda: window.worker is None, timeout=10_000)
+    a = first.args[0].cables[0].grippers["a"].pairs[0]
+    b = finished[0].cables[0].grippers["a"].pairs[0]
+    assert b.mating_only == a.mating_only and math.isfinite(a.mating_only)  # same model
+
+
 def test_run_in_worker_then_export_excel(window, qtbot, tmp_path):
     import openpyxl
 

@@ -42,6 +42,8 @@ def window(qtbot, tmp_path, monkeypatch, _warm):
 
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
     monkeypatch.setenv("CABLEGRASP_AUTOSAVE_DIR", str(tmp_path / "autosave"))
+    # the contact phase must build its models: none from the disk cache of earlier runs
+    monkeypatch.setenv("CABLEGRASP_CACHE", "0")
     QStandardPaths.setTestModeEnabled(True)
     clear_model_cache()
     w = MainWindow(ScenarioDocument(), ask=False)
