@@ -19,11 +19,10 @@ import numpy as np
 from solver.errors import InputError
 from solver.library import RESOURCES  # the shipped data: checkout, wheel or bundle
 from solver.tomlfile import read_toml
-from solver.units import FORCE, LENGTH, TORQUE, Dimension, format_quantity, parse_quantity
+from solver.units import FORCE, LENGTH, MASS, TORQUE, Dimension, format_quantity, parse_quantity
 
 GRIPPER_SCHEMA = "cablegrasp.grippers/1"
 ILLUSTRATIVE = "illustrative"
-MASS = Dimension("mass", "kg")
 
 #: The values every model must give, with their dimensions.
 REQUIRED: dict[str, Dimension] = {

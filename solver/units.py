@@ -230,7 +230,9 @@ def _parse_text(value: str, dim: Dimension, require_unit: bool) -> tuple[float, 
     """(SI value, "") or (nan, the reason it cannot be read) for a quantity text; cached,
     since a scenario repeats its texts and pint's parser dominates reading a file, and
     remembered between starts (:class:`_Memo`)."""
-    args = (value, dim.si_unit, require_unit)
+    # what the answer depends on: the dimension's name (in messages) and whether it is
+    # DIMENSIONLESS itself (compared by identity below), not only its unit
+    args = (value, dim.name, dim.si_unit, dim is DIMENSIONLESS, require_unit)
     known = _MEMO.get("parse", args)
     if known is None:
         known = _parse_with_pint(value, dim, require_unit)
