@@ -1,7 +1,8 @@
 """The compiled kernels equal the numpy / LAPACK code they replace: element Hessians (and
 so the analytic Hessian, which tests/test_rod_exact.py checks against central
 differences), chord data, assembly and band products, banded Cholesky and solve, position
-elimination, energy, gradient and the fused Newton-step kernels."""
+elimination, energy, gradient, the fused Newton-step kernels, the compiled Newton loop
+and the escape step's compiled trial-energy scan."""
 
 from __future__ import annotations
 
@@ -386,6 +387,112 @@ def test_compiled_newton_loop_equals_python_loop(case, monkeypatch):
     calls = len(codes)
     ref = solve_path(props, 16, a, b, GRAVITY, options=opts)
     assert len(codes) == calls                    # the Python loop alone
+    assert all(s.converged for s in ref)
+    for got, want in zip(fast, ref, strict=True):
+        for f in fields(WaypointSolution):
+            assert _same(getattr(got, f.name), getattr(want, f.name)), f.name
+
+
+def _escape_state(free_b: bool, jump: float):
+    """A compressed, slightly twisted rod (8 elements) at rest frames ``R_z(0.05 i)``, the
+    second half turned on by ``jump`` rad about d3 (one element rotates by ~``jump``), end
+    B clamped 3 % closer than the length and 2 cm aside (or free): the data of an escape
+    step there (Problem, ScaledHessian, frames, gradients, energy, Corrector or None)."""
+    from solver.rod.banded import ScaledHessian, sub_band
+    from solver.rod.geometry import expm
+    from solver.rod.problem import Clamps, Problem
+    from solver.rod.steps import Corrector
+
+    n = 8
+    props = RodProperties(EA=1e5, EI1=0.5, EI2=0.8, GJ=0.4, rho_L=0.3, length=0.4)
+    disc = Discretization.build(props, n)
+    ang = 0.05 * np.arange(n + 1)
+    ang[n // 2 + 1:] += jump
+    r = np.array([expm(np.array([0.0, 0.0, a])) for a in ang])
+    p_b = None if free_b else np.array([0.0, 0.02, 0.97 * props.length])
+    clamps = Clamps(np.zeros(3), r[0], p_b, None if free_b else r[-1])
+    prob = Problem(disc, clamps, disc.node_loads(np.array([0.0, -9.81, 0.0])))
+    ev = prob.evaluate(r, None)
+    full = en.assemble_band(disc, en.element_hessians_analytic(disc, r, ev.et))
+    lin = ScaledHessian(sub_band(full, prob.lo, prob.hi))
+    g_all = np.concatenate([ev.g_x, ev.g_w], axis=1).ravel()
+    corr = None if free_b else Corrector(full, ev.t[0])
+    return (prob, lin, r, g_all.reshape(-1, 6)[prob.free].ravel(), ev.g_w[prob.free],
+            prob.energy_at(ev), corr)
+
+
+@pytest.mark.parametrize("free_b, jump, climit", [
+    (False, 0.0, None), (True, 0.0, None), (False, 2.3, None), (False, 2.62, -1.0)])
+def test_compiled_escape_scan_equals_python_scan(free_b, jump, climit, monkeypatch):
+    """One escape step (:func:`steps.escape_step`) with the compiled trial-energy scan
+    (:func:`kernels.escape_scan`) and with the Python scan: the same frames, energy, shift
+    and flags, bit for bit; with the closure correction (clamped end B) and without (free
+    end B), with trials beyond the largest element rotation (invalid: inf), and, with the
+    geometry limit lowered to -1 (``climit``), trials with an element rotation near pi,
+    which the compiled scan hands to the Python one (its flags 1)."""
+    from dataclasses import fields
+
+    from solver.rod import steps
+
+    if climit is not None:
+        monkeypatch.setattr(en, "COS_MAX_ELEMENT_ROTATION", climit)
+    args = _escape_state(free_b, jump)
+    flags: list[int] = []
+    scan = kernels.escape_scan
+
+    def counted(*a):
+        out = scan(*a)
+        flags.append(out[0])
+        return out
+
+    monkeypatch.setattr(kernels, "escape_scan", counted)
+    fast = steps.escape_step(*args[:5], args[5], 0.0, 0.6, args[6])
+    assert flags == [1 if climit is not None else 0]
+    monkeypatch.setattr(steps, "compiled_scan", lambda prob: False)
+    ref = steps.escape_step(*args[:5], args[5], 0.0, 0.6, args[6])
+    assert len(flags) == 1                        # the Python scan alone
+    assert ref.accepted and ref.energy < args[5]
+    for f in fields(ref):
+        assert _same(getattr(fast, f.name), getattr(ref, f.name)), f.name
+
+
+@pytest.mark.parametrize("case", ["ubend", "ubend_not_mixed", "free_end_up"])
+def test_compiled_escape_scan_path_equals_python_scan(case, monkeypatch):
+    """Paths with escape steps solved with the compiled escape scan and with the Python
+    scan give bit for bit the same ``WaypointSolution`` fields: the rod bench's U-bend from
+    the straight start (6 and, with ``SolverOptions(mixed=False)``, ~380 escape steps)
+    and a cantilever standing up from its clamp that buckles under its weight (free end
+    B: no closure correction)."""
+    from dataclasses import fields
+
+    from solver.rod import steps
+    from solver.rod.bench import GRAVITY, PROPS, ubend_path
+    from solver.rod.geometry import expm
+    from solver.rod.newton import SolverOptions
+    from solver.rod.path import PathOptions, WaypointSolution, solve_path
+
+    if case == "free_end_up":
+        props = RodProperties(EA=1e6, EI1=0.01, EI2=0.012, GJ=0.008, rho_L=0.3, length=0.4)
+        a = [(np.zeros(3), expm(np.array([np.radians(t), 0.0, 0.0]))) for t in (0, 10, 30)]
+        b, gravity = None, np.array([0.0, 0.0, -9.81])
+    else:
+        props, (a, b), gravity = PROPS, ubend_path(6), GRAVITY
+    opts = PathOptions(newton=SolverOptions(mixed=case != "ubend_not_mixed"))
+    flags: list[int] = []
+    scan = kernels.escape_scan
+
+    def counted(*args):
+        out = scan(*args)
+        flags.append(out[0])
+        return out
+
+    monkeypatch.setattr(kernels, "escape_scan", counted)
+    fast = solve_path(props, 16, a, b, gravity, options=opts)
+    assert flags and set(flags) == {0}
+    calls = len(flags)
+    monkeypatch.setattr(steps, "compiled_scan", lambda prob: False)
+    ref = solve_path(props, 16, a, b, gravity, options=opts)
+    assert len(flags) == calls                    # the Python scan alone
     assert all(s.converged for s in ref)
     for got, want in zip(fast, ref, strict=True):
         for f in fields(WaypointSolution):

@@ -186,6 +186,10 @@ def _chords(r, h, axial, climit, p, chord0, s, phi, pp, pp2, cosines):
     n = r.shape[0] - 1
     q = np.empty((3, 3))
     jl = np.empty((3, 3))
+    # the compliances h / axial[k] once (the same quotients as in the loop, ~10 % faster)
+    ha = np.empty(3)
+    for k in range(3):
+        ha[k] = h / axial[k]
     flags = 0
     for e in range(n):
         for i in range(3):
@@ -247,7 +251,7 @@ def _chords(r, h, axial, climit, p, chord0, s, phi, pp, pp2, cosines):
             for j in range(3):
                 acc = 0.0
                 for k in range(3):
-                    acc += p[e, i, k] * (h / axial[k]) * p[e, j, k]
+                    acc += p[e, i, k] * ha[k] * p[e, j, k]
                 s[e, i, j] = acc
     return flags
 
@@ -897,6 +901,147 @@ def _trial(full, cb, dsc, g_all, zc, lo, hi, r, node_lo, node_hi, max_step, h, a
     return df, scale, flags, energy
 
 
+def _corrected_energy(r_try, r_corr, limit, correct, cb, dsc, full, t_ref, lo, node_lo,
+                      node_hi, h, axial, bend, climit, cum, loads, p_a, p_b, t0, close, ch,
+                      xts, zc, y):
+    """:meth:`steps.Corrector.energy` of the trial frames ``r_try`` (``correct``: with the
+    closure correction, :func:`problem.closure_correction`, into ``r_corr``; ``cb``: the
+    factor of the scaled Hessian at the step's shift, 0 columns: not positive definite):
+    the exact reduced energy (:func:`_energy_chords`), and if it is above ``limit`` that
+    of the corrected frames if lower. Returns ``(flags, energy, corrected?)``; flags 1
+    (an element rotation near pi: the numpy energy) means that the caller must take the
+    Python path, inf energy an invalid geometry."""
+    flags, e = _energy_chords(r_try, h, axial, bend, climit, cum, loads, p_a, p_b, t0,
+                              close, *ch, *xts)
+    if flags & 2:
+        return 0, np.inf, False
+    if flags != 0:
+        return flags, e, False
+    e = e + 0.0   # (+ the tip body's energy, 0: none)
+    if e <= limit or not correct or cb.shape[1] == 0:
+        return 0, e, False
+    # positions summed from clamp A at the iterate's force, the gap closed linearly
+    _positions(ch[0], ch[1], ch[2], cum, p_a, p_a, t_ref, False, *xts)
+    n = xts[0].shape[0] - 1
+    m = zc.shape[0]
+    for i in range(3):
+        zc[m - 6 + i] = p_b[i] - xts[0][n, i]
+    _sparse_band_matvec(full, zc, y)
+    rhs = np.empty((cb.shape[1], 1))
+    for j in range(cb.shape[1]):
+        rhs[j, 0] = -y[lo + j]
+    _pbtrs(cb, rhs, dsc, dsc)
+    dw = np.empty((node_hi - node_lo, 3))
+    for k in range(node_hi - node_lo):
+        for i in range(3):
+            dw[k, i] = rhs[6 * k + 3 + i, 0]
+    _rotate(r_try, node_lo, node_hi, dw, 1.0, r_corr)
+    flags, e2 = _energy_chords(r_corr, h, axial, bend, climit, cum, loads, p_a, p_b, t0,
+                               close, *ch, *xts)
+    if flags & 2:
+        return 0, e, False
+    if flags != 0:
+        return flags, e, False
+    e2 = e2 + 0.0
+    return (0, e2, True) if e2 < e else (0, e, False)
+
+
+def _copy_frames(src, dst):
+    """``dst[...] = src`` for (n+1, 3, 3) frames (element loops, see :func:`_rotate`)."""
+    for k in range(src.shape[0]):
+        for p in range(3):
+            for q in range(3):
+                dst[k, p, q] = src[k, p, q]
+
+
+def _escape_scan(r, node_lo, node_hi, modes, amplitudes, max_rotation, energy, tie, base,
+                 correct, full, cb_scan, cb_step, dsc, t_ref, lo, h, axial, bend, climit,
+                 cum, loads, p_a, p_b, t0, close, best_r):
+    """The trial energies of :func:`steps.escape_step` in one call, the same operations
+    in the same order as its Python scan (:func:`steps._mode_scan`,
+    :func:`steps._newton_trials`), so the same numbers: for each of the oriented modes
+    ``modes[0]``, ``modes[1]`` ((k, 3) rotation increments of the free nodes
+    ``node_lo:node_hi``) and each of ``amplitudes`` halvings of ``max_rotation`` (rad) the
+    frames ``r expm(+-alpha mode)``, then (``base``: the shifted Newton step's rotation
+    increments, 0 rows: none) ``r expm(capped(base + gamma v))`` for gamma = 0, the best
+    signed amplitude and its half, with ``v`` the best mode (``modes[2]`` if none
+    lowered the energy). Each trial energy is :func:`_corrected_energy` against the best
+    energy so far (``correct``, ``full``, ``t_ref``, ``dsc`` and the factors ``cb_scan`` /
+    ``cb_step`` of the scan's and the Newton step's shift: the closure correction).
+    The lowest energy below ``energy`` goes into ``best_r`` (else ``r``).
+
+    Returns ``(flags, best energy, best signed amplitude, index of the mode that gave it
+    (-1: none))``; flags 1: a trial needs the Python path (an element rotation near pi),
+    nothing else is valid then."""
+    n = r.shape[0] - 1
+    ch = _chord_buffers(n)
+    xts = (np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)))
+    zc = np.zeros(full.shape[1])
+    y = np.empty(full.shape[1])
+    trial = (np.empty_like(r), np.empty_like(r), np.empty_like(r), np.empty_like(r))
+    _copy_frames(r, best_r)
+    best_e = energy
+    best_alpha = 0.0
+    winner = -1
+    for which in range(2):
+        mode = modes[which]
+        alpha = max_rotation
+        for _ in range(amplitudes):
+            _rotate(r, node_lo, node_hi, mode, alpha, trial[0])
+            flags, e_p, c_p = _corrected_energy(
+                trial[0], trial[1], best_e, correct, cb_scan, dsc, full, t_ref, lo, node_lo,
+                node_hi, h, axial, bend, climit, cum, loads, p_a, p_b, t0, close, ch, xts, zc,
+                y)
+            if flags != 0:
+                return flags, best_e, best_alpha, winner
+            _rotate(r, node_lo, node_hi, mode, -alpha, trial[2])
+            flags, e_m, c_m = _corrected_energy(
+                trial[2], trial[3], best_e, correct, cb_scan, dsc, full, t_ref, lo, node_lo,
+                node_hi, h, axial, bend, climit, cum, loads, p_a, p_b, t0, close, ch, xts, zc,
+                y)
+            if flags != 0:
+                return flags, best_e, best_alpha, winner
+            # +mode wins ties (round-off between mirror images): the symmetry rule
+            minus = e_m < e_p - tie
+            e_try = e_m if minus else e_p
+            if e_try < best_e:
+                best_e = e_try
+                pick = (3 if c_m else 2) if minus else (1 if c_p else 0)
+                _copy_frames(trial[pick], best_r)
+                best_alpha = -alpha if minus else alpha
+                winner = which
+            alpha *= 0.5
+    if base.shape[0] == 0:
+        return 0, best_e, best_alpha, winner
+    v = modes[2] if winner < 0 else modes[winner]
+    dw = np.empty_like(base)
+    gammas = (0.0, best_alpha, 0.5 * best_alpha)
+    for g in range(3):
+        gamma = gammas[g]
+        # distinct values only, in this order (dict.fromkeys of the Python scan)
+        if (g >= 1 and gamma == gammas[0]) or (g == 2 and gamma == gammas[1]):
+            continue
+        for k in range(base.shape[0]):
+            for i in range(3):
+                dw[k, i] = base[k, i] + gamma * v[k, i]
+        big = _max_abs(dw)
+        if big > max_rotation:   # (capped: no node rotates by more than max_rotation)
+            q = max_rotation / big
+            for k in range(base.shape[0]):
+                for i in range(3):
+                    dw[k, i] = dw[k, i] * q
+        _rotate(r, node_lo, node_hi, dw, 1.0, trial[0])
+        flags, e_try, c_try = _corrected_energy(
+            trial[0], trial[1], best_e, correct, cb_step, dsc, full, t_ref, lo, node_lo,
+            node_hi, h, axial, bend, climit, cum, loads, p_a, p_b, t0, close, ch, xts, zc, y)
+        if flags != 0:
+            return flags, best_e, best_alpha, winner
+        if e_try < best_e:
+            best_e = e_try
+            _copy_frames(trial[1] if c_try else trial[0], best_r)
+    return 0, best_e, best_alpha, winner
+
+
 def _close(p, q, rtol):
     """``max |p - q| <= rtol max(1, max |q|)`` for flat arrays (False if a difference is
     NaN), as :func:`problem.same_pose`."""
@@ -988,7 +1133,7 @@ def _hessian_buffers(n, m):
 
 def _undamped_newton(r, t0, start_mixed, mixed, free, lo, hi, node_lo, node_hi, h, axial,
                      bend, climit, cum, loads, load_sum, p_a, p_b, perm, sign, rtol, scale,
-                     length, max_iterations, max_step, slack, at):
+                     length, max_iterations, max_step, slack, at, escape, step):
     """The start and the undamped iterations of :meth:`newton._Newton.run` in one call,
     for a problem without tip body, rotation family or condensed stability test: the
     same operations in the same order (the same kernels), so the iterates are bit for bit
@@ -1010,10 +1155,57 @@ def _undamped_newton(r, t0, start_mixed, mixed, free, lo, hi, node_lo, node_hi, 
     compiled function for both: numba compiles the machine code of a function's callees
     again into each compiled function that calls them (the element Hessians: ~9 s).
 
+    ``escape``: :data:`_NO_ESCAPE`, or the data of an escape step's trial energies at the
+    frames ``r`` (``(modes, base, full band, factor at the scan's shift, factor at the
+    Newton step's shift, dsc, t_ref, energy, tie, amplitudes, correct)``, see
+    :func:`_escape_scan`, whose step cap is ``max_step``): then only that scan, returning
+    ``(flags, mode index, -1, best energy, best signed amplitude, False, False, best
+    frames, ...)`` (:func:`escape_scan`). In this function rather than one of its own:
+    each compiled entry point is a cache load of its own (with all its callees' code, here
+    ~65 ms) in every fresh process.
+
+    ``step``: :data:`_NO_STEP`, or ``(full band, factor, dsc, g_all, zc, dz, df, r_try,
+    energy?)``: then only the linear Newton step from the frames ``r`` and its trial
+    frames (:func:`_step_frames` into ``dz``, ``df``, ``r_try``; ``zc`` of length 0:
+    none) and, if ``energy?``, their exact reduced energy (:func:`_energy_chords`, as
+    :func:`_trial`), returning ``(flags, 0, -1, energy, scale, False, False, r_try, chord
+    data, ...)`` (:func:`step_frames`, :func:`trial_step`: the tangent predictor's and the
+    Python loop's steps, here for the same reason).
+
     Returns ``(code, iterations, pd_here (-1: unknown, 0, 1), energy (J), roundoff (J),
     has_gap, has_hessian, frames, chord data, state, Hessian)``: chord data and state as
     the buffers of :func:`_chord_buffers`, :func:`_state_buffers` at the frames, the last
     Hessian as :func:`_hessian_buffers` (valid if ``has_hessian``)."""
+    modes, base, full, cb_scan, cb_step, dsc, t_ref, energy0, tie, amplitudes, correct = \
+        escape
+    if modes.shape[0] > 0:
+        best_r = np.empty_like(r)
+        flags, best_e, best_alpha, winner = _escape_scan(
+            r, node_lo, node_hi, modes, amplitudes, max_step, energy0, tie, base, correct,
+            full, cb_scan, cb_step, dsc, t_ref, lo, h, axial, bend, climit, cum, loads, p_a,
+            p_b, load_sum if free else np.zeros(3), not free, best_r)
+        none = min(r.shape[0], 0)
+        return (flags, winner, -1, best_e, best_alpha, False, False, best_r,
+                _chord_buffers(none), _state_buffers(none), _hessian_buffers(none, none))
+    full_s, cb_s, dsc_s, g_s, zc_s, dz_s, df_s, r_try_s, energy_too = step
+    if g_s.shape[0] > 0:
+        none = min(r.shape[0], 0)
+        df, step_scale = _step_frames(full_s, cb_s, dsc_s, g_s, zc_s, lo, hi, r, node_lo,
+                                      node_hi, max_step, dz_s, np.empty(g_s.shape[0]),
+                                      r_try_s)
+        for i in range(3):
+            df_s[i] = df[i]
+        ne = r.shape[0] - 1 if energy_too else none
+        ch = _chord_buffers(ne)
+        flags = 0
+        e_step = np.nan
+        if energy_too:
+            flags, e_step = _energy_chords(
+                r_try_s, h, axial, bend, climit, cum, loads, p_a, p_b,
+                load_sum if free else np.zeros(3), not free, *ch, np.empty((ne + 1, 3)),
+                np.empty((ne, 3)), np.empty((ne, 3)))
+        return (flags, 0, -1, e_step, step_scale, False, False, r_try_s, ch,
+                _state_buffers(none), _hessian_buffers(none, none))
     if at[0].shape[0] > 0:
         m = at[0].shape[0]
         hs = _hessian_buffers(m, hi - lo)
@@ -1170,6 +1362,9 @@ if numba is not None:
     _energy_chords = _jit(_energy_chords)
     _step_frames = _jit(_step_frames)
     _trial = _jit(_trial)
+    _corrected_energy = _jit(_corrected_energy)
+    _copy_frames = _jit(_copy_frames)
+    _escape_scan = _jit(_escape_scan)
     _close = _jit(_close)
     _max_abs = _jit(_max_abs)
     _node_curvature = _jit(_node_curvature)
@@ -1352,7 +1547,7 @@ def hessian_system(a: np.ndarray, phi: np.ndarray, u: np.ndarray, sig: np.ndarra
     out = _undamped_newton(
         np.ascontiguousarray(a), zero3, False, False, False, int(lo), int(hi), 0, 0, float(h),
         axial, bend, 0.0, none2, none2, zero3, zero3, zero3, perm, sign, 0.0, 0.0, 0.0, 0,
-        0.0, 0.0, (phi, u, sig, d, jli, th2, bt, dbt, g_phi))
+        0.0, 0.0, (phi, u, sig, d, jli, th2, bt, dbt, g_phi), _NO_ESCAPE, _NO_STEP)
     info = out[0]
     h9, full, band, dsc, scaled, cb = out[10]
     if info < 0:
@@ -1394,16 +1589,12 @@ def step_frames(full: np.ndarray, cb: np.ndarray, dsc: np.ndarray, g_all: np.nda
                 max_step: float) -> tuple:
     """``(dz, df, scale, r_try)`` of :func:`_step_frames`: the step of :func:`linear_step`
     (factor ``cb``), its length ``scale`` (rotation increments of the free nodes ``free``
-    capped at ``max_step`` rad) and the frames it leads to."""
-    m = g_all.shape[0]
-    node_lo, node_hi, _ = free.indices(r.shape[0])
-    dz, r_try = np.empty(m), np.empty_like(r)
-    df, scale = _step_frames(
-        full, cb, dsc, np.ascontiguousarray(g_all, dtype=float),
-        np.empty(0) if zc is None else np.ascontiguousarray(zc, dtype=float), int(lo),
-        int(hi), np.ascontiguousarray(r), node_lo, node_hi, float(max_step), dz, np.empty(m),
-        r_try)
-    return dz, df, float(scale), r_try
+    capped at ``max_step`` rad) and the frames it leads to (through
+    :func:`_undamped_newton`)."""
+    zero3, none2 = np.zeros(3), np.empty((0, 3))
+    out = _step_call(full, cb, dsc, g_all, zc, lo, hi, r, free, max_step, 0.0, zero3, zero3,
+                     0.0, none2, none2, zero3, zero3, False)
+    return out[0], out[1], out[2], out[3]
 
 
 def trial_step(full: np.ndarray, cb: np.ndarray, dsc: np.ndarray, g_all: np.ndarray,
@@ -1414,23 +1605,70 @@ def trial_step(full: np.ndarray, cb: np.ndarray, dsc: np.ndarray, g_all: np.ndar
     """``(dz, df, scale, r_try, flags, energy, chords)`` of :func:`_trial`: the step of
     :func:`linear_step` (factor ``cb``), its length ``scale`` (rotation increments capped at
     ``max_step`` rad), the trial frames and the ``(flags, energy, chords)`` of
-    :func:`energy_chords` there (``free``: the free nodes; ``p_b`` None: free end B)."""
-    n = r.shape[0] - 1
+    :func:`energy_chords` there (``free``: the free nodes; ``p_b`` None: free end B;
+    through :func:`_undamped_newton`)."""
+    return _step_call(full, cb, dsc, g_all, zc, lo, hi, r, free, max_step, h, axial, bend,
+                      climit, cum, loads, p_a, p_b, True)
+
+
+def _step_call(full, cb, dsc, g_all, zc, lo, hi, r, free, max_step, h, axial, bend, climit,
+               cum, loads, p_a, p_b, energy_too):
+    """:func:`step_frames` / :func:`trial_step` (``energy_too``) as one call of
+    :func:`_undamped_newton` (its ``step``): ``(dz, df, scale, r_try, flags, energy,
+    chords)``."""
     m = g_all.shape[0]
-    node_lo, node_hi, _ = free.indices(n + 1)
-    chords_ = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)),
-               np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty(n))
-    dz, r_try = np.empty(m), np.empty_like(r)
-    close = p_b is not None
+    r = np.ascontiguousarray(r)
+    node_lo, node_hi, _ = free.indices(r.shape[0])
+    dz, df, r_try = np.empty(m), np.empty(3), np.empty_like(r)
+    step = (np.ascontiguousarray(full), np.ascontiguousarray(cb), np.ascontiguousarray(dsc),
+            np.ascontiguousarray(g_all, dtype=float),
+            np.empty(0) if zc is None else np.ascontiguousarray(zc, dtype=float), dz, df,
+            r_try, bool(energy_too))
+    is_free = p_b is None
     p_a = np.asarray(p_a, dtype=float)
-    df, scale, flags, energy = _trial(
-        full, cb, dsc, np.ascontiguousarray(g_all, dtype=float),
-        np.empty(0) if zc is None else np.ascontiguousarray(zc, dtype=float), int(lo),
-        int(hi), np.ascontiguousarray(r), node_lo, node_hi, float(max_step), float(h), axial,
-        bend, float(climit), cum, loads, p_a, np.asarray(p_b, dtype=float) if close else p_a,
-        np.zeros(3) if close else loads[1:].sum(axis=0), close, dz, np.empty(m), r_try,
-        *chords_, np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)))
-    return dz, df, float(scale), r_try, int(flags), float(energy), chords_
+    zero3 = np.zeros(3)
+    loads = np.ascontiguousarray(loads)
+    out = _undamped_newton(
+        r, zero3, False, False, is_free, int(lo), int(hi), node_lo, node_hi, float(h), axial,
+        bend, float(climit), cum, loads,
+        loads[1:].sum(axis=0) if is_free and energy_too else zero3, p_a,
+        p_a if is_free else np.asarray(p_b, dtype=float), *_NO_PERM, 0.0, 0.0, 0.0, 0,
+        float(max_step), 0.0, _NO_TERMS, _NO_ESCAPE, step)
+    return dz, df, float(out[4]), r_try, int(out[0]), float(out[3]), out[8]
+
+
+def escape_scan(r: np.ndarray, free: slice, modes: np.ndarray, amplitudes: int,
+                max_rotation: float, energy: float, tie: float, base: np.ndarray | None,
+                correct: bool, full: np.ndarray, cb_scan: np.ndarray | None,
+                cb_step: np.ndarray | None, dsc: np.ndarray, t_ref: np.ndarray, lo: int,
+                h: float, axial: np.ndarray, bend: np.ndarray, climit: float,
+                cum: np.ndarray, loads: np.ndarray, p_a: np.ndarray, p_b: np.ndarray | None
+                ) -> tuple[int, float, float, int, np.ndarray]:
+    """``(flags, best energy, best signed amplitude, mode index or -1, best frames)`` of
+    :func:`_escape_scan` (through :func:`_undamped_newton`; ``free``: the free nodes;
+    ``modes`` (3, k, 3); ``base`` None: no Newton step; ``cb_*`` None: that shift's Hessian
+    is not positive definite; ``p_b`` None: free end B)."""
+    r = np.ascontiguousarray(r)
+    node_lo, node_hi, _ = free.indices(r.shape[0])
+    no_factor = np.empty((full.shape[0], 0))
+    is_free = p_b is None
+    p_a = np.asarray(p_a, dtype=float)
+    zero3 = np.zeros(3)
+    escape = (np.ascontiguousarray(modes, dtype=float),
+              np.empty((0, 3)) if base is None else np.ascontiguousarray(base, dtype=float),
+              np.ascontiguousarray(full),
+              no_factor if cb_scan is None else np.ascontiguousarray(cb_scan),
+              no_factor if cb_step is None else np.ascontiguousarray(cb_step),
+              np.ascontiguousarray(dsc), np.ascontiguousarray(t_ref, dtype=float),
+              float(energy), float(tie), int(amplitudes), bool(correct))
+    out = _undamped_newton(
+        r, zero3, False, False, is_free, int(lo), int(lo) + dsc.shape[0], node_lo, node_hi,
+        float(h), axial, bend, float(climit), cum, np.ascontiguousarray(loads),
+        loads[1:].sum(axis=0) if is_free else zero3, p_a,
+        p_a if is_free else np.asarray(p_b, dtype=float), *_NO_PERM, 0.0, 0.0, 0.0, 0,
+        float(max_rotation), 0.0, _NO_TERMS, escape, _NO_STEP)
+    flags, winner, _, best_e, best_alpha = out[:5]
+    return int(flags), float(best_e), float(best_alpha), int(winner), out[7]
 
 
 def close(p: np.ndarray, q: np.ndarray, rtol: float) -> bool:
@@ -1494,9 +1732,18 @@ def undamped_newton(r: np.ndarray, t0: np.ndarray | None, mixed: bool, free: sli
         loads[1:].sum(axis=0) if is_free else np.zeros(3), p_a,
         p_a if is_free else np.asarray(p_b, dtype=float), perm, sign, float(rtol),
         float(scale), float(length), int(max_iterations), float(max_step), float(slack),
-        _NO_TERMS)
+        _NO_TERMS, _NO_ESCAPE, _NO_STEP)
 
 
 #: ``at`` of :func:`_undamped_newton` for the loop (no given iterate)
 _NO_TERMS = (np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 3, 3)),
              np.empty((0, 3, 3)), np.empty(0), np.empty(0), np.empty(0), np.empty((0, 3)))
+#: ``escape`` of :func:`_undamped_newton` for the loop and the Hessian system (no scan)
+_NO_ESCAPE = (np.empty((0, 0, 3)), np.empty((0, 3)), np.empty((0, 0)), np.empty((0, 0)),
+              np.empty((0, 0)), np.empty(0), np.zeros(3), 0.0, 0.0, 0, False)
+#: ``step`` of :func:`_undamped_newton` for the loop, the Hessian system and the escape
+_NO_STEP = (np.empty((0, 0)), np.empty((0, 0)), np.empty(0), np.empty(0), np.empty(0),
+            np.empty(0), np.empty(3), np.empty((0, 3, 3)), False)
+#: ``perm`` and ``sign`` of :func:`_undamped_newton` where no Hessian is assembled (the
+#: types of ``energy.NODE_PERM``, ``NODE_SIGN``)
+_NO_PERM = (np.zeros(12, dtype=np.int64), np.zeros(12))

@@ -17,6 +17,8 @@ full turns taken from the previous state).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .geometry import EYE3, hat, logm
@@ -24,29 +26,47 @@ from .geometry import EYE3, hat, logm
 _SAMPLES_PER_ELEMENT = 8
 
 
-def _curve(p_a: np.ndarray, t_a: np.ndarray, p_b: np.ndarray, t_b: np.ndarray, m: float,
-           bump: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points and derivatives d/du of the cubic Hermite curve with end derivatives m t plus
-    the bump ``16 u^2 (1-u)^2 bump`` (zero value and slope at both ends)."""
-    u = u[:, None]
-    u2 = u * u
-    u3 = u2 * u
-    w = 16.0 * u2 * (1.0 - u) ** 2
-    dw = 32.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
-    pts = ((2 * u3 - 3 * u2 + 1) * p_a + (u3 - 2 * u2 + u) * m * t_a
-           + (-2 * u3 + 3 * u2) * p_b + (u3 - u2) * m * t_b + w * bump)
-    der = ((6 * u2 - 6 * u) * (p_a - p_b) + (3 * u2 - 4 * u + 1) * m * t_a
-           + (3 * u2 - 2 * u) * m * t_b + dw * bump)
-    return pts, der
+@dataclass
+class _Basis:
+    """The parts of the Hermite curve's derivative d/du at the parameters ``u`` (k,) that
+    do not change while :func:`hermite_frames` searches the end derivative or the bump,
+    components first (inner loops over the samples): ``(6u^2 - 6u)(p_a - p_b)`` (3, k) and
+    the (k,) weights of ``m t_a``, ``m t_b`` and the bump, with ``u``'s steps for the arc
+    length."""
 
+    u: np.ndarray
+    chord_part: np.ndarray
+    w_a: np.ndarray
+    w_b: np.ndarray
+    w_bump: np.ndarray
+    du: np.ndarray
 
-def _arc_length(p_a, t_a, p_b, t_b, m: float, bump: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Cumulative arc length at the parameters ``u`` (trapezoid rule on the speed)."""
-    _, der = _curve(p_a, t_a, p_b, t_b, m, bump, u)
-    speed = np.linalg.norm(der, axis=1)
-    out = np.zeros(u.size)
-    out[1:] = np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))
-    return out
+    @classmethod
+    def at(cls, p_a: np.ndarray, p_b: np.ndarray, u: np.ndarray) -> _Basis:
+        u2 = u * u
+        return cls(u, (p_a - p_b)[:, None] * (6 * u2 - 6 * u), 3 * u2 - 4 * u + 1,
+                   3 * u2 - 2 * u, 32.0 * u * (1.0 - u) * (1.0 - 2.0 * u), np.diff(u))
+
+    def derivative(self, t_a: np.ndarray, t_b: np.ndarray, m: float, bump: np.ndarray
+                   ) -> np.ndarray:
+        """Derivative d/du (k, 3) of the cubic Hermite curve with end derivatives ``m t``
+        plus the bump ``16 u^2 (1-u)^2 bump`` (zero value and slope at both ends)."""
+        return np.ascontiguousarray(self._derivative(t_a, t_b, m, bump).T)
+
+    def _derivative(self, t_a: np.ndarray, t_b: np.ndarray, m: float, bump: np.ndarray
+                    ) -> np.ndarray:
+        return (self.chord_part + t_a[:, None] * (self.w_a * m)
+                + t_b[:, None] * (self.w_b * m) + bump[:, None] * self.w_bump)
+
+    def arc_length(self, t_a: np.ndarray, t_b: np.ndarray, m: float, bump: np.ndarray
+                   ) -> np.ndarray:
+        """Cumulative arc length at ``u`` (trapezoid rule on the speed)."""
+        d = self._derivative(t_a, t_b, m, bump)
+        # |d| summed in the order of np.linalg.norm(axis=1) on (k, 3), as before
+        speed = np.sqrt((d[0] * d[0] + d[1] * d[1]) + d[2] * d[2])
+        out = np.zeros(self.u.size)
+        out[1:] = np.cumsum(0.5 * (speed[1:] + speed[:-1]) * self.du)
+        return out
 
 
 def _bisect(f, lo: float, hi: float, tol: float) -> float:
@@ -94,10 +114,11 @@ def hermite_frames(n: int, length: float, p_a: np.ndarray, r_a: np.ndarray,
     if dist >= length * (1.0 - 1e-9) or dist <= 1e-9 * length:
         return None   # nothing to absorb by bending, or no chord to build the curve on
     u = np.linspace(0.0, 1.0, _SAMPLES_PER_ELEMENT * n + 1)
+    basis = _Basis.at(p_a, p_b, u)
     zero = np.zeros(3)
 
     def excess(m: float, bump: np.ndarray) -> float:
-        return float(_arc_length(p_a, t_a, p_b, t_b, m, bump, u)[-1]) - length
+        return float(basis.arc_length(t_a, t_b, m, bump)[-1]) - length
 
     tol = 1e-11 * length
     if excess(dist, zero) >= 0.0:
@@ -123,11 +144,11 @@ def hermite_frames(n: int, length: float, p_a: np.ndarray, r_a: np.ndarray,
                 return None
         amp = _bisect(lambda a: excess(m, a * side), 0.0, hi, tol)
         bump = amp * side
-    s = _arc_length(p_a, t_a, p_b, t_b, m, bump, u)
+    s = basis.arc_length(t_a, t_b, m, bump)
     s_nodes = np.linspace(0.0, s[-1], n + 1)
     u_nodes = np.interp(s_nodes, s, u)
     u_nodes[0], u_nodes[-1] = 0.0, 1.0
-    _, der = _curve(p_a, t_a, p_b, t_b, m, bump, u_nodes)
+    der = _Basis.at(p_a, p_b, u_nodes).derivative(t_a, t_b, m, bump)
     speed = np.linalg.norm(der, axis=1, keepdims=True)
     if float(speed.min()) <= 1e-9 * length:
         return None

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import energy as en
+from . import kernels
 from .banded import ScaledHessian
 from .kernels import ROUNDOFF
 from .problem import Problem, closure_correction
@@ -135,6 +137,10 @@ def smallest_shift(prob: Problem, lin: ScaledHessian) -> float:
     return min(1e-8, ESCAPE_SHIFT_RTOL * stiff / max(diag, 1e-300))
 
 
+#: escape: the amplitudes scanned along each mode (halvings of the step cap)
+ESCAPE_AMPLITUDES = 11
+
+
 def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.ndarray,
                 g_red: np.ndarray, energy: float, shift: float, max_rotation: float,
                 corr: Corrector | None = None) -> StepOutcome:
@@ -145,18 +151,85 @@ def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
     with the best mode amplitude; the lowest energy below the current one is taken. The
     scan finds the mode amplitude that absorbs the end shortening in one step, instead of
     many small escape steps. Ties (equal energies of +-v, symmetric states) keep the first
-    tried, +v."""
+    tried, +v. The trial energies run as one compiled call where :func:`compiled_scan`
+    holds (:func:`kernels.escape_scan`, the same numbers as the Python scan)."""
     lam, vec, tau = lowest_scaled_eigenpair(lin, smallest_shift(prob, lin))
     shift = max(shift / 4.0, tau, 1.5 * max(-lam, 0.0) + 1e-10)
-    best_e, best_r = energy, r
-    best_alpha = 0.0
     v_rot = vec.reshape(-1, 6)[:, 3:]
     tie = 1e-12 * (abs(energy) + prob.scale * prob.disc.props.length)
-    symmetric = False
-    for mode in (rotation_mode(lin.band), v_rot):
-        mode, sym = _oriented(prob, r, mode, g_red)
+    modes = [_oriented(prob, r, mode, g_red) for mode in (rotation_mode(lin.band), v_rot)]
+    scan_shift = shift
+    base = None
+    for _ in range(12):
+        d = lin.solve(-g_full, shift)
+        if d is None:
+            shift *= 4.0
+            continue
+        base = d.reshape(-1, 6)[:, 3:]
+        break
+    scan = None
+    if compiled_scan(prob):
+        scan = _compiled_scan(prob, lin, r, modes, v_rot, base, energy, tie, scan_shift,
+                              shift, max_rotation, corr)
+    if scan is None:
+        best_e, best_r, best_alpha, best = _mode_scan(prob, lin, r, modes, energy, tie,
+                                                      scan_shift, max_rotation, corr)
+        if base is not None:
+            v = v_rot if best < 0 else modes[best][0]
+            best_e, best_r = _newton_trials(prob, lin, r, base, v, best_alpha, best_e,
+                                            best_r, shift, max_rotation, corr)
+    else:
+        best_e, best_r, best = scan
+    if best_e < energy:
+        return StepOutcome(best_r, best_e, shift, True, best >= 0 and modes[best][1])
+    return StepOutcome(r, energy, shift, False)
+
+
+def compiled_scan(prob: Problem) -> bool:
+    """Whether :func:`escape_step` takes its trial energies in one compiled call: the
+    compiled kernels and no tip body (whose energy the compiled scan does not add)."""
+    return kernels.COMPILED and prob.clamps.tip is None
+
+
+def _compiled_scan(prob: Problem, lin: ScaledHessian, r: np.ndarray,
+                   modes: list[tuple[np.ndarray, bool]], v_rot: np.ndarray,
+                   base: np.ndarray | None, energy: float, tie: float, scan_shift: float,
+                   shift: float, max_rotation: float, corr: Corrector | None
+                   ) -> tuple[float, np.ndarray, int] | None:
+    """:func:`_mode_scan` and :func:`_newton_trials` in one compiled call
+    (:func:`kernels.escape_scan`): ``(best energy, its frames, index of the mode that
+    gave it or -1)``, None if a trial needs the Python path (an element rotation near
+    pi)."""
+    disc, c = prob.disc, prob.clamps
+    correct = corr is not None
+    full = corr.full_band if correct else np.zeros((1, 6 * (disc.n + 1)))
+    t_ref = corr.t_ref if correct else np.zeros(3)
+    flags, best_e, _, best, best_r = kernels.escape_scan(
+        r, prob.free, np.stack([modes[0][0], modes[1][0], v_rot]), ESCAPE_AMPLITUDES,
+        max_rotation, energy, tie, base, correct, full,
+        lin.factor(scan_shift) if correct else None,
+        lin.factor(shift) if correct and base is not None else None, lin.dsc, t_ref,
+        prob.lo, disc.h, disc.axial, disc.bend, en.COS_MAX_ELEMENT_ROTATION, prob.cum,
+        prob.loads, c.p_a, c.p_b)
+    if flags != 0:
+        return None
+    return best_e, (best_r if best_e < energy else r), best
+
+
+def _mode_scan(prob: Problem, lin: ScaledHessian, r: np.ndarray,
+               modes: list[tuple[np.ndarray, bool]], energy: float, tie: float, shift: float,
+               max_rotation: float, corr: Corrector | None
+               ) -> tuple[float, np.ndarray, float, int]:
+    """The escape's scan along ``+-alpha mode`` for each oriented mode (``(mode,
+    symmetric?)``, max 1) and :data:`ESCAPE_AMPLITUDES` halvings of ``max_rotation``:
+    ``(lowest energy, its frames, its signed amplitude, index of its mode)``, ``(energy,
+    r, 0, -1)`` if none is below ``energy``."""
+    best_e, best_r = energy, r
+    best_alpha = 0.0
+    best = -1
+    for which, (mode, _) in enumerate(modes):
         alpha = max_rotation
-        for _ in range(11):
+        for _ in range(ESCAPE_AMPLITUDES):
             e_p, r_p = _trial_energy(prob, lin, prob.update(r, mode, alpha), shift, best_e,
                                      corr)
             e_m, r_m = _trial_energy(prob, lin, prob.update(r, mode, -alpha), shift, best_e,
@@ -166,22 +239,21 @@ def escape_step(prob: Problem, lin: ScaledHessian, r: np.ndarray, g_full: np.nda
             if e_try < best_e:
                 best_e, best_r = e_try, r_try
                 best_alpha = sgn * alpha
-                v_rot = mode
-                symmetric = sym
+                best = which
             alpha *= 0.5
-    for _ in range(12):
-        d = lin.solve(-g_full, shift)
-        if d is None:
-            shift *= 4.0
-            continue
-        base = d.reshape(-1, 6)[:, 3:]
-        for gamma in dict.fromkeys((0.0, best_alpha, 0.5 * best_alpha)):
-            dw = capped(base + gamma * v_rot, max_rotation)
-            e_try, r_try = _trial_energy(prob, lin, prob.update(r, dw, 1.0), shift, best_e,
-                                         corr)
-            if e_try < best_e:
-                best_e, best_r = e_try, r_try
-        break
-    if best_e < energy:
-        return StepOutcome(best_r, best_e, shift, True, symmetric)
-    return StepOutcome(r, energy, shift, False)
+    return best_e, best_r, best_alpha, best
+
+
+def _newton_trials(prob: Problem, lin: ScaledHessian, r: np.ndarray, base: np.ndarray,
+                   v_rot: np.ndarray, best_alpha: float, best_e: float, best_r: np.ndarray,
+                   shift: float, max_rotation: float, corr: Corrector | None
+                   ) -> tuple[float, np.ndarray]:
+    """The shifted Newton step's rotation increments ``base`` alone and combined with the
+    scan's best amplitude of its mode ``v_rot`` (and half of it), capped: the lowest
+    energy and frames, starting from the scan's ``(best_e, best_r)``."""
+    for gamma in dict.fromkeys((0.0, best_alpha, 0.5 * best_alpha)):
+        dw = capped(base + gamma * v_rot, max_rotation)
+        e_try, r_try = _trial_energy(prob, lin, prob.update(r, dw, 1.0), shift, best_e, corr)
+        if e_try < best_e:
+            best_e, best_r = e_try, r_try
+    return best_e, best_r
