@@ -3,15 +3,22 @@ one line per surface pair, the mated evaluation N+1* marked. Headless (Agg).
 
 The drawing needs only :class:`~solver.plot_data.PlotCable` (names, labels and
 force rows, a few kB), so that `solver.outputs.plot_workers` can draw in other processes.
+Each thread keeps its figures between cables, with the backdrop of their x axes
+(:func:`_draw`), and writes the PNG itself (:func:`png_bytes`): a later figure costs about
+0.3 s of CPU on the 2-core benchmark machine instead of 0.55 s, with the same pixels.
 """
 
 from __future__ import annotations
 
-import io
+import struct
 import threading
+import zlib
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -26,14 +33,18 @@ from solver.plot_data import (
 )
 
 __all__ = ["PlotCable", "PlotGripper", "PlotPair", "plot_data", "plot_gripper", "plot_path",
-           "render_png", "write_plots"]
+           "png_bytes", "render_png", "warm_up", "write_plots"]
 
 if TYPE_CHECKING:  # the study is not imported at run time: the plot workers need no solver
     from solver.study import CableResult, GripperResult, StudyResult
 
 FIG_HEIGHT_IN = 4.2
 MARGINS_IN = (0.82, 0.1, 0.55, 0.3)   # left, right, bottom, top: room for the axis labels
+#: resolution of the PNGs [dots per inch]
+PNG_DPI = 110
+#: zlib level of the PNGs (of 0-9; rows unfiltered, see :func:`png_bytes`)
 PNG_COMPRESS_LEVEL = 3
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def plot_gripper(ax, cab: CableResult | PlotCable, gr: GripperResult | PlotGripper, *,
@@ -79,30 +90,80 @@ def write_plots(res: StudyResult, folder: Path) -> list[Path]:
 
 def render_png(cab: PlotCable) -> bytes:
     """The PNG file of one cable's figure (one panel per gripper with surface pairs)."""
-    fig = _blank_figure(len(cab.grippers))
-    for ax, gr in zip(fig.axes, cab.grippers, strict=True):
+    tpl = _template(len(cab.grippers))
+    for ax, gr in zip(tpl.fig.axes, cab.grippers, strict=True):
         plot_gripper(ax, cab, gr)
-    buf = io.BytesIO()
-    # zlib level 3 instead of Pillow's 6: a third less encoding time, files ~5 % larger
-    fig.savefig(buf, format="png", dpi=110, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
-    return buf.getvalue()
+    _draw(tpl)
+    return png_bytes(np.asarray(tpl.fig.canvas.buffer_rgba()), PNG_DPI)
 
 
-#: this thread's figures by number of panels, kept between calls (:func:`_blank_figure`)
+def png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
+    """The PNG file of an (height, width, 4) uint8 RGBA image, with the pixels, chunks and
+    metadata (dpi, "Software") that ``Figure.savefig(format="png")`` writes, faster.
+
+    Pillow, which savefig uses, tries all five PNG filters on every row to pick one: most
+    of its time (~60 ms for a 1430 × 462 figure even uncompressed). A plot is mostly runs
+    of equal pixels, which zlib packs as well unfiltered (filter 0 on every row): a third
+    of the time, files a few % smaller.
+    """
+    h, w, _ = rgba.shape
+    rows = np.empty((h, 1 + 4 * w), np.uint8)
+    rows[:, 0] = 0  # each row's filter type: None
+    rows[:, 1:] = rgba.reshape(h, 4 * w)
+    ppm = int(dpi / 0.0254 + 0.5)  # pixels per metre, rounded as Pillow does
+    software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    chunks = [(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)),  # 8-bit RGBA
+              (b"tEXt", b"Software\0" + software.encode("latin-1")),
+              (b"pHYs", struct.pack(">IIB", ppm, ppm, 1)),  # unit 1: metre
+              (b"IDAT", zlib.compress(rows.tobytes(), PNG_COMPRESS_LEVEL)),
+              (b"IEND", b"")]
+    return PNG_SIGNATURE + b"".join(
+        struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        for kind, data in chunks)
+
+
+def warm_up(n_panels: int, n_waypoints: int) -> None:
+    """Draw a made-up figure of ``n_panels`` gripper panels over ``n_waypoints`` waypoints
+    (four curves each) on this thread's template, so that a later figure of that shape
+    is drawn warm: its axes, ticks and backdrop exist, the fonts and text measures are
+    loaded (a first figure costs about twice a later one). A plot worker does this while
+    it waits for the study's first cable."""
+    x = np.linspace(0.0, np.pi, n_waypoints + 1)
+    pairs = [PlotPair(f"SP{k}", 1000.0 * np.sin(x) / k, 70.0) for k in range(1, 5)]
+    cab = PlotCable("warm-up", n_waypoints, [PlotGripper(f"g{k}", pairs)
+                                              for k in range(n_panels)])
+    tpl = _template(n_panels)
+    for ax, gr in zip(tpl.fig.axes, cab.grippers, strict=True):
+        plot_gripper(ax, cab, gr)
+    _draw(tpl)
+
+
+@dataclass
+class _Template:
+    """A figure reused between the cables of one thread, and its backdrop: the canvas
+    after drawing only the figure's and the axes' backgrounds and the x axes (ticks,
+    labels, grid lines), which are the same for every cable with as many waypoints."""
+
+    fig: Figure
+    backdrop_key: tuple | None = None
+    backdrop: object = None  # BufferRegion of the whole canvas
+
+
+#: this thread's templates by number of panels, kept between calls (:func:`_template`)
 _FIGURES = threading.local()
 
 
-def _blank_figure(n_panels: int) -> Figure:
-    """An empty figure of ``n_panels`` gripper panels, reused between the calls of one
+def _template(n_panels: int) -> _Template:
+    """The template of ``n_panels`` gripper panels, reused between the calls of one
     thread: creating the axes' ticks and texts is about a third of a figure's time, and a
     plot worker draws several cables. Each call empties the panels to their fresh state
     (no curves, legend or marks, autoscaling on, colour cycle from the start)."""
-    figures = _FIGURES.__dict__.setdefault("by_panels", {})
-    fig = figures.get(n_panels)
-    if fig is None:
-        fig = figures[n_panels] = _new_figure(n_panels)
-        return fig
-    for ax in fig.axes:
+    templates = _FIGURES.__dict__.setdefault("by_panels", {})
+    tpl = templates.get(n_panels)
+    if tpl is None:
+        tpl = templates[n_panels] = _Template(_new_figure(n_panels))
+        return tpl
+    for ax in tpl.fig.axes:
         for artist in [*ax.lines, *ax.collections, *ax.texts, *ax.patches]:
             artist.remove()
         if ax.get_legend() is not None:
@@ -110,14 +171,63 @@ def _blank_figure(n_panels: int) -> Figure:
         ax.set_prop_cycle(None)
         ax.relim()
         ax.set_autoscale_on(True)
-    return fig
+    return tpl
+
+
+def _draw(tpl: _Template) -> None:
+    """Draw the template's figure on its canvas, the pixels of ``canvas.draw()``: the
+    backdrop is drawn when the x axes differ from the last cable's (else copied in), then
+    everything else on top of it (half the time of a figure goes into its x axes).
+
+    Agg paints the artists in turn, so this is the one-pass result as long as nothing of
+    a panel drawn over the backdrop reaches into another panel's backdrop: curves and
+    marks are clipped to their panel, the legend is inside it, the title above it, the y
+    axis left of it, and the panels are 0.18 of a panel's width apart.
+    """
+    fig = tpl.fig
+    key = _backdrop_key(fig)
+    renderer = fig.canvas.get_renderer()
+    backdrop = [fig.patch, *(a for ax in fig.axes for a in (ax.patch, ax.xaxis))]
+    if key != tpl.backdrop_key:
+        keep = set(backdrop)
+        rest = [a for a in [*fig.get_children(), *(c for ax in fig.axes for c in
+                                                   ax.get_children())]
+                if a not in keep and a not in fig.axes]
+        with _hidden(rest):
+            fig.canvas.draw()
+        tpl.backdrop, tpl.backdrop_key = renderer.copy_from_bbox(fig.bbox), key
+    renderer.restore_region(tpl.backdrop)
+    with _hidden(backdrop):
+        fig.draw(renderer)
+
+
+def _backdrop_key(fig: Figure) -> tuple:
+    """What the backdrop depends on besides the template's fixed styling: each panel's
+    place, x range, x ticks and their labels and the x axis label."""
+    return tuple((ax.get_position().bounds, ax.get_xlim(), tuple(ax.get_xticks()),
+                  tuple(t.get_text() for t in ax.get_xticklabels()), ax.get_xlabel())
+                 for ax in fig.axes)
+
+
+@contextmanager
+def _hidden(artists: list):
+    """``artists`` invisible within the block, as visible as before after it."""
+    shown = [a for a in artists if a.get_visible()]
+    for a in shown:
+        a.set_visible(False)
+    try:
+        yield
+    finally:
+        for a in shown:
+            a.set_visible(True)
 
 
 def _new_figure(n_panels: int) -> Figure:
     """A bare Figure on the Agg canvas (no pyplot, its import and figure managers), with
-    ``n_panels`` axes side by side, 6.5 in wide each and ``FIG_HEIGHT_IN`` high."""
+    ``n_panels`` axes side by side, 6.5 in wide each and ``FIG_HEIGHT_IN`` high, at the
+    PNGs' resolution."""
     width = 6.5 * n_panels
-    fig = Figure(figsize=(width, FIG_HEIGHT_IN))
+    fig = Figure(figsize=(width, FIG_HEIGHT_IN), dpi=PNG_DPI)
     FigureCanvasAgg(fig)
     fig.subplots(1, n_panels, squeeze=False)
     # fixed margins (inches) instead of tight_layout, which draws the figure an

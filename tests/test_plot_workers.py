@@ -1,8 +1,11 @@
 """Plot worker processes of ``python -m solver run`` (solver/outputs/plot_workers.py): the
-PNGs they send back are the bytes drawn in-process, a dead worker's cables are drawn in
-the calling process, and the number of workers follows CABLEGRASP_PLOT_WORKERS."""
+PNGs they send back are the bytes drawn in-process (after the warm-up, or a failed one), a
+dead worker's cables are drawn in the calling process, a worker draws every cable before
+wait() is called, and the number of workers follows CABLEGRASP_PLOT_WORKERS."""
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import pytest
@@ -32,12 +35,38 @@ def test_worker_pngs_are_the_in_process_bytes_and_a_dead_worker_is_replaced(tmp_
             assert path.read_bytes() == render_png(cab)
             assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         # the worker dies: its next job is drawn here, with the same result
-        proc, _ = workers._workers[0]
+        proc = workers._workers[0].proc
         proc.kill()
         proc.join(5)
         workers.submit(cables[:1])
         again = workers.wait(tmp_path / "again")
         assert again[0].read_bytes() == render_png(cables[0])
+
+
+def test_a_worker_draws_ahead_of_wait(tmp_path):
+    # each PNG is received as it is drawn: the worker does not wait with the second for
+    # wait() (a pipe holds about one), so all are drawn before wait() is called
+    from solver.plots import render_png
+
+    cables = [_cable(f"c{k}", n=20, scale=k + 1.0) for k in range(3)]
+    with PlotWorkers(1, warm_up=None) as workers:
+        workers.submit(cables)
+        worker = workers._workers[0]
+        deadline = time.monotonic() + 300
+        while worker._received.qsize() < 3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert worker._received.qsize() == 3
+        paths = workers.wait(tmp_path)
+    assert [p.read_bytes() for p in paths] == [render_png(c) for c in cables]
+
+
+def test_a_failed_warm_up_leaves_the_worker_drawing(tmp_path):
+    from solver.plots import render_png
+
+    cab = _cable("after")
+    with PlotWorkers(1, warm_up=(0, 3)) as workers:  # no figure has 0 panels: it raises
+        workers.submit([cab])
+        assert workers._workers[0].reply() == [render_png(cab)]  # drawn by the worker
 
 
 def test_no_workers_draws_in_the_calling_process(tmp_path):

@@ -3,11 +3,13 @@
 Importing matplotlib and drawing the figures was most of the time a run spent on its
 outputs (three cables: about a quarter of the whole run). :class:`PlotWorkers` starts its
 process when the run has read the scenario, so that it imports matplotlib while the main
-process checks the geometry (a single-threaded phase that leaves a core idle); the run
-then sends it each cable's figure (:func:`solver.plots.render_png` of a
-`solver.plot_data.PlotCable`, a few kB) as soon as the study has solved that cable, so
-that all but the last are drawn during the study and the last while the main process
-writes the CSV, results.json and the Excel report.
+process checks the geometry (a single-threaded phase that leaves a core idle) and then
+draws a made-up figure to warm up (:func:`solver.plots.warm_up`); the run then sends it
+each cable's figure (:func:`solver.plots.render_png` of a `solver.plot_data.PlotCable`, a
+few kB) as soon as the study has solved that cable, so that all but the last are drawn
+during the study and the last while the main process writes the CSV, results.json and
+the Excel report. A thread of the run receives each PNG as soon as it is drawn (a pipe
+holds about one: a worker would wait with the next until the run asks for them).
 
 The workers send back the PNG bytes; only the main process writes into the result folder,
 so the atomic write (`solver.outputs.folder`) is unchanged, and the files are the ones
@@ -21,8 +23,10 @@ numba's and BLAS's threads); none in a frozen bundle, whose executable is not Py
 from __future__ import annotations
 
 import os
+import queue
 import signal
 import sys
+import threading
 import traceback
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -40,6 +44,10 @@ WORKERS_ENV = "CABLEGRASP_PLOT_WORKERS"
 MAX_WORKERS = 1
 #: idle cores (cores minus the 1-minute load average) below which no worker is started
 IDLE_CORES = 0.75
+#: the figure a worker draws while it waits for its first job, (panels, waypoints): the
+#: shape of the reference scenarios' (two grippers, 15 waypoints); another shape still
+#: gets its fonts and text measures loaded
+WARM_UP = (2, 15)
 
 
 def worker_count(n_figures: int) -> int:
@@ -72,31 +80,38 @@ def worker_count(n_figures: int) -> int:
     return min(MAX_WORKERS, n_figures, cores)
 
 
-def _serve(conn, parent: int) -> None:
-    """Worker main loop: import matplotlib, then render each job sent on ``conn``.
+def _serve(jobs, replies, parent: int, warm_up: tuple[int, int] | None) -> None:
+    """Worker main loop: import matplotlib, draw the warm-up figure, then render each job
+    received on ``jobs`` and send the reply on ``replies``.
 
     A job is a list of PlotCable; the reply ``("ok", [png bytes, ...])`` (same order) or
     ``("error", traceback text)``. ``None``, a closed pipe or a parent that has gone end
-    the worker.
+    the worker. ``warm_up``: (panels, waypoints) of a figure to draw first
+    (:func:`solver.plots.warm_up`), or None.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     try:
-        from solver.plots import render_png
+        from solver import plots
     except BaseException:  # noqa: BLE001 - reported to the parent, which draws instead
-        _send(conn, ("error", traceback.format_exc()))
+        _send(replies, ("error", traceback.format_exc()))
         return
+    if warm_up is not None:
+        try:
+            plots.warm_up(*warm_up)
+        except Exception:  # noqa: BLE001, S110 - only a head start: the jobs show any error
+            pass
     while True:
         try:
-            job = conn.recv()
+            job = jobs.recv()
         except (EOFError, OSError):
             return
         if job is None or os.getppid() != parent:
             return
         try:
-            reply = ("ok", [render_png(cab) for cab in job])
+            reply = ("ok", [plots.render_png(cab) for cab in job])
         except BaseException:  # noqa: BLE001 - the parent draws these cables itself
             reply = ("error", traceback.format_exc())
-        if not _send(conn, reply):
+        if not _send(replies, reply):
             return
 
 
@@ -108,14 +123,77 @@ def _send(conn, msg) -> bool:
         return False
 
 
+class _Worker:
+    """One worker process, the pipe of its jobs and a thread that receives its replies
+    as they come: a pipe holds about one PNG, so that a worker would otherwise wait with
+    its second PNG until :meth:`PlotWorkers.wait`, and draw the last cable only then."""
+
+    def __init__(self, ctx, warm_up: tuple[int, int] | None) -> None:
+        jobs_out, self.jobs = ctx.Pipe(duplex=False)
+        self._replies, replies_in = ctx.Pipe(duplex=False)
+        self.proc = ctx.Process(target=_serve, args=(jobs_out, replies_in, os.getpid(),
+                                                     warm_up),
+                                daemon=True, name="cablegrasp-plots")
+        try:
+            self.proc.start()
+        except BaseException:
+            self.jobs.close()
+            self._replies.close()
+            raise
+        finally:  # the worker's ends: with these closed, its exit closes the pipes
+            jobs_out.close()
+            replies_in.close()
+        self._received: queue.SimpleQueue = queue.SimpleQueue()
+        self._gone = False  # the reply pipe has closed: the worker has ended
+        self._reader = threading.Thread(target=self._receive, daemon=True,
+                                        name="cablegrasp-plot-replies")
+        self._reader.start()
+
+    def _receive(self) -> None:
+        while True:
+            try:
+                msg = self._replies.recv()
+            except Exception:  # noqa: BLE001 - EOFError, OSError: the worker has ended
+                self._received.put(None)
+                return
+            self._received.put(msg)
+
+    def reply(self) -> list[bytes] | None:
+        """The PNGs of this worker's oldest job not yet answered, or None when that job
+        failed or the worker has ended."""
+        if self._gone:
+            return None
+        msg = self._received.get()
+        if msg is None:
+            self._gone = True
+            return None
+        status, payload = msg
+        return payload if status == "ok" else None
+
+    def close(self) -> None:
+        """SIGTERM (the worker holds nothing to save: the PNGs already came back, and it
+        writes no file), instead of waiting ~0.5 s for an interpreter with matplotlib
+        loaded to shut down."""
+        self.jobs.close()
+        self.proc.terminate()
+
+    def join(self) -> None:
+        self.proc.join(timeout=5.0)
+        self._reader.join(timeout=5.0)
+        self._replies.close()
+
+
 class PlotWorkers:
     """Worker processes for the PNGs of one run (a context manager; see the module doc).
 
     ``n``: processes to start (:func:`worker_count`); with 0, :meth:`wait` draws all.
+    ``warm_up``: (panels, waypoints) of a figure each worker draws while it waits for its
+    first job (:func:`solver.plots.warm_up`; the first figure of a shape costs about twice
+    a later one), None for none.
     """
 
-    def __init__(self, n: int) -> None:
-        self._workers: list[tuple[object, object]] = []  # (process, connection)
+    def __init__(self, n: int, warm_up: tuple[int, int] | None = WARM_UP) -> None:
+        self._workers: list[_Worker] = []
         self._jobs: list[tuple[int | None, list[PlotCable]]] = []  # (worker or None, cables)
         self._next = 0
         if n <= 0:
@@ -125,14 +203,9 @@ class PlotWorkers:
         ctx = multiprocessing.get_context("spawn")
         for _ in range(n):
             try:
-                here, there = ctx.Pipe()
-                proc = ctx.Process(target=_serve, args=(there, os.getpid()), daemon=True,
-                                   name="cablegrasp-plots")
-                proc.start()
-                there.close()
+                self._workers.append(_Worker(ctx, warm_up))
             except (OSError, RuntimeError):
                 break  # fewer workers; wait() draws the rest in this process
-            self._workers.append((proc, here))
 
     def __enter__(self) -> PlotWorkers:
         return self
@@ -149,7 +222,7 @@ class PlotWorkers:
             if self._workers:
                 k = self._next % len(self._workers)
                 self._next += 1
-                if not _send(self._workers[k][1], [cab]):
+                if not _send(self._workers[k].jobs, [cab]):
                     k = None
             self._jobs.append((k, [cab]))
 
@@ -179,23 +252,12 @@ class PlotWorkers:
 
     def _reply(self, k: int) -> list[bytes] | None:
         """The PNGs of worker k's oldest job, or None when it failed or died."""
-        proc, conn = self._workers[k]
-        try:
-            while not conn.poll(0.2):
-                if not proc.is_alive():
-                    return None
-            status, payload = conn.recv()
-        except (EOFError, OSError):
-            return None
-        return payload if status == "ok" else None
+        return self._workers[k].reply()
 
     def close(self) -> None:
-        """End the workers at once: SIGTERM (they hold nothing to save: the PNGs already
-        came back, and they write no file), instead of waiting ~0.5 s for each
-        interpreter with matplotlib loaded to shut down."""
-        for proc, conn in self._workers:
-            conn.close()
-            proc.terminate()
-        for proc, _ in self._workers:
-            proc.join(timeout=5.0)
+        """End the workers at once (:meth:`_Worker.close`)."""
+        for worker in self._workers:
+            worker.close()
+        for worker in self._workers:
+            worker.join()
         self._workers = []
