@@ -18,7 +18,7 @@ from solver.outputs.folder import (
     fault_point,
     write_folder,
 )
-from solver.outputs.plot_workers import PlotWorkers, worker_count
+from solver.outputs.plot_workers import WARM_UP, PlotWorkers, worker_count
 from solver.scenario import load_scenario
 from solver.study import StudyResult, run_study
 
@@ -135,13 +135,30 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
     return written
 
 
+def _has_pairs(sc, plug_name: str | None) -> bool:
+    plug = None if plug_name is None else sc.plug(plug_name)
+    return plug is not None and bool(plug.surface_pairs)
+
+
 def figure_count(sc) -> int:
     """PNGs a run of ``sc`` writes: one per cable with surface pairs at either end."""
-    def pairs(name: str | None) -> bool:
-        plug = None if name is None else sc.plug(name)
-        return plug is not None and bool(plug.surface_pairs)
+    return sum(_has_pairs(sc, c.plug_a) or _has_pairs(sc, c.plug_b) for c in sc.cables)
 
-    return sum(pairs(c.plug_a) or pairs(c.plug_b) for c in sc.cables)
+
+def warm_up_shape(sc) -> tuple[int, int]:
+    """(gripper panels, waypoints) of the first PNG a run of ``sc`` draws, for the plot
+    workers' warm-up figure (:func:`solver.plots.warm_up`); their default shape when the
+    count is known only after the study (a wrench table)."""
+    for c in sc.cables:
+        panels = sum(_has_pairs(sc, c.plug_a if g == "a" else c.plug_b) for g in c.grippers)
+        if not panels:
+            continue
+        if c.trajectory_kind == "automatic":
+            return panels, sc.settings.waypoints
+        if c.trajectory_kind == "explicit waypoints":
+            return panels, len(c.waypoints)
+        break
+    return WARM_UP
 
 
 def summary_table(res: StudyResult) -> str:
@@ -257,7 +274,7 @@ def run_command(args) -> int:
     # the PNGs' process starts now: it imports matplotlib while this one checks the
     # geometry (on a core the run leaves idle until the study), then draws each cable's
     # figure as soon as the study has solved that cable
-    with PlotWorkers(worker_count(figure_count(sc))) as plotters:
+    with PlotWorkers(worker_count(figure_count(sc)), warm_up_shape(sc)) as plotters:
         _stage("plot worker started")
         sc = resolve_mesh_defaults(sc, disk)
         if getattr(args, "verify", False):  # run --verify = settings.verify (solver.verify)

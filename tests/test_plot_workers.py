@@ -92,3 +92,24 @@ def test_worker_count_follows_the_environment(monkeypatch):
     monkeypatch.delenv(WORKERS_ENV)
     assert worker_count(0) == 0
     assert 0 <= worker_count(3) <= 2
+
+
+def test_the_warm_up_figure_has_the_first_figures_shape():
+    """The workers warm up on the shape of the run's first PNG: its gripper panels and
+    waypoints (the reference: 2 × 15; 1 panel with end B free; explicit waypoints)."""
+    import dataclasses
+    from pathlib import Path
+
+    from solver.outputs.plot_workers import WARM_UP
+    from solver.runner import warm_up_shape
+    from solver.scenario import load_scenario
+
+    samples = Path(__file__).resolve().parent.parent / "samples"
+    sc = load_scenario(samples / "battery_modules" / "battery_modules_cu.toml")
+    assert warm_up_shape(sc) == (2, 15)
+    sc20 = dataclasses.replace(sc, settings=dataclasses.replace(sc.settings, waypoints=20))
+    assert warm_up_shape(sc20) == (2, 20)
+    free = dataclasses.replace(sc.cables[0], free_end_b=True, plug_b=None)
+    assert warm_up_shape(dataclasses.replace(sc, cables=(free,))) == (1, 15)
+    bare = dataclasses.replace(sc.cables[0], plug_a=None, plug_b=None)
+    assert warm_up_shape(dataclasses.replace(sc, cables=(bare,))) == WARM_UP
