@@ -91,6 +91,7 @@ def _simplex(cols, sgn, cost, phase1, basis, binv, b, xb, max_iter, work):
     w = work[1]
     col = work[2]
     a = np.empty((_M, _M))
+    red = np.empty(n)  # reduced costs
     in_basis = np.zeros(ntot, np.bool_)
     for r in range(_M):
         in_basis[basis[r]] = True
@@ -106,15 +107,21 @@ def _simplex(cols, sgn, cost, phase1, basis, binv, b, xb, max_iter, work):
                 cj = (1.0 if j >= n else 0.0) if phase1 else (cost[j] if j < n else 0.0)
                 acc += cj * binv[r, k]
             y[k] = acc
+        # reduced costs d_j = c_j - Σ_k y_k a_kj, row by row of the columns: contiguous
+        # (SIMD) loops with each d_j summed in the order k = 0..7, as one column at a time
+        for j in range(n):
+            red[j] = 0.0 if phase1 else cost[j]
+        for k in range(_M):
+            yk = y[k]
+            for j in range(n):
+                red[j] -= yk * cols[k, j]
         bland = degenerate > 50
         best = 0.0
         q = -1
         for j in range(n):
             if in_basis[j]:
                 continue
-            d = cost[j] if not phase1 else 0.0
-            for k in range(_M):
-                d -= y[k] * cols[k, j]
+            d = red[j]
             if d < -1e-12 and (q < 0 or (not bland and d < best)):
                 best = d
                 q = j
