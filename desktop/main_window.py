@@ -504,13 +504,21 @@ class MainWindow(QMainWindow):
             sig.disconnect()
         self._draining.append(w)
         self._end_run()
-        self._cancelled()
+        self._show_cancelled()
+
+    def _from_running_worker(self) -> bool:
+        """Whether the signal being handled comes from the running worker. A worker's
+        signals are queued to this thread: one posted just before the user cancelled (a
+        result, an error, progress) arrives after, and is ignored."""
+        return self.worker is not None and self.sender() is self.worker
 
     def _progress(self, frac: float, msg: str) -> None:
         """Progress of the run, shown at most every PROGRESS_INTERVAL_S (the latest one
         at the end of the interval: a single-shot timer, only while messages come):
         QProgressBar repaints synchronously on each visible change, and with the OpenGL
         views in the window every repaint composes them (~50 ms on software OpenGL)."""
+        if not self._from_running_worker():
+            return
         self._progress_pending = (frac, msg)
         wait = self._progress_shown + PROGRESS_INTERVAL_S - time.perf_counter()
         if wait <= 0:
@@ -532,6 +540,8 @@ class MainWindow(QMainWindow):
         self.status.setText(msg)
 
     def _finished(self, res: StudyResult) -> None:
+        if not self._from_running_worker():
+            return
         self.result = res
         self.result_scenario = res.scenario
         self.result_saved = self._run_saved
@@ -549,10 +559,17 @@ class MainWindow(QMainWindow):
         self.study_finished.emit(res)
 
     def _failed(self, msg: str) -> None:
+        if not self._from_running_worker():
+            return
         self.show_message(msg.splitlines()[0], error=True)
         self.study_failed.emit(msg)
 
     def _cancelled(self) -> None:
+        """The running worker's solver stopped cancelled."""
+        if self._from_running_worker():
+            self._show_cancelled()
+
+    def _show_cancelled(self) -> None:
         self.show_message("study cancelled")
         self.study_cancelled.emit()
 

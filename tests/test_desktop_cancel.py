@@ -64,25 +64,26 @@ def _settings(w, **kw) -> None:
                 "test settings")
 
 
-# phase → (message shown while in it, settings that make it last a while)
+# phase → (message shown while in it, settings); each phase is made to last a few seconds
+# whatever the machine (below): the window shows progress at most 4 times a second, and a
+# phase that ends sooner may never show its message
 PHASES = {
-    "contact": ("contact model", {"ls_vertices": 300}),  # + a slow model build (below)
+    "contact": ("contact model", {"ls_vertices": 300}),
     "rod": ("cable mechanics", {"waypoints": 40, "elements": 60}),
     # the rod's last waypoint is reported, then the grasp forces start
     "grasp forces": ("waypoint 12/12", {"waypoints": 12, "elements": 12, "ls_vertices": 400}),
 }
 
 
-@pytest.mark.parametrize("phase", list(PHASES))
-def test_cancel_during_phase_is_quiet_and_quick(window, qtbot, phase, monkeypatch):
-    w = window
-    text, settings = PHASES[phase]
-    _settings(w, **settings)
-    if phase == "contact":
-        # a model build that lasts 3 s whatever the machine's load (one work unit the
-        # solver cannot interrupt): the window must end the run without waiting for it
-        from solver.contact import SurfacePairModel
+def _slow_phase(phase: str, monkeypatch) -> None:
+    """Make ``phase`` last: a contact model build or a surface pair's grasp forces take 3 s
+    more (one work unit the solver cannot interrupt: the window must end the run without
+    waiting for it), each rod waypoint 0.1 s more (the solver checks cancel between
+    waypoints)."""
+    from solver import study
+    from solver.contact import SurfacePairModel
 
+    if phase == "contact":
         build = SurfacePairModel.build
 
         def slow_build(*args, **kwargs):
@@ -90,6 +91,33 @@ def test_cancel_during_phase_is_quiet_and_quick(window, qtbot, phase, monkeypatc
             return build(*args, **kwargs)
 
         monkeypatch.setattr(SurfacePairModel, "build", staticmethod(slow_build))
+    elif phase == "rod":
+        solve_rod = study._solve_rod
+
+        def slow_rod(sc, cab, plan, step, cancel, **kwargs):
+            def slow_step(units, msg):
+                time.sleep(0.1)
+                step(units, msg)
+
+            return solve_rod(sc, cab, plan, slow_step, cancel, **kwargs)
+
+        monkeypatch.setattr(study, "_solve_rod", slow_rod)
+    else:
+        pair_forces = study._pair_forces
+
+        def slow_pair_forces(*args, **kwargs):
+            time.sleep(3.0)
+            return pair_forces(*args, **kwargs)
+
+        monkeypatch.setattr(study, "_pair_forces", slow_pair_forces)
+
+
+@pytest.mark.parametrize("phase", list(PHASES))
+def test_cancel_during_phase_is_quiet_and_quick(window, qtbot, phase, monkeypatch):
+    w = window
+    text, settings = PHASES[phase]
+    _settings(w, **settings)
+    _slow_phase(phase, monkeypatch)
     failed = []
     w.study_failed.connect(failed.append)
     finished = []
@@ -109,13 +137,15 @@ def test_cancel_during_phase_is_quiet_and_quick(window, qtbot, phase, monkeypatc
     assert not failed and not finished and w.result is None
 
 
-def test_next_run_after_cancel_and_rerun_of_one_changed_cable(window, qtbot):
+def test_next_run_after_cancel_and_rerun_of_one_changed_cable(window, qtbot, monkeypatch):
 
     w = window
     _settings(w, waypoints=30)
-    assert w.run_study()
-    qtbot.waitUntil(lambda: "cable mechanics" in w.status.text(), timeout=60_000)
-    w.cancel_study()
+    with monkeypatch.context() as slow:
+        _slow_phase("rod", slow)
+        assert w.run_study()
+        qtbot.waitUntil(lambda: "cable mechanics" in w.status.text(), timeout=60_000)
+        w.cancel_study()
     _settings(w, waypoints=3, elements=12)
     with qtbot.waitSignal(w.study_finished, timeout=STUDY_TIMEOUT_MS) as first:
         assert w.run_study()  # waits for the cancelled thread, then solves
@@ -143,3 +173,32 @@ def test_next_run_after_cancel_and_rerun_of_one_changed_cable(window, qtbot):
     assert res3.cable("cable 2") is not res2.cable("cable 2")
     assert "1 unchanged cable reused" in w.status.text()
     assert time.perf_counter() - t0 < 60
+
+
+def test_a_result_that_arrives_as_the_user_cancels_is_ignored(window, qtbot):
+    """The worker's signals are queued to the GUI thread: a result posted just before the
+    user's click on Cancel arrives after it, and the window ignores it (no result shown,
+    no study_finished after study_cancelled)."""
+    import threading
+
+    from solver.study import run_study
+
+    w = window
+    res = run_study(w.doc.scenario)  # a real result, to be posted by the worker thread
+    _settings(w, waypoints=30)
+    finished, cancelled = [], []
+    w.study_finished.connect(finished.append)
+    w.study_cancelled.connect(lambda: cancelled.append(True))
+    with pytest.MonkeyPatch.context() as slow:
+        _slow_phase("rod", slow)
+        assert w.run_study()
+        worker = w.worker
+        poster = threading.Thread(target=worker.finished_ok.emit, args=(res,))
+        poster.start()
+        poster.join()  # queued, not yet delivered: this thread has not run its events
+        w.cancel_study()
+        qtbot.wait(300)  # deliver the queued signals
+    assert cancelled and not finished and w.result is None
+    assert w.status.text() == "study cancelled"
+    for t in list(w._draining):
+        assert t.wait(60_000)
