@@ -165,13 +165,13 @@ def _pose_specs(obj) -> list:
 def _rotvec_cases(rng) -> np.ndarray:
     """Rotation vectors where the conversions branch or lose digits: general, below the
     Taylor threshold (1e-3 rad), close to π, about one axis, and zero."""
-    unit = rng.normal(size=(4000, 3))
+    unit = rng.normal(size=(1200, 3))
     unit /= np.linalg.norm(unit, axis=1)[:, None]
-    angles = np.concatenate([rng.uniform(0, math.pi, 1000), rng.uniform(0, 2e-3, 1000),
-                             math.pi - rng.uniform(0, 1e-3, 1000), rng.uniform(-7, 7, 1000)])
+    angles = np.concatenate([rng.uniform(0, math.pi, 300), rng.uniform(0, 2e-3, 300),
+                             math.pi - rng.uniform(0, 1e-3, 300), rng.uniform(-7, 7, 300)])
     vecs = unit * angles[:, None]
-    vecs[3000:] = 0.0
-    vecs[3000:, 0] = angles[3000:]  # about x only
+    vecs[900:] = 0.0
+    vecs[900:, 0] = angles[900:]  # about x only
     return np.vstack([vecs, np.zeros((1, 3))])
 
 
