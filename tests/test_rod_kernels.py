@@ -357,11 +357,10 @@ def test_compiled_newton_loop_equals_python_loop(case, monkeypatch):
     U-bend from the straight start (whose first waypoints hand over to the globalised
     Python steps), with ``SolverOptions(mixed=False)``, and on a cantilever with a free
     end B. Also checks that the compiled loop ran, converged and handed over."""
-    from dataclasses import fields
 
     from solver.rod.bench import GRAVITY, PROPS, ubend_path
     from solver.rod.newton import SolverOptions, _Newton
-    from solver.rod.path import PathOptions, WaypointSolution, solve_path
+    from solver.rod.path import PathOptions, solve_path
 
     if case == "free_end":
         a, b = _free_end_path(), None
@@ -370,15 +369,7 @@ def test_compiled_newton_loop_equals_python_loop(case, monkeypatch):
         a, b = ubend_path(6)
         props = PROPS
     opts = PathOptions(newton=SolverOptions(mixed=case != "ubend_not_mixed"))
-    codes: list[int] = []
-    undamped = kernels.undamped_newton
-
-    def counted(*args):
-        out = undamped(*args)
-        codes.append(out[0])
-        return out
-
-    monkeypatch.setattr(kernels, "undamped_newton", counted)
+    codes = _record_codes(monkeypatch, "undamped_newton")
     fast = solve_path(props, 16, a, b, GRAVITY, options=opts)
     assert kernels.FAST_CONVERGED in codes
     if case != "free_end":
@@ -388,6 +379,30 @@ def test_compiled_newton_loop_equals_python_loop(case, monkeypatch):
     ref = solve_path(props, 16, a, b, GRAVITY, options=opts)
     assert len(codes) == calls                    # the Python loop alone
     assert all(s.converged for s in ref)
+    _assert_same_solutions(fast, ref)
+
+
+def _record_codes(monkeypatch, name: str) -> list[int]:
+    """Patch ``kernels.<name>`` to record the status code (its first output) of each call;
+    the list fills as the kernel is called."""
+    codes: list[int] = []
+    kernel = getattr(kernels, name)
+
+    def counted(*args):
+        out = kernel(*args)
+        codes.append(out[0])
+        return out
+
+    monkeypatch.setattr(kernels, name, counted)
+    return codes
+
+
+def _assert_same_solutions(fast, ref) -> None:
+    """Every field of every ``WaypointSolution`` of two paths, bit for bit."""
+    from dataclasses import fields
+
+    from solver.rod.path import WaypointSolution
+
     for got, want in zip(fast, ref, strict=True):
         for f in fields(WaypointSolution):
             assert _same(getattr(got, f.name), getattr(want, f.name)), f.name
@@ -437,15 +452,7 @@ def test_compiled_escape_scan_equals_python_scan(free_b, jump, climit, monkeypat
     if climit is not None:
         monkeypatch.setattr(en, "COS_MAX_ELEMENT_ROTATION", climit)
     args = _escape_state(free_b, jump)
-    flags: list[int] = []
-    scan = kernels.escape_scan
-
-    def counted(*a):
-        out = scan(*a)
-        flags.append(out[0])
-        return out
-
-    monkeypatch.setattr(kernels, "escape_scan", counted)
+    flags = _record_codes(monkeypatch, "escape_scan")
     fast = steps.escape_step(*args[:5], args[5], 0.0, 0.6, args[6])
     assert flags == [1 if climit is not None else 0]
     monkeypatch.setattr(steps, "compiled_scan", lambda prob: False)
@@ -463,13 +470,12 @@ def test_compiled_escape_scan_path_equals_python_scan(case, monkeypatch):
     the straight start (6 and, with ``SolverOptions(mixed=False)``, ~380 escape steps)
     and a cantilever standing up from its clamp that buckles under its weight (free end
     B: no closure correction)."""
-    from dataclasses import fields
 
     from solver.rod import steps
     from solver.rod.bench import GRAVITY, PROPS, ubend_path
     from solver.rod.geometry import expm
     from solver.rod.newton import SolverOptions
-    from solver.rod.path import PathOptions, WaypointSolution, solve_path
+    from solver.rod.path import PathOptions, solve_path
 
     if case == "free_end_up":
         props = RodProperties(EA=1e6, EI1=0.01, EI2=0.012, GJ=0.008, rho_L=0.3, length=0.4)
@@ -478,15 +484,7 @@ def test_compiled_escape_scan_path_equals_python_scan(case, monkeypatch):
     else:
         props, (a, b), gravity = PROPS, ubend_path(6), GRAVITY
     opts = PathOptions(newton=SolverOptions(mixed=case != "ubend_not_mixed"))
-    flags: list[int] = []
-    scan = kernels.escape_scan
-
-    def counted(*args):
-        out = scan(*args)
-        flags.append(out[0])
-        return out
-
-    monkeypatch.setattr(kernels, "escape_scan", counted)
+    flags = _record_codes(monkeypatch, "escape_scan")
     fast = solve_path(props, 16, a, b, gravity, options=opts)
     assert flags and set(flags) == {0}
     calls = len(flags)
@@ -494,6 +492,4 @@ def test_compiled_escape_scan_path_equals_python_scan(case, monkeypatch):
     ref = solve_path(props, 16, a, b, gravity, options=opts)
     assert len(flags) == calls                    # the Python scan alone
     assert all(s.converged for s in ref)
-    for got, want in zip(fast, ref, strict=True):
-        for f in fields(WaypointSolution):
-            assert _same(getattr(got, f.name), getattr(want, f.name)), f.name
+    _assert_same_solutions(fast, ref)
