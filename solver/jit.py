@@ -92,11 +92,53 @@ def load_scipy_tables() -> None:
                 del sys.modules[name]
 
 
+_LOADER_LOCK = threading.Lock()
+
+
+def load_cached_without_refresh() -> None:
+    """Make numba load a cached kernel without first refreshing its whole compiler.
+
+    numba's ``Cache.load_overload`` begins with ``target_context.refresh()``: on the first
+    load of a process that imports ~40 of numba's implementation modules and installs
+    their lowering and typing registries (~0.3-0.4 s of CPU, the largest part of loading
+    a run's 19 kernels), none of which a cached kernel uses: its machine code is linked
+    against numba's runtime (NRT) and C helpers only. This replaces the method with one
+    that initialises the runtime (``rtsys.initialize``, as the refresh does first) and
+    then loads exactly as numba does. A cache miss still compiles as before, and numba's
+    compiler refreshes the contexts itself (``CompilerBase.__init__``), so a compile
+    never sees them uninstalled. Other targets than the CPU keep numba's method. Done
+    once per process; nothing happens where numba lacks the methods this relies on.
+    ``tests/test_jit.py`` checks loads, misses and results in fresh processes."""
+    from numba.core import caching
+
+    with _LOADER_LOCK:
+        original = caching.Cache.load_overload
+        if getattr(original, "without_refresh", False) or not all(
+                hasattr(caching.Cache, n)
+                for n in ("_load_overload", "_guard_against_spurious_io_errors")):
+            return
+        from numba.core.cpu import CPUContext
+        from numba.core.runtime import rtsys
+
+        def load_overload(self, sig, target_context):
+            if not isinstance(target_context, CPUContext):
+                return original(self, sig, target_context)
+            rtsys.initialize(target_context)
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+
+        load_overload.without_refresh = True
+        load_overload.numbas = original  # numba's own method (tests compare the two)
+        load_overload.__doc__ = original.__doc__
+        caching.Cache.load_overload = load_overload
+
+
 def cache_enabled(module_file: str) -> bool:
     """Whether the kernels of ``module_file`` can use numba's cache (see module doc)."""
     # every kernel module asks this before its first compile or cache load: the moment to
-    # give numba SciPy's tables without SciPy's package
+    # give numba SciPy's tables without SciPy's package, and its lighter cache loader
     load_scipy_tables()
+    load_cached_without_refresh()
     if os.environ.get("NUMBA_CACHE_DIR"):
         return True
     source = Path(module_file)
