@@ -1000,10 +1000,9 @@ class _ProgressParts:
             return None
 
         def report(fraction: float, message: str) -> None:
-            with self._lock:
+            with self._lock:  # reported inside, so that two threads never go back
                 self._done[i] = max(self._done[i], fraction * self._units[i])
-                whole = sum(self._done) / self._total
-            self._progress(whole, message)
+                self._progress(sum(self._done) / self._total, message)
 
         return report
 
@@ -1031,15 +1030,16 @@ def _solve_cables(prepare_: Callable[[], Prepared], rod_only: Prepared, cables: 
 
     With :func:`study_threads` = 2 a worker thread builds the contact models while this
     thread solves the first cable's rod (which does not need them: ``rod_only`` is the
-    study without models), then solves each cable's grasp forces while this thread
-    solves the next cable's rod. The compiled contact kernels and numpy's large array
-    operations release the GIL, so on two cores they run beside the rod.
+    study without models), then solves each cable's grasp forces, in order, while this
+    thread goes on with the next cables' rods (it never waits for a grasp stage). The
+    compiled kernels and numpy's large array operations release the GIL, so on two cores
+    they run beside each other.
 
     The results are those of the sequential order: each stage depends only on its own
     inputs (a cable's models are fresh copies, :func:`_fresh`), and the worker runs one
     task at a time, in submission order. An error is the one the sequential order meets
     first (the models' before any cable's, a cable's grasp forces' before the next
-    cable's rod). ``meanwhile()`` runs here while the worker solves the last grasp forces.
+    cable's rod). ``meanwhile()`` runs here while the worker solves the remaining grasp forces.
     """
     from concurrent.futures import ThreadPoolExecutor
 
@@ -1062,30 +1062,36 @@ def _solve_cables(prepare_: Callable[[], Prepared], rod_only: Prepared, cables: 
         stage = dataclasses.replace(stage, prepared=models.result())
         return done(_grasp_stage(stage))
 
-    results: list[CableResult] = []
-    pending = None
+    grasps: list = []  # the grasp-force tasks, in cable order
     with ThreadPoolExecutor(1, thread_name_prefix="cablegrasp-grasp-forces") as pool:
         models = pool.submit(prepare_)
         try:
             for i, name in enumerate(cables):
                 _check(cancel)
+                _raise_first_failure([models, *grasps], finished_only=True)
                 stage = _rod_stage(rod_only, name, parts.part(i + 1), cancel, None, True)
-                if pending is not None:
-                    results.append(pending.result())
-                pending = pool.submit(grasp, stage)
+                grasps.append(pool.submit(grasp, stage))
             if meanwhile is not None:
                 meanwhile()
-            if pending is not None:
-                results.append(pending.result())
-                pending = None
+            results = [task.result() for task in grasps]
             prep = models.result()
         except BaseException:
-            for earlier in (models, pending):  # the sequential order meets these first
-                failed = None if earlier is None else earlier.exception()  # waits for it
-                if failed is not None:
-                    raise failed from None
+            # every task submitted comes before this error in the sequential order
+            _raise_first_failure([models, *grasps])
             raise
     return prep, results
+
+
+def _raise_first_failure(tasks: list, finished_only: bool = False) -> None:
+    """Raise the error of the first of ``tasks`` (futures, in the sequential order) that
+    failed, waiting for each in turn; with ``finished_only``, stop at the first one still
+    running (an error after it may not be the first)."""
+    for task in tasks:
+        if finished_only and not task.done():
+            return
+        failed = task.exception()
+        if failed is not None:
+            raise failed from None
 
 
 def _evaluations(method: str, six_dls: bool) -> int:

@@ -306,3 +306,42 @@ def test_study_threads_setting_is_checked(monkeypatch):
         study_threads()
     monkeypatch.delenv(THREADS_ENV)
     assert study_threads() in (1, 2)
+
+
+def test_with_two_threads_the_rods_never_wait_for_a_grasp_stage(monkeypatch):
+    """The third cable's rod starts while the first cable's grasp forces are still being
+    solved (the worker runs the grasp stages in order, this thread goes on), and the
+    results come back in cable order."""
+    import dataclasses
+    import threading
+
+    import solver.study as study
+
+    @dataclasses.dataclass
+    class Stage:
+        prepared: object
+        name: str
+
+    third_rod = threading.Event()
+    seen = []
+
+    def rod(prepared, name, *args):
+        seen.append(f"rod {name}")
+        if name == "c3":
+            third_rod.set()
+        return Stage(prepared, name)
+
+    def grasp(stage):
+        if stage.name == "c1":
+            seen.append(f"c1 grasp saw the third rod: {third_rod.wait(timeout=60)}")
+        return f"result {stage.name} with {stage.prepared}"
+
+    monkeypatch.setenv(study.THREADS_ENV, "2")
+    monkeypatch.setattr(study, "_rod_stage", rod)
+    monkeypatch.setattr(study, "_grasp_stage", grasp)
+    parts = study._ProgressParts(None, [1, 1, 1, 1])
+    prep, results = study._solve_cables(lambda: "models", None, ["c1", "c2", "c3"], parts,
+                                        None)
+    assert prep == "models"
+    assert results == [f"result c{i} with models" for i in (1, 2, 3)]
+    assert "c1 grasp saw the third rod: True" in seen

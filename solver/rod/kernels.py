@@ -1331,7 +1331,10 @@ def _undamped_newton(r, t0, start_mixed, mixed, free, lo, hi, node_lo, node_hi, 
 
 
 if numba is not None:
-    _jit = numba.njit(cache=cache_enabled(__file__), error_model="numpy")
+    # nogil: the study solves one cable's grasp forces in a second thread beside the next
+    # cable's rod (solver.study._solve_cables); holding the GIL in these kernels (most of
+    # a rod's time) kept that thread waiting
+    _jit = numba.njit(cache=cache_enabled(__file__), error_model="numpy", nogil=True)
     _assemble = _jit(_assemble)
     _band_matvec = _jit(_band_matvec)
     _sparse_band_matvec = _jit(_sparse_band_matvec)
@@ -1347,7 +1350,7 @@ if numba is not None:
     # inlined into its only caller, the compiled Newton loop (as a function of its own it
     # would be compiled with its callees once more: ~9 s)
     _hessian_system = numba.njit(cache=cache_enabled(__file__), error_model="numpy",
-                                 inline="always")(_hessian_system)
+                                 nogil=True, inline="always")(_hessian_system)
     _linear_step = _jit(_linear_step)
     _pbtrf_nodes = _jit(_pbtrf_nodes)
     _pbtrs_nodes = _jit(_pbtrs_nodes)
