@@ -138,9 +138,14 @@ def _main(argv: list[str] | None) -> int:
 
             return fuzz_command(args)
         if args.command == "run":
-            from solver.runner import run_command
+            # the PNGs' process starts first: it imports matplotlib while this one imports
+            # the solver and reads the scenario (solver.outputs.plot_workers)
+            from solver.outputs.plot_workers import PlotWorkers, worker_count
 
-            return run_command(args)
+            with PlotWorkers(worker_count(1), warm_up=None) as plotters:
+                from solver.runner import run_command
+
+                return run_command(args, plotters)
         if args.command == "optimize":
             from solver.optimize.command import optimize_command
 

@@ -123,10 +123,12 @@ def png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
 
 
 def warm_up(n_panels: int, n_waypoints: int) -> None:
-    """Draw a made-up figure of ``n_panels`` gripper panels over ``n_waypoints`` waypoints
-    (four curves each) on this thread's template, so that a later figure of that shape
-    is drawn warm: its axes, ticks and backdrop exist, the fonts and text measures are
-    loaded (a first figure costs about twice a later one). A plot worker does this while
+    """Prepare this thread's template of ``n_panels`` gripper panels for figures over
+    ``n_waypoints`` waypoints, so that the first such figure is drawn warm: its axes and
+    ticks exist, its backdrop (:func:`_draw`) is drawn and the fonts and text measures
+    are loaded (a first figure costs about twice a later one). Only the backdrop of a
+    made-up figure is drawn: the rest of it would load nothing more (its curves, legend
+    and y axis use the same fonts) and cost as much again. A plot worker does this while
     it waits for the study's first cable."""
     x = np.linspace(0.0, np.pi, n_waypoints + 1)
     pairs = [PlotPair(f"SP{k}", 1000.0 * np.sin(x) / k, 70.0) for k in range(1, 5)]
@@ -135,7 +137,7 @@ def warm_up(n_panels: int, n_waypoints: int) -> None:
     tpl = _template(n_panels)
     for ax, gr in zip(tpl.fig.axes, cab.grippers, strict=True):
         plot_gripper(ax, cab, gr)
-    _draw(tpl)
+    _backdrop(tpl)
 
 
 @dataclass
@@ -185,20 +187,32 @@ def _draw(tpl: _Template) -> None:
     axis left of it, and the panels are 0.18 of a panel's width apart.
     """
     fig = tpl.fig
-    key = _backdrop_key(fig)
     renderer = fig.canvas.get_renderer()
-    backdrop = [fig.patch, *(a for ax in fig.axes for a in (ax.patch, ax.xaxis))]
+    renderer.restore_region(_backdrop(tpl))
+    with _hidden(_backdrop_artists(fig)):
+        fig.draw(renderer)
+
+
+def _backdrop_artists(fig: Figure) -> list:
+    """What the backdrop shows: the figure's and the axes' backgrounds and the x axes."""
+    return [fig.patch, *(a for ax in fig.axes for a in (ax.patch, ax.xaxis))]
+
+
+def _backdrop(tpl: _Template):
+    """The template's backdrop for its panels' current x axes (a BufferRegion of the whole
+    canvas), drawn when they differ from the last one's."""
+    fig = tpl.fig
+    key = _backdrop_key(fig)
     if key != tpl.backdrop_key:
-        keep = set(backdrop)
+        keep = set(_backdrop_artists(fig))
         rest = [a for a in [*fig.get_children(), *(c for ax in fig.axes for c in
                                                    ax.get_children())]
                 if a not in keep and a not in fig.axes]
         with _hidden(rest):
             fig.canvas.draw()
-        tpl.backdrop, tpl.backdrop_key = renderer.copy_from_bbox(fig.bbox), key
-    renderer.restore_region(tpl.backdrop)
-    with _hidden(backdrop):
-        fig.draw(renderer)
+        tpl.backdrop = fig.canvas.get_renderer().copy_from_bbox(fig.bbox)
+        tpl.backdrop_key = key
+    return tpl.backdrop
 
 
 def _backdrop_key(fig: Figure) -> tuple:

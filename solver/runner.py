@@ -257,7 +257,11 @@ def _ranges(labels: list[str]) -> str:
     return ", ".join(parts)
 
 
-def run_command(args) -> int:
+def run_command(args, plotters: PlotWorkers | None = None) -> int:
+    """``python -m solver run``. ``plotters``: plot workers started before this module
+    was imported, without a warm-up (as ``solver.cli`` does); they are told the
+    warm-up shape, or ended when the scenario has no figure. Else they start here, once
+    the scenario is read."""
     from solver.cache import default_cache
     from solver.validation import resolve_mesh_defaults, validate_geometry
 
@@ -271,10 +275,16 @@ def run_command(args) -> int:
         disk = None  # never in the result folder, which is replaced as a whole
     CACHE_STATS[:] = [] if disk is None else [disk.stats]
     _stage("read scenario")
-    # the PNGs' process starts now: it imports matplotlib while this one checks the
-    # geometry (on a core the run leaves idle until the study), then draws each cable's
-    # figure as soon as the study has solved that cable
-    with PlotWorkers(worker_count(figure_count(sc)), warm_up_shape(sc)) as plotters:
+    # the PNGs' process imports matplotlib while this one checks the geometry (on a core
+    # the run leaves idle until the study), then draws each cable's figure as soon as the
+    # study has solved that cable
+    if plotters is None:
+        plotters = PlotWorkers(worker_count(figure_count(sc)), warm_up_shape(sc))
+    elif figure_count(sc):
+        plotters.warm_up(warm_up_shape(sc))
+    else:
+        plotters.close()
+    with plotters:
         _stage("plot worker started")
         sc = resolve_mesh_defaults(sc, disk)
         if getattr(args, "verify", False):  # run --verify = settings.verify (solver.verify)

@@ -113,3 +113,19 @@ def test_the_warm_up_figure_has_the_first_figures_shape():
     assert warm_up_shape(dataclasses.replace(sc, cables=(free,))) == (1, 15)
     bare = dataclasses.replace(sc.cables[0], plug_a=None, plug_b=None)
     assert warm_up_shape(dataclasses.replace(sc, cables=(bare,))) == WARM_UP
+
+
+def test_a_warm_up_asked_after_the_start_sends_no_reply(tmp_path):
+    """Workers started before the figures' shape is known (as ``python -m solver run``
+    starts them) get their warm-up later, a failing one too; the worker's replies are
+    still the jobs' PNGs, in order."""
+    from solver.plots import render_png
+
+    cables = [_cable("x"), _cable("y", scale=2.0)]
+    with PlotWorkers(1, warm_up=None) as workers:
+        workers.warm_up((2, 6))
+        workers.submit(cables[:1])
+        workers.warm_up((0, 3))  # no figure has 0 panels: it raises in the worker
+        workers.submit(cables[1:])
+        worker = workers._workers[0]
+        assert [worker.reply(), worker.reply()] == [[render_png(c)] for c in cables]

@@ -48,6 +48,8 @@ IDLE_CORES = 0.75
 #: shape of the reference scenarios' (two grippers, 15 waypoints); another shape still
 #: gets its fonts and text measures loaded
 WARM_UP = (2, 15)
+#: first item of the message that asks a worker for a warm-up (:meth:`PlotWorkers.warm_up`)
+WARM_UP_JOB = "warm up"
 
 
 def worker_count(n_figures: int) -> int:
@@ -85,9 +87,10 @@ def _serve(jobs, replies, parent: int, warm_up: tuple[int, int] | None) -> None:
     received on ``jobs`` and send the reply on ``replies``.
 
     A job is a list of PlotCable; the reply ``("ok", [png bytes, ...])`` (same order) or
-    ``("error", traceback text)``. ``None``, a closed pipe or a parent that has gone end
-    the worker. ``warm_up``: (panels, waypoints) of a figure to draw first
-    (:func:`solver.plots.warm_up`), or None.
+    ``("error", traceback text)``. ``(WARM_UP_JOB, (panels, waypoints))`` asks for a
+    warm-up (:func:`solver.plots.warm_up`; no reply). ``None``, a closed pipe or a parent
+    that has gone end the worker. ``warm_up``: (panels, waypoints) of a warm-up to do
+    first, or None.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     try:
@@ -96,10 +99,7 @@ def _serve(jobs, replies, parent: int, warm_up: tuple[int, int] | None) -> None:
         _send(replies, ("error", traceback.format_exc()))
         return
     if warm_up is not None:
-        try:
-            plots.warm_up(*warm_up)
-        except Exception:  # noqa: BLE001, S110 - only a head start: the jobs show any error
-            pass
+        _warm_up(plots, warm_up)
     while True:
         try:
             job = jobs.recv()
@@ -107,12 +107,22 @@ def _serve(jobs, replies, parent: int, warm_up: tuple[int, int] | None) -> None:
             return
         if job is None or os.getppid() != parent:
             return
+        if isinstance(job, tuple) and job[0] == WARM_UP_JOB:
+            _warm_up(plots, job[1])
+            continue
         try:
             reply = ("ok", [plots.render_png(cab) for cab in job])
         except BaseException:  # noqa: BLE001 - the parent draws these cables itself
             reply = ("error", traceback.format_exc())
         if not _send(replies, reply):
             return
+
+
+def _warm_up(plots, shape: tuple[int, int]) -> None:
+    try:
+        plots.warm_up(*shape)
+    except Exception:  # noqa: BLE001, S110 - only a head start: the jobs show any error
+        pass
 
 
 def _send(conn, msg) -> bool:
@@ -212,6 +222,12 @@ class PlotWorkers:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    def warm_up(self, shape: tuple[int, int]) -> None:
+        """Ask each worker for a warm-up of ``shape`` (panels, waypoints) before its next
+        job, for workers started before the figures' shape was known (``warm_up=None``)."""
+        for worker in self._workers:
+            _send(worker.jobs, (WARM_UP_JOB, shape))
 
     def submit(self, cables: list[PlotCable]) -> None:
         """Start drawing ``cables`` (one job per cable, in turn over the workers; they
