@@ -5,8 +5,10 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import platform
 from datetime import UTC, datetime
+from itertools import chain
 from pathlib import Path
 
 import numpy as np
@@ -148,8 +150,14 @@ def _cable_json(cab: CableResult, res: StudyResult) -> dict:
 
 
 def results_json(res: StudyResult, selection=None) -> str:
-    """The results.json document; ``selection``: a
+    """The text of results.json; ``selection``: a
     :class:`solver.selection.SelectionResult` to include (SPEC 7.5), or None."""
+    return json_text(results_document(res, selection))
+
+
+def results_document(res: StudyResult, selection=None) -> dict:
+    """The results.json document (nested dicts, lists and JSON scalars); see
+    :func:`results_json`."""
     sc = res.scenario
     base = Path(sc.path).parent if sc.path else Path.cwd()
     models = {}
@@ -182,4 +190,138 @@ def results_json(res: StudyResult, selection=None) -> str:
         from solver.selection.output import selection_dict
 
         doc["selection"] = selection_dict(selection)
-    return json.dumps(doc, indent=1, allow_nan=False)
+    return doc
+
+
+# --- json.dumps(doc, indent=1, allow_nan=False), faster (json_text) -------------------------
+
+_encode_str = json.encoder.encode_basestring_ascii  # json's own (C) string encoder
+_NUMBER_TYPES = frozenset((int, float))  # exactly these: bool and subclasses go the long way
+_SEQUENCES = (list, tuple)
+_SEQUENCE_TYPES = frozenset(_SEQUENCES)
+
+
+class _Unusual(Exception):
+    """Something :func:`json_text` leaves to json: a NaN or infinity, an object json cannot
+    encode, a key json rejects, nesting too deep or circular."""
+
+
+def json_text(doc) -> str:
+    """``json.dumps(doc, indent=1, allow_nan=False)``, byte for byte, about twice as fast.
+
+    Why: json's C encoder only runs without ``indent``; with it json uses its pure-Python
+    generators, 0.05-0.15 s of CPU for the reference study's results.json (mostly lists of
+    floats: centre lines, curvatures, forces), on the critical path of every CLI ``run``.
+
+    How: it walks the document once and formats each list of plain numbers (exactly ``int`` or
+    ``float``), and each list of equally long such lists (a centre line), with one
+    C-level join or %-format of their ``repr``; json formats them with the same
+    ``int.__repr__`` / ``float.__repr__`` (also for subclasses such as numpy.float64),
+    and strings and keys with the same ``encode_basestring_ascii``. Containers and
+    scalars are told apart in json's order, keys converted by json's rules. On anything
+    unusual (see :class:`_Unusual`) the whole document goes to ``json.dumps``, so that
+    the text and the errors (ValueError for NaN/inf or a circular reference, TypeError for
+    an object or key it cannot encode) are json's own.
+    """
+    try:
+        return _text(doc, 0)
+    except (_Unusual, RecursionError):
+        return json.dumps(doc, indent=1, allow_nan=False)
+
+
+def _text(o, level: int) -> str:
+    """The text of ``o``, whose first line is already indented ``level`` spaces."""
+    if isinstance(o, str):
+        return _encode_str(o)
+    if o is None:
+        return "null"
+    if o is True:
+        return "true"
+    if o is False:
+        return "false"
+    if isinstance(o, int):
+        return int.__repr__(o)
+    if isinstance(o, float):
+        return _float_text(o)
+    if isinstance(o, _SEQUENCES):
+        return _list_text(o, level)
+    if isinstance(o, dict):
+        return _dict_text(o, level)
+    raise _Unusual
+
+
+def _float_text(x: float) -> str:
+    if math.isfinite(x):
+        return float.__repr__(x)
+    raise _Unusual
+
+
+def _list_text(seq, level: int) -> str:
+    if not seq:
+        return "[]"
+    inner = "\n" + " " * (level + 1)
+    body = _numbers_text(seq, inner)
+    if body is None:
+        body = _rows_text(seq, inner)
+    if body is None:
+        body = ("," + inner).join([_text(v, level + 1) for v in seq])
+    return "[" + inner + body + "\n" + " " * level + "]"
+
+
+def _numbers_text(seq, inner: str) -> str | None:
+    """The items of a list of plain numbers, each on a line indented by ``inner``; None
+    if ``seq`` is not one."""
+    if type(seq) not in _SEQUENCES or not set(map(type, seq)) <= _NUMBER_TYPES:
+        return None
+    return _finite(("," + inner).join(map(repr, seq)))
+
+
+def _rows_text(rows, inner: str) -> str | None:
+    """The rows of a list of equally long, non-empty lists of plain numbers, each row
+    indented by ``inner``; None if ``rows`` is not one."""
+    if type(rows) not in _SEQUENCES or not set(map(type, rows)) <= _SEQUENCE_TYPES:
+        return None
+    lengths = set(map(len, rows))
+    flat = tuple(chain.from_iterable(rows))
+    if len(lengths) != 1 or not flat or not set(map(type, flat)) <= _NUMBER_TYPES:
+        return None
+    inner2 = inner + " "
+    row = "[" + inner2 + ("," + inner2).join(["%r"] * lengths.pop()) + inner + "]"
+    return _finite(("," + inner).join([row] * len(rows)) % flat)
+
+
+def _finite(numbers: str) -> str:
+    """``numbers`` (reprs of ints and floats) if none is NaN or infinite: only their
+    reprs, ``nan`` and ``inf``, hold the letter n."""
+    if "n" in numbers:
+        raise _Unusual
+    return numbers
+
+
+def _dict_text(d: dict, level: int) -> str:
+    if not d:
+        return "{}"
+    inner = "\n" + " " * (level + 1)
+    body = ("," + inner).join([_key_text(k) + ": " + _text(v, level + 1)
+                               for k, v in d.items()])
+    return "{" + inner + body + "\n" + " " * level + "}"
+
+
+def _key_text(k) -> str:
+    """A dict key as json writes it: str as it is; float, bool, None, int as their JSON
+    text, in quotes."""
+    if isinstance(k, str):
+        return _encode_str(k)
+    if isinstance(k, float):
+        k = _float_text(k)
+    elif k is True:
+        k = "true"
+    elif k is False:
+        k = "false"
+    elif k is None:
+        k = "null"
+    elif isinstance(k, int):
+        k = int.__repr__(k)
+    else:
+        raise _Unusual
+    return _encode_str(k)
