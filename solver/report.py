@@ -34,8 +34,20 @@ FAIL_FILL = PatternFill("solid", fgColor="FFC7CE")
 BAD_FILL = PatternFill("solid", fgColor="FF8080")      # outside the model's validity
 LOW_FILL = PatternFill("solid", fgColor="FFD966")      # 6DLS value below the exact one
 BOLD = Font(bold=True)
+WARN_FONT = Font(bold=True, color="C00000")             # the "illustrative catalogue" note
+HEAD_ALIGN = Alignment(wrap_text=True, vertical="center")
+TOP = Alignment(vertical="top")
+WRAP_TOP = Alignment(wrap_text=True, vertical="top")
 CANNOT = "cannot hold"
 NA = "n/a"
+
+def _style(cell, **parts) -> None:
+    """Assign style ``parts`` (openpyxl cell attributes: font, fill, alignment) to
+    ``cell``, in the given order. The parts are the module's shared constants: openpyxl
+    hashes each assigned object and looks it up in the workbook's lists, and building a
+    new style object per cell (an Alignment: ~50 µs) cost more than the lookup."""
+    for name, value in parts.items():
+        setattr(cell, name, value)
 
 
 def _text(ws, row: int, col: int, value):
@@ -55,14 +67,18 @@ def _text(ws, row: int, col: int, value):
     return cell
 
 
-def _row(ws, row: int, values, *, head: bool = False, fmt: str | None = None):
+def _row(ws, row: int, values, *, head: bool = False, fmt: str | None = None) -> list:
+    """Write ``values`` from column A on: a table head (white on blue, wrapped), or numbers
+    (not bools) in number format ``fmt``; returns the cells."""
+    cells = []
     for j, v in enumerate(values, start=1):
         c = _text(ws, row, j, v)
         if head:
-            c.font, c.fill = HEAD, HEAD_FILL
-            c.alignment = Alignment(wrap_text=True, vertical="center")
+            _style(c, font=HEAD, fill=HEAD_FILL, alignment=HEAD_ALIGN)
         elif fmt and isinstance(v, float | int) and not isinstance(v, bool):
             c.number_format = fmt
+        cells.append(c)
+    return cells
 
 
 def _widths(ws, widths: dict[int, float]):
@@ -111,8 +127,9 @@ def write_report(res: StudyResult, path: Path, selection=None) -> None:
 
 
 def _fill_row(ws, r: int, ncols: int, fill) -> None:
+    """Fill columns 1 … ``ncols`` of row ``r``."""
     for j in range(1, ncols + 1):
-        ws.cell(row=r, column=j).fill = fill
+        _style(ws.cell(row=r, column=j), fill=fill)
 
 
 def _summary_sheet(ws, res: StudyResult, selection=None) -> None:
@@ -162,7 +179,7 @@ def _summary_sheet(ws, res: StudyResult, selection=None) -> None:
             _fill_row(ws, r, len(vals), BEST_FILL)
         if status != "ok":
             for j in (5, 6, 9):
-                ws.cell(row=r, column=j).fill = BAD_FILL
+                _style(ws.cell(row=r, column=j), fill=BAD_FILL)
         r += 1
     for cab in res.cables:
         for g, gr in cab.grippers.items():
@@ -200,7 +217,7 @@ def _purchasing(ws, res: StudyResult, sel) -> int:
     if sel.illustrative:
         _line(ws, r, "NOTE: the gripper catalogue holds ILLUSTRATIVE values (source = "
               "\"illustrative\"), not a vendor's datasheet: check the chosen model's values "
-              "in its datasheet before ordering.", Font(bold=True, color="C00000"))
+              "in its datasheet before ordering.", WARN_FONT)
         r += 1
     groups: dict[tuple[str, str, str], list[str]] = {}
     for p in sel.pairs:
@@ -226,11 +243,12 @@ def _purchasing(ws, res: StudyResult, sel) -> int:
                 "yes" if c.recommended else ""]
         if math.isinf(c.permissible_force):
             vals[9] = "no limit"
-        _row(ws, r, vals, fmt="0.00")
-        _fill_row(ws, r, len(vals), PASS_FILL if c.passes else FAIL_FILL)
+        cells = _row(ws, r, vals, fmt="0.00")
+        for cell in cells:
+            _style(cell, fill=PASS_FILL if c.passes else FAIL_FILL)
         if c.recommended:
-            for j in range(1, len(vals) + 1):
-                ws.cell(row=r, column=j).font = BOLD
+            for cell in cells:
+                _style(cell, font=BOLD)
         r += 1
     r += 1
     _text(ws, r, 1, "Selection inputs").font = BOLD
@@ -266,7 +284,7 @@ def _selection_loads_sheet(ws, sel) -> None:
                 p.pressure_per_newton * 1e-3, "; ".join(p.invalid) if p.invalid else "ok"]
         _row(ws, i, vals, fmt="0.000")
         if p.invalid:
-            ws.cell(row=i, column=len(vals)).fill = BAD_FILL
+            _style(ws.cell(row=i, column=len(vals)), fill=BAD_FILL)
     _widths(ws, {1: 12, 2: 8, 3: 9, 4: 6, 5: 9, 6: 14, 7: 10, 8: 9, 9: 22, 10: 9, 11: 9,
                  12: 9, 13: 9, 14: 12, 15: 40})
 
@@ -275,7 +293,7 @@ def _line(ws, r: int, text: str, font=None, fill=None) -> None:
     """A sentence across the table's width (merged, wrapped)."""
     c = _text(ws, r, 1, text)
     ws.merge_cells(start_row=r, start_column=1, end_row=r, end_column=len(SEL_HEAD))
-    c.alignment = Alignment(wrap_text=True, vertical="top")
+    c.alignment = WRAP_TOP
     if font is not None:
         c.font = font
     if fill is not None:
@@ -402,8 +420,8 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
     for i, row in enumerate(rows, start=2):
         _row(ws, i, row, fmt="0.######")
         for col in (1, 2, 3):
-            ws.cell(row=i, column=col).alignment = Alignment(vertical="top")
-        ws.cell(row=i, column=4).alignment = Alignment(wrap_text=True, vertical="top")
+            _style(ws.cell(row=i, column=col), alignment=TOP)
+        _style(ws.cell(row=i, column=4), alignment=WRAP_TOP)
         if len(str(row[3])) > 70:
             ws.row_dimensions[i].height = 15 * (1 + len(str(row[3])) // 70)
     _widths(ws, {1: 44, 2: 22, 3: 9, 4: 75})
@@ -418,7 +436,7 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
     chart_row = 3
     for g, gr in cab.grippers.items():
         _text(ws, r, 1, f"Gripper {g} (plug {gr.plug or '-'}) — cable wrench on the plug in the "
-              "CCI frame; required force of each jaw").font = Font(bold=True)
+              "CCI frame; required force of each jaw").font = BOLD
         r += 1
         pairs = [pf.surface_pair for pf in gr.pairs]
         head = ["WP", "time [s]", "Fx [N]", "Fy [N]", "Fz [N]", "Tx [N·m]", "Ty [N·m]",
@@ -441,21 +459,21 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
             reasons = _row_reasons(cab, gr, k)
             if gr.pairs:
                 vals.append("; ".join(reasons) if reasons else "ok")
-            _row(ws, first + k, vals, fmt="0.000")
+            cells = _row(ws, first + k, vals, fmt="0.000")
             for j, pf in enumerate(gr.pairs):
-                cell = ws.cell(row=first + k, column=9 + j)
+                cell = cells[8 + j]
                 cell.number_format = "0.0"
-                low = ws.cell(row=first + k, column=9 + npair + j)
+                low = cells[8 + npair + j]
                 low.number_format = "0.0"
                 if _below_exact(pf, k):
-                    low.fill = LOW_FILL
+                    _style(low, fill=LOW_FILL)
                     low.value = f"▼ {pf.forces_6dls[k]:.1f}"
                     low.data_type = "s"
                 st = pf.status[k] if k < len(getattr(pf, "status", []) or []) else "ok"
                 if st != "ok":
-                    cell.fill = BAD_FILL
-            if reasons:
-                ws.cell(row=first + k, column=9 + 2 * npair).fill = BAD_FILL
+                    _style(cell, fill=BAD_FILL)
+            if reasons:  # the validity column; without pairs the (empty) cell after Tz
+                _style(ws.cell(row=first + k, column=9 + 2 * npair), fill=BAD_FILL)
         last = first + count - 1
         r = last + 1
         if gr.pairs:
@@ -545,9 +563,9 @@ def _assumptions_sheet(ws, res: StudyResult) -> None:
     ]
     _row(ws, 1, ["Topic", "Assumption"], head=True)
     for i, (a, b) in enumerate(lines, start=2):
-        _text(ws, i, 1, a).font = Font(bold=True)
+        _text(ws, i, 1, a).font = BOLD
         c = _text(ws, i, 2, b)
-        c.alignment = Alignment(wrap_text=True, vertical="top")
+        c.alignment = WRAP_TOP
         ws.row_dimensions[i].height = 15 * (1 + len(b) // 95)
     _widths(ws, {1: 22, 2: 100})
 
