@@ -140,41 +140,70 @@ def test_cylinder_from_plug_faces_matches_analytic():
 
 def test_trimesh_comes_without_the_modules_it_never_needs_here(tmp_path):
     """`import solver.contact` loads no trimesh (a run whose models come from the disk cache
-    reads no mesh); the first mesh imports it with scipy.optimize, networkx, scipy.ndimage,
-    Pillow's image modules and cascadio deferred (solver/contact/mesh.py DEFERRED_IMPORTS);
-    loading and checking meshes keeps them deferred, and trimesh's functions that need them
-    still work and get the real objects."""
+    reads no mesh); the first mesh imports it with scipy.optimize, scipy.spatial,
+    scipy.sparse, networkx, scipy.ndimage, numpy's recfunctions, Pillow's image modules
+    and cascadio deferred (solver/contact/mesh.py DEFERRED_IMPORTS), and the patch check
+    imports SciPy's k-d tree alone (KDTREE_DEFERRED); loading and checking meshes and
+    patches keeps them all deferred, and trimesh's functions that need them (hulls, k-d
+    trees, splitting, smoothing, PLY files) still work and get the real objects (the same
+    k-d tree class as scipy.spatial's)."""
     import subprocess
     import sys
 
+    from test_contact_step import BOX_MM, step_boxes
+
     trimesh.creation.box(extents=(20.0, 10.0, 30.0)).export(tmp_path / "plug.stl")
+    step = tmp_path / "plug.step"
+    step.write_text(step_boxes([BOX_MM], "mm"))
+    size = [float(v) for v in np.ptp(np.array(BOX_MM), axis=0) * 1e-3]   # metres
     code = f"""
 import importlib.util, sys
 import numpy as np
 import solver.contact.pair
 from solver.contact import Patch, load_mesh, mesh as M
+from solver.deferred import Deferred
 
-heavy = ("trimesh", "networkx", "scipy.optimize", "scipy.spatial", "scipy.ndimage", "PIL")
+heavy = ("trimesh", "networkx", "scipy.optimize", "scipy.spatial", "scipy.sparse",
+         "scipy.ndimage", "PIL", "numpy.f2py", "numpy.testing", "numpy.lib.recfunctions")
 assert not [m for m in heavy if m in sys.modules], [m for m in heavy if m in sys.modules]
+names = {{**M.DEFERRED_IMPORTS, **M.KDTREE_DEFERRED}}
 
 def deferred():
-    return sorted(n for n in M.DEFERRED_IMPORTS if isinstance(sys.modules.get(n), M._Deferred))
+    return sorted(n for n in names if isinstance(sys.modules.get(n), Deferred))
 
-present = sorted(n for n in M.DEFERRED_IMPORTS if importlib.util.find_spec(n) is not None)
+# (the top-level package: finding a submodule would import its package)
+present = sorted(n for n in names if importlib.util.find_spec(n.split(".")[0]) is not None)
 plug = load_mesh({str(tmp_path / "plug.stl")!r}, 1e-3)
 top = np.flatnonzero(plug.face_normals[:, 2] > 0.9)
 Patch.from_faces(plug, top).on_plug(plug)
-assert plug.is_watertight and plug.volume > 0
+assert len(Patch.from_faces(plug, top).refined(2e-3).faces) > len(top)
+assert plug.is_watertight and plug.volume > 0 and plug.is_volume
+assert np.allclose(plug.center_mass, plug.bounds.mean(axis=0))
 # DEFERRED_IMPORTS lists what trimesh 5.2 imports with itself: another release may
 # import other modules (then they load for real: slower, still correct)
 from importlib.metadata import version
 listed = version("trimesh").startswith("5.2.")
 assert deferred() == present or not listed, deferred()
+assert "scipy.spatial._ckdtree" in sys.modules and "scipy.linalg" not in sys.modules
 
 import trimesh
 import scipy.optimize
 assert trimesh.nsphere.fit_nsphere(trimesh.creation.icosphere().vertices)[1] > 0.99
 assert trimesh.nsphere.leastsq is scipy.optimize.leastsq   # the forward was replaced
+hull = trimesh.creation.icosphere().convex_hull               # loads scipy.spatial
+import scipy.spatial
+assert hull.is_watertight and trimesh.convex.ConvexHull is scipy.spatial.ConvexHull
+assert scipy.spatial.cKDTree is M.kdtree_class() and type(scipy.spatial) is not Deferred
+assert scipy.spatial._ckdtree is sys.modules["scipy.spatial._ckdtree"]
+assert plug.kdtree.query([0.0, 0.0, 0.0])[0] >= 0
+two = trimesh.util.concatenate([plug, plug.copy().apply_translation([1.0, 0, 0])])
+assert len(two.split()) == 2                                  # scipy.sparse.csgraph
+import scipy.sparse
+assert trimesh.graph.coo_matrix is scipy.sparse.coo_matrix
+smooth = trimesh.smoothing.filter_mut_dif_laplacian(trimesh.creation.icosphere())
+assert np.all(np.isfinite(smooth.vertices))                   # scipy.sparse.linalg
+import numpy.testing
+numpy.testing.assert_allclose(np.testing.assert_equal(1, 1) or 1.0, 1.0)
 if "networkx" in present:  # an optional dependency of trimesh's
     assert not isinstance(object(), trimesh.base.Graph)      # loads networkx
     from networkx import Graph
@@ -182,7 +211,24 @@ if "networkx" in present:  # an optional dependency of trimesh's
     assert isinstance(trimesh.creation.box().vertex_adjacency_graph, Graph)
 from PIL import Image
 assert type(Image.Image) is type
-loaded = {{"scipy.optimize", "networkx", "PIL.Image"}}
+trimesh.creation.box(extents=(2.0, 1.0, 3.0)).export({str(tmp_path / "box.ply")!r})
+box = load_mesh({str(tmp_path / "box.ply")!r}, 1e-3)
+assert box.is_watertight and np.allclose(box.extents, [2e-3, 1e-3, 3e-3])
+pair = np.dtype([("a", "<i4"), ("b", "<i4")])                   # PLY edges:
+packed = trimesh.exchange.ply.unstructured_to_structured(np.arange(4).reshape(2, 2),
+                                                         dtype=pair)  # numpy.lib.recfunctions
+from numpy.lib import recfunctions
+assert trimesh.exchange.ply.structured_to_unstructured is \
+    recfunctions.structured_to_unstructured
+assert trimesh.exchange.ply.structured_to_unstructured(packed).tolist() == [[0, 1], [2, 3]]
+loaded = {{"scipy.optimize", "scipy.spatial", "scipy.sparse", "scipy.sparse.linalg",
+          "networkx", "PIL.Image", "numpy.testing", "numpy.lib.recfunctions"}}
+if "cascadio" in present:                                      # STEP files
+    from solver.contact import step_supported
+    assert step_supported()
+    solid = load_mesh({str(step)!r}, 1e-3)
+    assert solid.is_watertight and np.allclose(solid.extents, {size!r})
+    loaded |= {{"cascadio"}}
 assert deferred() == sorted(set(present) - loaded) or not listed, deferred()
 print("ok")
 """

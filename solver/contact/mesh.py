@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from solver.deferred import import_deferring
 from solver.errors import InputError
 from solver.formats import MESH_SUFFIXES, STEP_SUFFIXES
 
@@ -28,113 +29,48 @@ if TYPE_CHECKING:
     import trimesh
 
 
-class _Forward:
-    """A name bound by ``from package import name`` while trimesh is imported, standing
-    for ``package.name`` of a :class:`_Deferred` package: calling it, reading an
-    attribute or an ``isinstance`` test imports the package, and then the real object
-    replaces it where trimesh bound it (:func:`trimesh_module`)."""
-
-    def __init__(self, owner: _Deferred, name: str) -> None:
-        self._owner, self._name = owner, name
-
-    def _target(self):
-        return getattr(self._owner._stand_in_load(), self._name)
-
-    def __call__(self, *args, **kwargs):
-        return self._target()(*args, **kwargs)
-
-    def __getattr__(self, attr: str):
-        if attr in ("_owner", "_name"):  # not set yet (a copy being made)
-            raise AttributeError(attr)
-        return getattr(self._target(), attr)
-
-    def __instancecheck__(self, obj) -> bool:
-        return isinstance(obj, self._target())
-
-
-class _Deferred(types.ModuleType):
-    """Stands in ``sys.modules`` for a package that is imported for real on the first
-    access to one of its attributes (then it replaces this stand-in there; names bound to
-    the stand-in keep working through it). Unlike :class:`importlib.util.LazyLoader`,
-    importing the name again (``import cascadio``) does not load it.
-
-    ``names``: attributes handed out as :class:`_Forward` while trimesh is being
-    imported (``from networkx import Graph`` at trimesh's module level); afterwards every
-    attribute access loads the package."""
-
-    def __init__(self, spec, names: tuple[str, ...] = ()) -> None:
-        super().__init__(spec.name)
-        self.__spec__ = spec
-        if spec.submodule_search_locations is not None:
-            # a package: ``from pkg import name`` then asks for the name, not __path__
-            self.__path__ = list(spec.submodule_search_locations)
-        self.__lock = threading.RLock()
-        self.__names = set(names)
-        self.__sites: list[tuple[types.ModuleType, str, _Forward]] = []
-
-    def _stand_in_load(self) -> types.ModuleType:
-        """Import the package for real (once) and put the real objects where trimesh bound
-        forwards to them; returns the package."""
-        with self.__lock:
-            if sys.modules.get(self.__name__) is self:
-                del sys.modules[self.__name__]
-            module = importlib.import_module(self.__name__)
-            sites, self.__sites = self.__sites, []
-        for where, name, forward in sites:
-            if getattr(where, name, None) is forward:
-                setattr(where, name, getattr(module, forward._name))
-        return module
-
-    def __getattr__(self, attr: str):
-        if attr.startswith("_Deferred"):  # own attributes not set yet
-            raise AttributeError(attr)
-        if attr in self.__names:
-            return _Forward(self, attr)
-        return getattr(self._stand_in_load(), attr)
-
-    def _stand_in_imported(self) -> None:
-        """trimesh is imported: hand out no more forwards, and find where it bound them."""
-        self.__names.clear()
-        # a copy first: another thread may be importing something meanwhile
-        loaded = list(sys.modules.items())
-        for module in [m for k, m in loaded if k.split(".")[0] == "trimesh"]:
-            for name, value in list(vars(module).items()):
-                if isinstance(value, _Forward) and value._owner is self:
-                    self.__sites.append((module, name, value))
-
-
 #: What trimesh imports with itself but CableGrasp's use of it never needs: module →
-#: names trimesh binds from it at import time. Deferred, they cost nothing unless used:
-#: cascadio (OpenCASCADE, the STEP reader) 0.2-0.5 s CPU; scipy.optimize (trimesh.nsphere,
-#: trimesh.bounds), networkx (trimesh.graph, trimesh.base), scipy.ndimage (trimesh.voxel)
-#: and Pillow's image modules (trimesh.visual, trimesh.path.raster) ~0.5 s together
-#: (`import solver.contact` 0.85 → 0.37 s CPU at load 5.9, 1e7 loop 2.8 s).
+#: names trimesh binds from it at import time. Deferred (:mod:`solver.deferred`), they
+#: cost nothing unless used: cascadio (OpenCASCADE, the STEP reader) 0.2-0.5 s CPU;
+#: scipy.optimize (trimesh.nsphere, trimesh.bounds), networkx (trimesh.graph,
+#: trimesh.base), scipy.ndimage (trimesh.voxel) and Pillow's image modules (trimesh.visual,
+#: trimesh.path.raster) ~0.5 s together (`import solver.contact` 0.85 → 0.37 s CPU at load
+#: 5.9, 1e7 loop 2.8 s); scipy.spatial and scipy.sparse (trimesh's nearest-point queries,
+#: convex hulls, graphs, smoothing; with them SciPy's linear algebra, special functions and
+#: rotations): trimesh's import 0.9-1.2 → 0.25-0.33 s CPU (load 2-4, loop 1.3-1.8 s);
+#: numpy.lib.recfunctions (the edges of PLY files) with numpy.ma.mrecords. Loading,
+#: merging, cleaning and measuring a mesh (bounds, watertightness, volume, centre of mass,
+#: face areas and normals) and subdividing a patch use none of them; :func:`closest_points`
+#: imports SciPy's k-d tree alone (:func:`kdtree_class`). A submodule comes after its
+#: package (its stand-in is found through the package's).
 _TRIMESH_LOCK = threading.Lock()
 DEFERRED_IMPORTS: dict[str, tuple[str, ...]] = {
     "cascadio": (),
     "scipy.optimize": ("leastsq",),
     "scipy.ndimage": (),
+    "scipy.spatial": ("cKDTree", "ConvexHull", "QhullError"),
+    "scipy.sparse": ("coo_matrix", "csgraph", "eye"),
+    "scipy.sparse.linalg": ("spsolve",),
     "networkx": ("Graph",),
+    "numpy.lib.recfunctions": ("structured_to_unstructured", "unstructured_to_structured"),
     "PIL.Image": ("Image", "fromarray"),
     "PIL.ImageChops": (),
     "PIL.ImageDraw": (),
 }
 
-
-def _defer(name: str, names: tuple[str, ...]) -> _Deferred | None:
-    """Put a :class:`_Deferred` stand-in for ``name`` in ``sys.modules``; None where the
-    module is absent or already imported (nothing changes then)."""
-    if name in sys.modules:
-        return None
-    try:
-        spec = importlib.util.find_spec(name)
-    except (ImportError, ValueError):
-        return None
-    if spec is None:
-        return None
-    stand_in = _Deferred(spec, names)
-    sys.modules[name] = stand_in
-    return stand_in
+#: What SciPy's k-d tree (:func:`kdtree_class`) imports with itself but never uses: the
+#: rest of scipy.spatial (see :data:`DEFERRED_IMPORTS`), and two of the submodules numpy
+#: loads on first access, which scipy._lib's array-API layer reads all of when it copies
+#: numpy's namespace: ``numpy.f2py`` (with charset_normalizer) and ``numpy.testing``
+#: (with unittest). Importing ``scipy.spatial._ckdtree`` after numpy:
+#: 0.29-0.36 → 0.11-0.15 s CPU (load 2, 1e7 loop 1.4 s). (numpy.ma and numpy.polynomial,
+#: which that copy loads too, are imported anyway: by ``numpy.unique`` and by numba.)
+KDTREE_DEFERRED: dict[str, tuple[str, ...]] = {
+    "scipy.spatial": (),
+    "numpy.f2py": (),
+    "numpy.testing": (),
+}
+_KDTREE_LOCK = threading.Lock()
 
 
 def trimesh_module() -> types.ModuleType:
@@ -145,16 +81,22 @@ def trimesh_module() -> types.ModuleType:
     real objects there when it loads."""
     with _TRIMESH_LOCK:
         if "trimesh" not in sys.modules:
-            stand_ins = [s for s in (_defer(n, names) for n, names in DEFERRED_IMPORTS.items())
-                         if s is not None]
-            try:
-                import trimesh
-            finally:
-                for stand_in in stand_ins:
-                    stand_in._stand_in_imported()
+            import_deferring("trimesh", DEFERRED_IMPORTS)
     import trimesh  # waits if another thread is importing it
 
     return trimesh
+
+
+def kdtree_class() -> type:
+    """SciPy's ``cKDTree`` (the class ``scipy.spatial.cKDTree`` names), imported on the
+    first call from its own module with :data:`KDTREE_DEFERRED` deferred unless
+    scipy.spatial is imported already."""
+    with _KDTREE_LOCK:
+        if "scipy.spatial._ckdtree" not in sys.modules:
+            import_deferring("scipy.spatial._ckdtree", KDTREE_DEFERRED)
+    from scipy.spatial._ckdtree import cKDTree
+
+    return cKDTree
 
 
 def step_supported() -> bool:
@@ -339,7 +281,7 @@ class TriangleIndex:
 
     @classmethod
     def build(cls, tri: np.ndarray) -> TriangleIndex:
-        from scipy.spatial import cKDTree
+        cKDTree = kdtree_class()
 
         cen = tri.mean(axis=1)
         rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
@@ -454,7 +396,7 @@ def _candidates(index: TriangleIndex, points: np.ndarray, ub: np.ndarray
     ``query_ball_point`` builds a Python list per point: ~60 % of the search's time). The
     others, whose radii can differ much, query their own.
     """
-    from scipy.spatial import cKDTree
+    cKDTree = kdtree_class()
 
     cut = min(r_max for _, r_max, _ in index.groups)
     near, far = np.flatnonzero(ub <= cut), np.flatnonzero(ub > cut)

@@ -23,7 +23,6 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from solver.units import ANGLE, DIMENSIONLESS, LENGTH, Dimension, parse_quantity, parse_vector
 
@@ -175,6 +174,10 @@ def offset_pose(pose: dict, which: str, value, *, field: str) -> dict:
 
     A zero offset returns the table unchanged, so a variant at offset 0 is the base.
     """
+    # here, not at the top: ``python -m solver check`` reaches this module (is it a sweep
+    # file?) and would pay SciPy's spatial package (~0.5 s) for nothing
+    from scipy.spatial.transform import Rotation
+
     dim = POSE_OFFSETS[which]
     amount = parse_quantity(value, dim, field=field, require_unit=dim is ANGLE)
     if amount == 0.0:
