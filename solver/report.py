@@ -87,7 +87,10 @@ def _widths(ws, widths: dict[int, float]):
 
 
 def _sheet_name(name: str, used: set[str]) -> str:
-    base = re.sub(r"[\[\]:*?/\\']", "_", name).strip() or "cable"
+    """A sheet name for cable ``name``: without the characters Excel refuses in sheet
+    names or XML cannot hold (control characters: the file would not open), unique
+    among ``used`` (lower case; the name is added)."""
+    base = re.sub(r"[\[\]:*?/\\']", "_", ILLEGAL_CHARACTERS_RE.sub("", name)).strip() or "cable"
     if base.lower() == "history":  # reserved by Excel
         base = f"{base} (cable)"
     base = base[:28]
@@ -481,7 +484,7 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
                          *[float(pf.mating_only) for pf in gr.pairs]], fmt="0.000")
             r += 1
             ch = LineChart()
-            ch.title = f"{cab.name}, gripper {g}"
+            ch.title = ILLEGAL_CHARACTERS_RE.sub("", f"{cab.name}, gripper {g}")
             ch.y_axis.title = "required force per jaw [N]"
             ch.x_axis.title = f"waypoint ({labels[-1]} = mounted + mating force)"
             ch.height, ch.width = 8, 17

@@ -255,6 +255,21 @@ def test_user_text_stays_text(case):
     assert (name.value, name.data_type, name.quotePrefix) == (NAME_IN_REPORT, "s", True)
 
 
+def test_a_cable_name_with_a_control_character_still_gives_a_file_that_opens(case, tmp_path):
+    """A cable name from the API may hold a control character (the scenario reader refuses
+    them): the sheet name and the chart titles drop it, as the cells do, so that the file
+    is valid XML."""
+    res = copy.deepcopy(case["res"])
+    res.cables[0].name = "cab\x07le"
+    report.write_report(res, tmp_path / "r.xlsx")
+    book = load_workbook(tmp_path / "r.xlsx")
+    assert "cable" in book.sheetnames
+    with zipfile.ZipFile(tmp_path / "r.xlsx") as z:
+        charts = [z.read(n) for n in z.namelist() if n.startswith("xl/charts/")]
+    assert charts and not any(b"\x07" in c for c in charts)
+    assert any(b"cable, gripper" in c for c in charts)
+
+
 def test_layout_and_print_setup(case):
     book = case["books"]["selection"]
     widths = {"Inputs": {"A": 44, "B": 22, "C": 9, "D": 75},
