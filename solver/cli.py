@@ -139,10 +139,12 @@ def _main(argv: list[str] | None) -> int:
             return fuzz_command(args)
         if args.command == "run":
             # the PNGs' process starts first: it imports matplotlib while this one imports
-            # the solver and reads the scenario (solver.outputs.plot_workers)
+            # the solver and reads the scenario (solver.outputs.plot_workers); not for a
+            # scenario path that names no file, refused at once
             from solver.outputs.plot_workers import PlotWorkers, worker_count
 
-            with PlotWorkers(worker_count(1), warm_up=None) as plotters:
+            workers = worker_count(1) if Path(args.scenario).is_file() else 0
+            with PlotWorkers(workers, warm_up=None) as plotters:
                 from solver.runner import run_command
 
                 return run_command(args, plotters)

@@ -129,3 +129,26 @@ def test_a_warm_up_asked_after_the_start_sends_no_reply(tmp_path):
         workers.submit(cables[1:])
         worker = workers._workers[0]
         assert [worker.reply(), worker.reply()] == [[render_png(c)] for c in cables]
+
+
+def test_run_starts_its_plot_worker_first_but_not_for_a_missing_scenario(tmp_path,
+                                                                          monkeypatch):
+    """``python -m solver run`` starts the plot worker before it imports the solver, with
+    no warm-up shape yet; a scenario path naming no file is refused without one."""
+    import solver.outputs.plot_workers as pw
+    from solver.cli import main
+
+    started = []
+
+    class Recorded(PlotWorkers):
+        def __init__(self, n, warm_up=pw.WARM_UP):
+            started.append((n, warm_up))
+            super().__init__(0)
+
+    monkeypatch.setenv(WORKERS_ENV, "1")
+    monkeypatch.setattr(pw, "PlotWorkers", Recorded)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("this is = not [ toml\n")
+    assert main(["run", str(bad), "--out", str(tmp_path / "out")]) == 2
+    assert main(["run", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "out")]) == 2
+    assert started == [(1, None), (0, None)]
