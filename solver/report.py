@@ -25,6 +25,8 @@ from solver.selection.select import cable_label
 from solver.study import StudyResult
 from solver.units import format_quantity
 
+# style objects shared by all cells (openpyxl hashes each one assigned and looks it up in
+# the workbook's lists; a new Alignment per cell cost ~50 µs, more than the lookup)
 HEAD = Font(bold=True, color="FFFFFF")
 HEAD_FILL = PatternFill("solid", fgColor="2F5597")
 TITLE = Font(bold=True, size=14)
@@ -40,15 +42,6 @@ TOP = Alignment(vertical="top")
 WRAP_TOP = Alignment(wrap_text=True, vertical="top")
 CANNOT = "cannot hold"
 NA = "n/a"
-
-def _style(cell, **parts) -> None:
-    """Assign style ``parts`` (openpyxl cell attributes: font, fill, alignment) to
-    ``cell``, in the given order. The parts are the module's shared constants: openpyxl
-    hashes each assigned object and looks it up in the workbook's lists, and building a
-    new style object per cell (an Alignment: ~50 µs) cost more than the lookup."""
-    for name, value in parts.items():
-        setattr(cell, name, value)
-
 
 def _text(ws, row: int, col: int, value):
     """Write a cell; strings are always text (a leading = + - @ never becomes a formula)."""
@@ -74,7 +67,7 @@ def _row(ws, row: int, values, *, head: bool = False, fmt: str | None = None) ->
     for j, v in enumerate(values, start=1):
         c = _text(ws, row, j, v)
         if head:
-            _style(c, font=HEAD, fill=HEAD_FILL, alignment=HEAD_ALIGN)
+            c.font, c.fill, c.alignment = HEAD, HEAD_FILL, HEAD_ALIGN
         elif fmt and isinstance(v, float | int) and not isinstance(v, bool):
             c.number_format = fmt
         cells.append(c)
@@ -132,7 +125,7 @@ def write_report(res: StudyResult, path: Path, selection=None) -> None:
 def _fill_row(ws, r: int, ncols: int, fill) -> None:
     """Fill columns 1 … ``ncols`` of row ``r``."""
     for j in range(1, ncols + 1):
-        _style(ws.cell(row=r, column=j), fill=fill)
+        ws.cell(row=r, column=j).fill = fill
 
 
 def _summary_sheet(ws, res: StudyResult, selection=None) -> None:
@@ -182,7 +175,7 @@ def _summary_sheet(ws, res: StudyResult, selection=None) -> None:
             _fill_row(ws, r, len(vals), BEST_FILL)
         if status != "ok":
             for j in (5, 6, 9):
-                _style(ws.cell(row=r, column=j), fill=BAD_FILL)
+                ws.cell(row=r, column=j).fill = BAD_FILL
         r += 1
     for cab in res.cables:
         for g, gr in cab.grippers.items():
@@ -248,10 +241,9 @@ def _purchasing(ws, res: StudyResult, sel) -> int:
             vals[9] = "no limit"
         cells = _row(ws, r, vals, fmt="0.00")
         for cell in cells:
-            _style(cell, fill=PASS_FILL if c.passes else FAIL_FILL)
-        if c.recommended:
-            for cell in cells:
-                _style(cell, font=BOLD)
+            cell.fill = PASS_FILL if c.passes else FAIL_FILL
+            if c.recommended:
+                cell.font = BOLD
         r += 1
     r += 1
     _text(ws, r, 1, "Selection inputs").font = BOLD
@@ -287,7 +279,7 @@ def _selection_loads_sheet(ws, sel) -> None:
                 p.pressure_per_newton * 1e-3, "; ".join(p.invalid) if p.invalid else "ok"]
         _row(ws, i, vals, fmt="0.000")
         if p.invalid:
-            _style(ws.cell(row=i, column=len(vals)), fill=BAD_FILL)
+            ws.cell(row=i, column=len(vals)).fill = BAD_FILL
     _widths(ws, {1: 12, 2: 8, 3: 9, 4: 6, 5: 9, 6: 14, 7: 10, 8: 9, 9: 22, 10: 9, 11: 9,
                  12: 9, 13: 9, 14: 12, 15: 40})
 
@@ -423,8 +415,8 @@ def _inputs_sheet(ws, res: StudyResult) -> None:
     for i, row in enumerate(rows, start=2):
         _row(ws, i, row, fmt="0.######")
         for col in (1, 2, 3):
-            _style(ws.cell(row=i, column=col), alignment=TOP)
-        _style(ws.cell(row=i, column=4), alignment=WRAP_TOP)
+            ws.cell(row=i, column=col).alignment = TOP
+        ws.cell(row=i, column=4).alignment = WRAP_TOP
         if len(str(row[3])) > 70:
             ws.row_dimensions[i].height = 15 * (1 + len(str(row[3])) // 70)
     _widths(ws, {1: 44, 2: 22, 3: 9, 4: 75})
@@ -469,14 +461,14 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
                 low = cells[8 + npair + j]
                 low.number_format = "0.0"
                 if _below_exact(pf, k):
-                    _style(low, fill=LOW_FILL)
+                    low.fill = LOW_FILL
                     low.value = f"▼ {pf.forces_6dls[k]:.1f}"
                     low.data_type = "s"
                 st = pf.status[k] if k < len(getattr(pf, "status", []) or []) else "ok"
                 if st != "ok":
-                    _style(cell, fill=BAD_FILL)
+                    cell.fill = BAD_FILL
             if reasons:  # the validity column; without pairs the (empty) cell after Tz
-                _style(ws.cell(row=first + k, column=9 + 2 * npair), fill=BAD_FILL)
+                ws.cell(row=first + k, column=9 + 2 * npair).fill = BAD_FILL
         last = first + count - 1
         r = last + 1
         if gr.pairs:

@@ -18,7 +18,7 @@ from solver.outputs.folder import (
     fault_point,
     write_folder,
 )
-from solver.outputs.plot_workers import WARM_UP, PlotWorkers, worker_count
+from solver.outputs.plot_workers import WARM_UP, PlotWorkers
 from solver.scenario import load_scenario
 from solver.study import StudyResult, run_study
 
@@ -257,11 +257,10 @@ def _ranges(labels: list[str]) -> str:
     return ", ".join(parts)
 
 
-def run_command(args, plotters: PlotWorkers | None = None) -> int:
-    """``python -m solver run``. ``plotters``: plot workers started before this module
-    was imported, without a warm-up (as ``solver.cli`` does); they are told the
-    warm-up shape, or ended when the scenario has no figure. Else they start here, once
-    the scenario is read."""
+def run_command(args, plotters: PlotWorkers) -> int:
+    """``python -m solver run``. ``plotters``: the plot workers, started before this
+    module was imported and without a warm-up (``solver.cli``); they are told the warm-up
+    shape once the scenario is read, or ended when it has no figure."""
     from solver.cache import default_cache
     from solver.validation import resolve_mesh_defaults, validate_geometry
 
@@ -278,9 +277,7 @@ def run_command(args, plotters: PlotWorkers | None = None) -> int:
     # the PNGs' process imports matplotlib while this one checks the geometry (on a core
     # the run leaves idle until the study), then draws each cable's figure as soon as the
     # study has solved that cable
-    if plotters is None:
-        plotters = PlotWorkers(worker_count(figure_count(sc)), warm_up_shape(sc))
-    elif figure_count(sc):
+    if figure_count(sc):
         plotters.warm_up(warm_up_shape(sc))
     else:
         plotters.close()
