@@ -104,9 +104,11 @@ def _print_setup(ws) -> None:
     ws.page_setup.fitToHeight = 0
 
 
-def write_report(res: StudyResult, path: Path, selection=None) -> None:
+def write_report(res: StudyResult, path: Path, selection=None, prov: dict | None = None
+                 ) -> None:
     """The report; with a ``selection`` (solver.selection.SelectionResult) page 1 opens with
-    the purchasing recommendation per gripper end."""
+    the purchasing recommendation per gripper end. ``prov``: the run's
+    :func:`solver.results_io.provenance`, as in its results.json (computed here when None)."""
     wb = Workbook()
     _summary_sheet(wb.active, res, selection)
     _inputs_sheet(wb.create_sheet("Inputs"), res)
@@ -116,7 +118,8 @@ def write_report(res: StudyResult, path: Path, selection=None) -> None:
     if selection is not None:
         _selection_loads_sheet(wb.create_sheet("Selection loads"), selection)
     _assumptions_sheet(wb.create_sheet("Assumptions"), res)
-    _provenance_sheet(wb.create_sheet("Provenance"), res)
+    _provenance_sheet(wb.create_sheet("Provenance"), res,
+                      provenance(res) if prov is None else prov)
     for ws in wb.worksheets:
         _print_setup(ws)
     wb.save(path)
@@ -565,8 +568,7 @@ def _assumptions_sheet(ws, res: StudyResult) -> None:
     _widths(ws, {1: 22, 2: 100})
 
 
-def _provenance_sheet(ws, res: StudyResult) -> None:
-    p = provenance(res)
+def _provenance_sheet(ws, res: StudyResult, p: dict) -> None:
     _row(ws, 1, ["Item", "Value"], head=True)
     rows = [("program", p["program"]), ("version", p["version"]), ("date (UTC)", p["date"]),
             ("python", p["python"]), ("numpy", p["numpy"]), ("scipy", p["scipy"]),

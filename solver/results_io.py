@@ -149,13 +149,15 @@ def _cable_json(cab: CableResult, res: StudyResult) -> dict:
     return d
 
 
-def results_json(res: StudyResult, selection=None) -> str:
+def results_json(res: StudyResult, selection=None, prov: dict | None = None) -> str:
     """The text of results.json; ``selection``: a
-    :class:`solver.selection.SelectionResult` to include (SPEC 7.5), or None."""
-    return json_text(results_document(res, selection))
+    :class:`solver.selection.SelectionResult` to include (SPEC 7.5), or None; ``prov``:
+    the run's :func:`provenance`, shared with the run's other files so that they state one
+    date (computed here when None)."""
+    return json_text(results_document(res, selection, prov))
 
 
-def results_document(res: StudyResult, selection=None) -> dict:
+def results_document(res: StudyResult, selection=None, prov: dict | None = None) -> dict:
     """The results.json document (nested dicts, lists and JSON scalars); see
     :func:`results_json`."""
     sc = res.scenario
@@ -165,7 +167,7 @@ def results_document(res: StudyResult, selection=None) -> dict:
         models.setdefault(plug, {})[sp] = m.summary()
     doc = {
         "schema": "cablegrasp.results/1",
-        "provenance": provenance(res),
+        "provenance": provenance(res) if prov is None else prov,
         "method": res.method,
         "method_6dls_companion": "lp",
         "conventions": {

@@ -94,7 +94,7 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
 
     def fill(tmp: Path) -> None:
         from solver.report import write_report
-        from solver.results_io import csv_text, results_json
+        from solver.results_io import csv_text, provenance, results_json
 
         _stage("folder set-up")
         if plots and plotters is not None:  # drawn while the files below are written
@@ -105,7 +105,9 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
         (tmp / "grasp_forces.csv").write_text(csv_text(res), encoding="utf-8")
         _stage("grasp_forces.csv")
         fault_point("csv")
-        (tmp / "results.json").write_text(results_json(res, selection), encoding="utf-8")
+        prov = provenance(res)  # one date in all files
+        (tmp / "results.json").write_text(results_json(res, selection, prov),
+                                          encoding="utf-8")
         _stage("results.json")
         fault_point("json")
         if selection is not None:  # SPEC 7.5 (solver.selection)
@@ -113,7 +115,7 @@ def write_outputs(res: StudyResult, out: Path, *, plots: bool = True, selection=
 
             (tmp / "selection.csv").write_text(selection_csv_text(selection), encoding="utf-8")
             _stage("selection.csv")
-        write_report(res, tmp / "report.xlsx", selection=selection)
+        write_report(res, tmp / "report.xlsx", selection=selection, prov=prov)
         _stage("report.xlsx")
         fault_point("report")
         if plots:

@@ -326,3 +326,28 @@ def test_chart_plots_the_force_columns_against_the_waypoints(case):
     drawing = ET.fromstring(raw["xl/drawings/drawing1.xml"])
     anchor = drawing.find(".//xdr:from", NS)
     assert (anchor.find("xdr:col", NS).text, anchor.find("xdr:row", NS).text) == ("14", "2")
+
+
+def test_a_run_folder_states_one_date_in_results_json_and_the_report(case, tmp_path,
+                                                                      monkeypatch):
+    """results.json and report.xlsx of one run give the same date, even when the clock
+    passes a second between writing the two (here it does at every reading)."""
+    import json
+    from datetime import UTC, datetime, timedelta
+
+    from solver import results_io
+    from solver.runner import write_outputs
+
+    ticks = iter(range(1000))
+
+    class Clock(datetime):
+        @classmethod
+        def now(cls, tz=None):
+            return datetime(2026, 1, 1, tzinfo=UTC) + timedelta(seconds=next(ticks))
+
+    monkeypatch.setattr(results_io, "datetime", Clock)
+    write_outputs(case["res"], tmp_path / "out", plots=False)
+    doc = json.loads((tmp_path / "out" / "results.json").read_text(encoding="utf-8"))
+    sheet = load_workbook(tmp_path / "out" / "report.xlsx")["Provenance"]
+    dates = [r[1] for r in sheet.iter_rows(values_only=True) if r[0] == "date (UTC)"]
+    assert dates == [doc["provenance"]["date"]] == ["2026-01-01T00:00:00+00:00"]
