@@ -439,8 +439,7 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
         pairs = [pf.surface_pair for pf in gr.pairs]
         head = ["WP", "time [s]", "Fx [N]", "Fy [N]", "Fz [N]", "Tx [N·m]", "Ty [N·m]",
                 "Tz [N·m]"] + [f"{p} [N]" for p in pairs]
-        if gr.pairs:
-            head += [f"{p} 6DLS [N]" for p in pairs] + ["validity"]
+        head += [f"{p} 6DLS [N]" for p in pairs] + ["validity"]
         _row(ws, r, head, head=True)
         first = r + 1
         count = n + 1 if gr.pairs else n
@@ -455,8 +454,7 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
             vals += [float(pf.forces[k]) for pf in gr.pairs]
             vals += [float(pf.forces_6dls[k]) for pf in gr.pairs]
             reasons = _row_reasons(cab, gr, k)
-            if gr.pairs:
-                vals.append("; ".join(reasons) if reasons else "ok")
+            vals.append("; ".join(reasons) if reasons else "ok")
             cells = _row(ws, first + k, vals, fmt="0.000")
             for j, pf in enumerate(gr.pairs):
                 cell = cells[8 + j]
@@ -470,8 +468,8 @@ def _cable_sheet(ws, cab, res: StudyResult) -> None:
                 st = pf.status[k] if k < len(getattr(pf, "status", []) or []) else "ok"
                 if st != "ok":
                     cell.fill = BAD_FILL
-            if reasons:  # the validity column; without pairs the (empty) cell after Tz
-                ws.cell(row=first + k, column=9 + 2 * npair).fill = BAD_FILL
+            if reasons:  # the validity column (after Tz when the gripper has no pairs)
+                cells[8 + 2 * npair].fill = BAD_FILL
         last = first + count - 1
         r = last + 1
         if gr.pairs:

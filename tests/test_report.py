@@ -249,6 +249,26 @@ def test_cable_sheet_values_formats_and_marks(case):
     assert ws.cell(head + 1, 9 + 1).data_type == "s"
 
 
+def test_a_gripper_without_pairs_names_why_a_waypoint_is_invalid(case, tmp_path):
+    """A gripper with no surface pairs still shows the cable wrench per waypoint: a
+    waypoint outside the model's validity says why in its validity column, in red."""
+    res = copy.deepcopy(case["res"])
+    cab = res.cables[0]
+    cab.grippers["a"].pairs = []
+    cab.status = ["ok"] * cab.n_waypoints
+    cab.status[2] = "overstretched"
+    report.write_report(res, tmp_path / "r.xlsx")
+    ws = load_workbook(tmp_path / "r.xlsx")["X"]
+    head = _head_row(ws, "WP")
+    assert [ws.cell(head, c).value for c in range(1, 10)] == [
+        "WP", "time [s]", "Fx [N]", "Fy [N]", "Fz [N]", "Tx [N·m]", "Ty [N·m]", "Tz [N·m]",
+        "validity"]
+    for k in range(cab.n_waypoints):
+        cell = ws.cell(head + 1 + k, 9)
+        assert cell.value == ("overstretched" if k == 2 else "ok")
+        assert (cell.fill == BAD_FILL) if k == 2 else (cell.fill.fill_type is None)
+
+
 def test_user_text_stays_text(case):
     ws = case["books"]["plain"]["Summary"]
     name = ws.cell(_head_row(ws, "Study"), 2)
