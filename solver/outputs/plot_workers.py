@@ -94,6 +94,7 @@ def _serve(jobs, replies, parent: int, warm_up: tuple[int, int] | None) -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     try:
+        _without_property_tables()
         from solver import plots
     except BaseException:  # noqa: BLE001 - reported to the parent, which draws instead
         _send(replies, ("error", traceback.format_exc()))
@@ -116,6 +117,23 @@ def _serve(jobs, replies, parent: int, warm_up: tuple[int, int] | None) -> None:
             reply = ("error", traceback.format_exc())
         if not _send(replies, reply):
             return
+
+
+def _without_property_tables() -> None:
+    """Import matplotlib's Artist without the tables of settable properties it writes into
+    docstrings: as each Artist class is created, and as ``%(Line2D:kwdoc)s`` and the like
+    are filled into Axes' method docs, ``matplotlib.artist.kwdoc`` parses the docstring of
+    every setter (~0.2-0.3 s of CPU, a quarter of a worker's matplotlib import). A worker
+    only draws, and help texts do not change a pixel; matplotlib looks the function up
+    at each call (``_docstring._ArtistKwdocLoader`` too), so an empty table is used from
+    here on. The base class's own table is written by the import itself."""
+    import matplotlib.artist
+
+    matplotlib.artist.kwdoc = _no_property_table
+
+
+def _no_property_table(artist) -> str:
+    return "Properties: (not listed in CableGrasp's plot workers)"
 
 
 def _warm_up(plots, shape: tuple[int, int]) -> None:
