@@ -163,9 +163,9 @@ RUN_MODES_KEYS = frozenset(k for env in RUN_MODES.values() for k in env)
 
 #: the states of the persistent cache of contact data (solver/cache.py) `bench_run` runs
 #: each mode in: "cold" = an empty cache folder for every run (the run computes the plug
-#: facts, jaw patches, contact models and pint's answers and writes them), "warm" = the
-#: folder a previous run of the same scenario filled (the run reads them: no mesh is
-#: loaded, pint is not imported)
+#: facts, jaw patches and contact models and writes them; pint's answers too, for texts
+#: that are not plain: solver.units), "warm" = the folder a previous run of the same
+#: scenario filled (the run reads them: no mesh is loaded)
 CACHE_STATES = ("cold", "warm")
 
 

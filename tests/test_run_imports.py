@@ -1,7 +1,7 @@
-"""What a `run` imports (issue 11: the CLI run in ≤ 4 s): with its contact models and
-pint's answers in the disk cache, a fresh `python -m solver run` loads no mesh library, no
-pint and none of SciPy's big packages (linalg, sparse, spatial: ~0.8 s of CPU together;
-pint ~0.4 s), and gives the same bytes."""
+"""What a `run` imports (issue 11: the CLI run in ≤ 4 s): a run whose texts are all plain
+(solver.units) never imports pint (~0.3 s of CPU), and with its contact models in the disk
+cache a fresh `python -m solver run` loads no mesh library and none of SciPy's big packages
+(linalg, sparse, spatial: ~0.8 s of CPU together) either, and gives the same bytes."""
 
 from __future__ import annotations
 
@@ -38,8 +38,8 @@ def test_a_warm_run_imports_no_mesh_library_no_pint_and_no_big_scipy_package(tmp
            "CABLEGRASP_PLOT_WORKERS": "0"}
     env.pop("CABLEGRASP_CACHE", None)
     cold = _run(scenario, tmp_path / "cold", env)
-    # the meshes were read, pint parsed the texts
-    assert cold["rc"] == 0 and {"trimesh", "pint"} <= set(cold["modules"])
+    # the meshes were read; the texts were read without pint (solver.units' plain route)
+    assert cold["rc"] == 0 and "trimesh" in cold["modules"] and "pint" not in cold["modules"]
     warm = _run(scenario, tmp_path / "warm", env)
     assert warm == {"rc": 0, "modules": [], "tables": True}
     for name in ("grasp_forces.csv", "plots"):

@@ -100,8 +100,9 @@ def test_pint_cache_is_used_and_a_broken_one_is_survived(tmp_path):
     import subprocess
     import sys
 
-    probe = ("import solver.units as u; "
-             "print(u.parse_quantity('3 mm', u.LENGTH), u.parse_quantity('90 deg', u.ANGLE))")
+    # texts that only pint reads (unit names, not the symbols solver.units reads itself)
+    probe = ("import solver.units as u; print(u.parse_quantity('3 millimeter', u.LENGTH), "
+             "u.parse_quantity('90 degree', u.ANGLE))")
     # without the memo of pint's answers, which would spare later starts pint altogether
     env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path), CABLEGRASP_CACHE="0")
 
@@ -130,7 +131,8 @@ import solver.units as u
 out = [u.parse_quantity("3 mm", u.LENGTH), u.parse_quantity("90 deg", u.ANGLE),
        u.parse_quantity("1.2 N*m^2", u.BENDING_STIFFNESS), u.format_quantity(0.3, "mm"),
        u.format_quantity(math_pi := 3.141592653589793, "deg"),
-       u.format_quantity(1e-3, "mm", 3, exact=False)]
+       u.format_quantity(1e-3, "mm", 3, exact=False),
+       u.parse_quantity("2 inch", u.LENGTH), u.format_quantity(0.0254, "inch")]
 try:
     u.parse_quantity("3 kg", u.LENGTH, field="plugs[0].size")
 except Exception as exc:
@@ -160,6 +162,7 @@ def test_pints_answers_are_remembered_between_starts(tmp_path):
     first = _memo_start(env)
     assert first["pint"]
     assert first["out"][:3] == [0.003, math.pi / 2, 1.2]
+    assert first["out"][6:8] == [pytest.approx(0.0508, rel=1e-15), "1 inch"]
     assert "plugs[0].size" in first["out"][-1] and "mass" in first["out"][-1]
     again = _memo_start(env)
     assert again == {"out": first["out"], "pint": False}
