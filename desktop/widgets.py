@@ -7,11 +7,10 @@ from PySide6.QtCore import QPoint, QRect, QSize, Qt, Signal
 from PySide6.QtGui import QColor
 from PySide6.QtWidgets import QFormLayout, QLabel, QLayout, QLineEdit, QWidget
 
-from solver import units
 from solver.errors import InputError
 from solver.scenario.limits import Limit
 from solver.scenario.write import unit_of
-from solver.units import Dimension, parse_quantity
+from solver.units import Dimension, format_quantity, parse_quantity
 
 INVALID_COLOR = QColor(255, 200, 200)
 INVALID_STYLE = "QLineEdit { background: #ffc8c8; }"
@@ -19,11 +18,11 @@ NOTE_STYLE = "color: #b00000;"  # the reason under a refused field or table
 
 
 def display_text(value_si: float, unit: str, digits: int = 6) -> str:
-    """A short text of an SI value in ``unit`` (``digits`` significant digits)."""
+    """A short text of an SI value in ``unit`` (``digits`` significant digits; plain units
+    without importing pint: :func:`solver.units.format_quantity`)."""
     if not unit:
         return f"{value_si:.{digits}g}"
-    factor = units.Q_(1.0, unit).to_base_units().magnitude
-    return f"{value_si / factor:.{digits}g} {unit}"
+    return format_quantity(value_si, unit, digits, exact=False)
 
 
 def check_quantity(text: str, dim: Dimension, *, positive: bool = False,
