@@ -143,10 +143,10 @@ def test_trimesh_comes_without_the_modules_it_never_needs_here(tmp_path):
     reads no mesh); the first mesh imports it with scipy.optimize, scipy.spatial,
     scipy.sparse, networkx, scipy.ndimage, numpy's recfunctions, Pillow's image modules
     and cascadio deferred (solver/contact/mesh.py DEFERRED_IMPORTS), and the patch check
-    imports SciPy's k-d tree alone (KDTREE_DEFERRED); loading and checking meshes and
-    patches keeps them all deferred, and trimesh's functions that need them (hulls, k-d
-    trees, splitting, smoothing, PLY files) still work and get the real objects (the same
-    k-d tree class as scipy.spatial's)."""
+    (closest_points: its own grids) imports nothing of SciPy's; loading and checking
+    meshes and patches keeps them all deferred, and trimesh's functions that need them
+    (hulls, k-d trees, splitting, smoothing, PLY files) still work and get the real
+    objects."""
     import subprocess
     import sys
 
@@ -166,7 +166,7 @@ from solver.deferred import Deferred
 heavy = ("trimesh", "networkx", "scipy.optimize", "scipy.spatial", "scipy.sparse",
          "scipy.ndimage", "PIL", "numpy.f2py", "numpy.testing", "numpy.lib.recfunctions")
 assert not [m for m in heavy if m in sys.modules], [m for m in heavy if m in sys.modules]
-names = {{**M.DEFERRED_IMPORTS, **M.KDTREE_DEFERRED}}
+names = dict(M.DEFERRED_IMPORTS)
 
 def deferred():
     return sorted(n for n in names if isinstance(sys.modules.get(n), Deferred))
@@ -184,7 +184,10 @@ assert np.allclose(plug.center_mass, plug.bounds.mean(axis=0))
 from importlib.metadata import version
 listed = version("trimesh").startswith("5.2.")
 assert deferred() == present or not listed, deferred()
-assert "scipy.spatial._ckdtree" in sys.modules and "scipy.linalg" not in sys.modules
+# (scipy's package itself is imported: finding the deferred submodules imports it)
+scipy_loaded = [m for m in ("scipy.spatial._ckdtree", "scipy._lib._util", "scipy.linalg")
+                if m in sys.modules]
+assert not scipy_loaded, scipy_loaded
 
 import trimesh
 import scipy.optimize
@@ -193,7 +196,7 @@ assert trimesh.nsphere.leastsq is scipy.optimize.leastsq   # the forward was rep
 hull = trimesh.creation.icosphere().convex_hull               # loads scipy.spatial
 import scipy.spatial
 assert hull.is_watertight and trimesh.convex.ConvexHull is scipy.spatial.ConvexHull
-assert scipy.spatial.cKDTree is M.kdtree_class() and type(scipy.spatial) is not Deferred
+assert type(scipy.spatial) is not Deferred
 assert scipy.spatial._ckdtree is sys.modules["scipy.spatial._ckdtree"]
 assert plug.kdtree.query([0.0, 0.0, 0.0])[0] >= 0
 two = trimesh.util.concatenate([plug, plug.copy().apply_translation([1.0, 0, 0])])
@@ -261,3 +264,57 @@ def test_a_merged_mesh_is_not_merged_again_with_the_same_result(tmp_path):
         assert once.metadata == twice.metadata
         assert np.array_equal(load_mesh(path, 1e-3).vertices, twice.vertices * 1e-3)
     assert once.metadata["dropped_degenerate_faces"] == 1
+
+
+def _brute_closest(mesh: trimesh.Trimesh, points: np.ndarray, rank: np.ndarray):
+    """Least distance of each point to every triangle by the same exact triangle test,
+    and the triangle :func:`closest_points` must return: the first of the equally near
+    ones in the tie order ``rank``."""
+    from solver.contact.mesh import _closest_on_triangles
+
+    tri = np.asarray(mesh.triangles)
+    dist, best = np.empty(len(points)), np.empty(len(points), np.int64)
+    for i, p in enumerate(points):
+        pp = np.repeat(p[None], len(tri), axis=0)
+        d = np.linalg.norm(_closest_on_triangles(pp, *tri.transpose(1, 0, 2)) - pp, axis=1)
+        tied = np.flatnonzero(d == d.min())
+        dist[i], best[i] = d.min(), tied[np.argmin(rank[tied])]
+    return dist, best
+
+
+@pytest.mark.parametrize("scale, offset", [(1.0, 0.0), (1e4, 0.0), (1.0, 0.5)])
+def test_closest_points_at_any_scale_and_distance(scale, offset):
+    """closest_points equals the brute force (distance, and among equally near triangles
+    the first in the index's order) for points on the surface (corners, edges, faces:
+    the first search), just off it (the own cells' least distance bounds the second
+    search), in cells without triangles (a cube of cells) and far off (every bounding
+    sphere tested): on a plug in metres, the same 10⁴ times as large (coordinates ~100:
+    the bounds' margins scale with the mesh; fixed ones of 1e-15 dropped the closest
+    triangle of ~200 of these points, which then got no answer) and one 0.5 m from the
+    origin."""
+    from solver.contact.mesh import _DENSE_COLUMNS, closest_points, triangle_index
+
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.008)
+    box = trimesh.creation.box(extents=(0.03, 0.01, 0.004))
+    mesh = trimesh.util.concatenate([sphere, box])
+    mesh.apply_scale(scale)
+    mesh.apply_translation([offset, -offset, offset])
+    rng = np.random.default_rng(5)
+    v, tri = np.asarray(mesh.vertices), np.asarray(mesh.triangles)
+    size = float(np.ptp(v, axis=0).max())
+    w = rng.dirichlet([1, 1, 1], len(tri))
+    points = np.concatenate([
+        v[::4], tri.mean(axis=1), np.einsum("ij,ijk->ik", w, tri),
+        tri[:40, 0] + rng.uniform(size=(40, 1)) * (tri[:40, 1] - tri[:40, 0]),
+        v[::6] + rng.normal(scale=1e-4 * size, size=v[::6].shape),
+        v[::6] + rng.normal(scale=3e-2 * size, size=v[::6].shape),
+        mesh.bounds.mean(axis=0) + rng.normal(scale=3 * size, size=(30, 3))])
+    index = triangle_index(mesh)
+    # the far points' cubes (half-edge > size) span more columns than the cube search takes
+    assert (2 * size / min(g.cell for g in index.grids)) ** 2 > _DENSE_COLUMNS
+    best, dist, tri_id = closest_points(mesh, points)
+    want_d, want_t = _brute_closest(mesh, points, index.rank)
+    np.testing.assert_array_equal(dist, want_d)
+    np.testing.assert_array_equal(tri_id, want_t)
+    np.testing.assert_allclose(np.linalg.norm(best - points, axis=1), dist,
+                               rtol=1e-12, atol=1e-15 * scale)

@@ -80,8 +80,8 @@ def test_patch_check_finds_non_manifold_edges():
 
 
 def test_closest_triangle_ties_and_both_search_branches():
-    """One call with points on the surface, within 1 µm of it (paired with the centroids
-    in one k-d tree call) and far off (a ball query each): the distances are the brute
+    """One call with points on the surface, within 1 µm of it (the first search: each
+    point's own cells) and far off (the second search): the distances are the brute
     force's, and among equally near triangles (a corner's) the first in the index's tie
     order (its radius group, then its id) is returned."""
     mesh = _plug()

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import itertools
 import sys
 import threading
 import types
@@ -40,9 +39,9 @@ if TYPE_CHECKING:
 #: rotations): trimesh's import 0.9-1.2 → 0.25-0.33 s CPU (load 2-4, loop 1.3-1.8 s);
 #: numpy.lib.recfunctions (the edges of PLY files) with numpy.ma.mrecords. Loading,
 #: merging, cleaning and measuring a mesh (bounds, watertightness, volume, centre of mass,
-#: face areas and normals) and subdividing a patch use none of them; :func:`closest_points`
-#: imports SciPy's k-d tree alone (:func:`kdtree_class`). A submodule comes after its
-#: package (its stand-in is found through the package's).
+#: face areas and normals), subdividing a patch and :func:`closest_points` (its own grids,
+#: no k-d tree) use none of them. A submodule comes after its package (its stand-in is
+#: found through the package's).
 _TRIMESH_LOCK = threading.Lock()
 DEFERRED_IMPORTS: dict[str, tuple[str, ...]] = {
     "cascadio": (),
@@ -58,21 +57,6 @@ DEFERRED_IMPORTS: dict[str, tuple[str, ...]] = {
     "PIL.ImageDraw": (),
 }
 
-#: What SciPy's k-d tree (:func:`kdtree_class`) imports with itself but never uses: the
-#: rest of scipy.spatial (see :data:`DEFERRED_IMPORTS`), and two of the submodules numpy
-#: loads on first access, which scipy._lib's array-API layer reads all of when it copies
-#: numpy's namespace: ``numpy.f2py`` (with charset_normalizer) and ``numpy.testing``
-#: (with unittest). Importing ``scipy.spatial._ckdtree`` after numpy:
-#: 0.29-0.36 → 0.11-0.15 s CPU (load 2, 1e7 loop 1.4 s). (numpy.ma and numpy.polynomial,
-#: which that copy loads too, are imported anyway: by ``numpy.unique`` and by numba.)
-KDTREE_DEFERRED: dict[str, tuple[str, ...]] = {
-    "scipy.spatial": (),
-    "numpy.f2py": (),
-    "numpy.testing": (),
-}
-_KDTREE_LOCK = threading.Lock()
-
-
 def trimesh_module() -> types.ModuleType:
     """trimesh, imported on the first call with :data:`DEFERRED_IMPORTS` deferred (the
     contact stack imports it only when it reads or builds a mesh: a run whose contact
@@ -85,18 +69,6 @@ def trimesh_module() -> types.ModuleType:
     import trimesh  # waits if another thread is importing it
 
     return trimesh
-
-
-def kdtree_class() -> type:
-    """SciPy's ``cKDTree`` (the class ``scipy.spatial.cKDTree`` names), imported on the
-    first call from its own module with :data:`KDTREE_DEFERRED` deferred unless
-    scipy.spatial is imported already."""
-    with _KDTREE_LOCK:
-        if "scipy.spatial._ckdtree" not in sys.modules:
-            import_deferring("scipy.spatial._ckdtree", KDTREE_DEFERRED)
-    from scipy.spatial._ckdtree import cKDTree
-
-    return cKDTree
 
 
 def step_supported() -> bool:
@@ -143,8 +115,10 @@ def load_mesh(path: str | Path, unit_scale: float, field: str = "mesh") -> trime
     if suffix in STEP_SUFFIXES:
         return clean_mesh(_load_step(p, field), file=p, field=field)
     trimesh = trimesh_module()
+    loaded = _binary_stl(trimesh, p) if suffix == ".stl" else None
     try:
-        loaded = trimesh.load(str(p), force="mesh", process=True)
+        if loaded is None:
+            loaded = trimesh.load(str(p), force="mesh", process=True)
     except Exception as exc:  # noqa: BLE001 - trimesh raises many types
         raise InputError(f"cannot read mesh: {exc}", file=p, field=field) from exc
     if not isinstance(loaded, trimesh.Trimesh):
@@ -152,6 +126,26 @@ def load_mesh(path: str | Path, unit_scale: float, field: str = "mesh") -> trime
     mesh = clean_mesh(loaded, file=p, field=field, merged=True)
     mesh.apply_scale(float(unit_scale))
     return mesh
+
+
+def _binary_stl(trimesh: types.ModuleType, p: Path) -> trimesh.Trimesh | None:
+    """A binary STL file (its size 84 + 50 n for the n triangles its header counts) read
+    by trimesh's STL reader into a processed (merged) mesh, as ``trimesh.load(...,
+    force="mesh", process=True)`` makes it, without the scene that wraps and copies the
+    mesh there (~25 % of a load; the vertices and faces are the same to the bit, which
+    is all :func:`clean_mesh` takes); None for any other file or any error (then
+    ``trimesh.load`` reads it and names the problem)."""
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(84)
+            if len(head) < 84 or p.stat().st_size != 84 + 50 * int.from_bytes(head[80:84],
+                                                                             "little"):
+                return None
+            fh.seek(0)
+            mesh = trimesh.Trimesh(**trimesh.exchange.stl.load_stl_binary(fh), process=True)
+    except Exception:  # noqa: BLE001 - trimesh.load reads it again and reports
+        return None
+    return mesh if len(mesh.faces) else None
 
 
 def _load_step(p: Path, field: str) -> trimesh.Trimesh:
@@ -260,42 +254,120 @@ def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray,
     return out
 
 
+#: the first search about each point finds every triangle within NEAR times the smallest
+#: radius class's largest radius of it (:func:`closest_points`)
+NEAR = 1e-3
+#: a grid cell's edge (:class:`_Grid`): as near to CELL times the smallest radius class's
+#: largest radius as CELL_RANGE times its own class's allows (more cells enter a triangle
+#: in more cells; fewer give more candidates per point: about 250 long thin triangles of
+#: the HV50 plug would be candidates of ~20 points each in cells as large as they)
+CELL = 4.0
+CELL_RANGE = (0.25, 1.0)
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """The triangles of one radius class of a :class:`TriangleIndex`, each entered in
+    every cubic cell of edge ``cell`` (m, from the index's ``origin``) that its bounding
+    box grown by the index's ``near`` overlaps: ``keys`` (ascending) are the cells'
+    numbers ((i·ny + j)·nz + k, ``shape`` = (nx, ny, nz)), ``ids`` the triangle of each
+    entry."""
+
+    ids: np.ndarray
+    keys: np.ndarray
+    cell: float
+    shape: np.ndarray
+
+
 @dataclass(frozen=True)
 class TriangleIndex:
-    """k-d trees over a mesh's triangles for :func:`closest_points` (metres).
+    """Grids over a mesh's triangles for :func:`closest_points` (metres).
 
     ``tri`` (m, 3, 3) corners, ``cen`` (m, 3) centroids, ``rad`` (m,) bounding radii about
-    them, ``tree`` over all centroids, and ``groups``: (triangle ids, largest radius,
-    tree of their centroids) per radius class (factors of 2). ``rank`` (m,): each
+    them, ``lo`` / ``hi`` (m, 3) bounding boxes, ``grids``: one :class:`_Grid` per radius
+    class (factors of 2, smallest first) with cells about as large as its triangles, so
+    that big triangles do not widen the search around every point. ``rank`` (m,): each
     triangle's place in the order that breaks ties between equally near triangles (its
-    group, then its id). ``normal`` (m, 3): unit normals (zero for a degenerate triangle).
+    class, then its id). ``normal`` (m, 3): unit normals (zero for a degenerate triangle).
+    ``near`` (m): a point's own cells hold every triangle within ``near`` of it;
+    ``origin`` (3,) the grids' corner; ``slack`` (m) covers rounding in the bounds.
     """
 
     tri: np.ndarray
     cen: np.ndarray
     rad: np.ndarray
-    tree: object
-    groups: tuple[tuple[np.ndarray, float, object], ...]
+    lo: np.ndarray
+    hi: np.ndarray
+    grids: tuple[_Grid, ...]
     rank: np.ndarray
     normal: np.ndarray
+    near: float
+    origin: np.ndarray
+    slack: float
 
     @classmethod
     def build(cls, tri: np.ndarray) -> TriangleIndex:
-        cKDTree = kdtree_class()
-
         cen = tri.mean(axis=1)
         rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
         group = np.floor(np.log2(np.maximum(rad, 1e-300) / max(rad.max(), 1e-300))).clip(-30)
-        groups = []
-        for gval in np.unique(group):
-            ids = np.flatnonzero(group == gval)
-            groups.append((ids, float(rad[ids].max()), cKDTree(cen[ids])))
+        # (with the inverse: a plain np.unique imports numpy.ma, ~25 ms, to test for a mask)
+        values, label = np.unique(group, return_inverse=True)
+        classes = [np.flatnonzero(label == k) for k in range(len(values))]
+        # (elementwise over the corners: a reduction over the middle axis is slower)
+        lo = np.minimum(np.minimum(tri[:, 0], tri[:, 1]), tri[:, 2])
+        hi = np.maximum(np.maximum(tri[:, 0], tri[:, 1]), tri[:, 2])
+        low, high = lo.min(axis=0), hi.max(axis=0)
+        extent = float((high - low).max())
+        slack = 1e-15 + 1e-12 * max(float(np.abs(low).max()), float(np.abs(high).max()),
+                                    extent)
+        r_class = [float(rad[ids].max()) for ids in classes]
+        r_min = min(r_class)
+        near = NEAR * r_min
+        grow = near * (1 + 1e-9) + slack
+        origin = low - grow
+        # at most ~2^20 cells a side: the cell numbers stay far inside int64
+        floor_cell = max((extent + 2 * grow) * 2.0**-20, 1e-300)
+        grids = []
+        for ids, r_max in zip(classes, r_class, strict=True):
+            cell = min(max(CELL * r_min, CELL_RANGE[0] * r_max), CELL_RANGE[1] * r_max)
+            grids.append(_grid(lo[ids] - grow, hi[ids] + grow, ids, max(cell, floor_cell),
+                               origin, len(tri)))
         rank = np.empty(len(tri), dtype=np.int64)
-        rank[np.concatenate([ids for ids, _, _ in groups])] = np.arange(len(tri))
+        rank[np.concatenate(classes)] = np.arange(len(tri))
         normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         length = np.linalg.norm(normal, axis=1, keepdims=True)
         normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
-        return cls(tri, cen, rad, cKDTree(cen), tuple(groups), rank, normal)
+        return cls(tri, cen, rad, lo, hi, tuple(grids), rank, normal, near, origin, slack)
+
+
+def _grid(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, cell: float, origin: np.ndarray,
+          m: int) -> _Grid:
+    """The :class:`_Grid` of the triangles ``ids`` (of ``m``) with (grown) bounding boxes
+    lo, hi (k, 3), m: each entered in every cell of edge ``cell`` its box overlaps."""
+    first = np.floor((lo - origin) / cell).astype(np.int64)
+    last = np.floor((hi - origin) / cell).astype(np.int64)
+    shape = last.max(axis=0) + 1
+    span = last - first + 1
+    base = (first[:, 0] * shape[1] + first[:, 1]) * shape[2] + first[:, 2]
+    keys, owners = [], []
+    # one pass per cell offset within a box: a few (spans are 1-3 cells a side, at most
+    # ~9), each over the triangles whose box reaches that far
+    for dx in range(int(span[:, 0].max())):
+        in_x = span[:, 0] > dx
+        for dy in range(int(span[:, 1].max())):
+            in_xy = in_x & (span[:, 1] > dy)
+            for dz in range(int(span[:, 2].max())):
+                sel = np.flatnonzero(in_xy & (span[:, 2] > dz))
+                keys.append(base[sel] + ((dx * shape[1] + dy) * shape[2] + dz))
+                owners.append(ids[sel])
+    key, owner = np.concatenate(keys), np.concatenate(owners)
+    if int(shape.prod()) < (1 << 62) // max(m, 1):
+        # a sort of the values key·m + id is several times faster than an argsort
+        key, owner = np.divmod(np.sort(key * m + owner), m)
+    else:
+        order = np.argsort(key)
+        key, owner = key[order], owner[order]
+    return _Grid(owner, key, cell, shape)
 
 
 #: indexes of the last few meshes searched (the jaw patches of one plug all search it)
@@ -339,39 +411,43 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest points on ``mesh`` to ``points`` (k, 3): (closest, distance, triangle id).
 
-    Exact point-triangle distances. A k-d tree of the triangle centroids gives an upper
-    bound ``ub``: the distance to the triangle of the nearest centroid. Then every triangle
-    whose bounding sphere and plane could beat it (|p − c| − r ≤ ub and the distance to
-    its plane ≤ ub, both lower bounds of the distance) is evaluated exactly. Triangles
-    are grouped by bounding radius (factors of 2) with one tree per group, so big triangles
-    do not widen the search around every point (:func:`triangle_index`, built once per
-    mesh). The result does not depend on how tight ``ub`` is: every triangle at the least
-    distance passes the test, in the same order (group, then triangle id), and ties go to
-    the first of them. The patch points checked here lie on the mesh, where the nearest
-    centroid's triangle already gives ub ≈ 0.
+    Exact point-triangle distances, evaluated for every triangle whose bounding box,
+    bounding sphere and plane could hold the closest point (the distances to them are
+    lower bounds of the distance to the triangle) for an upper bound ``ub`` of the least
+    distance. The triangles are found in uniform grids, one per radius class (factors
+    of 2), in every cell of which each triangle is entered whose bounding box overlaps
+    it (:func:`triangle_index`, built once per mesh): a first search takes the triangles
+    of each point's own cells, which hold every triangle within ``near`` of it (ub =
+    near). Where the least distance it finds is larger, or it finds none, a second one
+    takes the cells within that distance (else the distance to the triangle of the
+    nearest centroid) of the point. The result does not depend on how tight ``ub`` is:
+    every triangle at the least distance passes the tests, and ties go to the first of
+    them in the index's order (radius class, then triangle id). The patch points checked
+    here lie on the mesh, where the first search suffices.
     """
     index = triangle_index(mesh)
-    tri = index.tri
     points = np.atleast_2d(np.asarray(points, float))
+    if not np.all(np.isfinite(points)):
+        raise ValueError("'x' must be finite, check for nan or inf values")
     n = len(points)
-    _, near = index.tree.query(points, k=1)
-    near = np.asarray(near).reshape(n)
-    q = _closest_on_triangles(points, tri[near, 0], tri[near, 1], tri[near, 2])
-    ub = np.linalg.norm(q - points, axis=1)
-    pi, ti = _candidates(index, points, ub)
-    # the same test with each triangle's own radius instead of its group's largest: a
-    # triangle it drops is farther than ub, so it could neither win nor tie
-    gap = np.linalg.norm(index.cen[ti] - points[pi], axis=1) - index.rad[ti] * (1 + 1e-12)
-    keep = np.flatnonzero(gap <= ub[pi] + 1e-15)
-    pi, ti = pi[keep], ti[keep]
-    # and by the distance to the triangle's plane, also a lower bound of the distance to
-    # it (about 2/3 of the HV50 patch points' candidates lie on other planes)
-    plane = np.abs(np.einsum("ij,ij->i", points[pi] - tri[ti, 0], index.normal[ti]))
-    keep = np.flatnonzero(plane <= ub[pi] * (1 + 1e-12) + 1e-15)
-    pi, ti = pi[keep], ti[keep]
-    q = _closest_on_triangles(points[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])
-    d = np.linalg.norm(q - points[pi], axis=1)
-    order = np.lexsort((index.rank[ti], d, pi))  # ties: group, then triangle id
+    own = _own_cells_pairs(index, points)
+    pi, ti = _bounds_pass(index, points, *own, np.full(n, index.near))
+    q, d = _exact(index, points, pi, ti)
+    ub = np.full(n, np.inf)
+    np.minimum.at(ub, pi, d)
+    # the first search holds every triangle within `near`: enough where ub is less
+    far = np.flatnonzero(~(ub <= 0.5 * index.near))
+    if len(far):
+        _upper_bounds(index, points, far[np.isinf(ub[far])], own, ub)
+        fpi, fti = _ball_pairs(index, points, far, ub)
+        fpi, fti = _bounds_pass(index, points, fpi, fti, ub)
+        fq, fd = _exact(index, points, fpi, fti)
+        is_far = np.zeros(n, bool)
+        is_far[far] = True
+        keep = np.flatnonzero(~is_far[pi])
+        pi, ti = np.concatenate([pi[keep], fpi]), np.concatenate([ti[keep], fti])
+        q, d = np.concatenate([q[keep], fq]), np.concatenate([d[keep], fd])
+    order = np.lexsort((index.rank[ti], d, pi))  # ties: class, then triangle id
     first = np.ones(len(order), bool)
     first[1:] = pi[order][1:] != pi[order][:-1]
     sel = order[first]
@@ -384,35 +460,167 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
     return best_pt, best_d, best_t
 
 
-def _candidates(index: TriangleIndex, points: np.ndarray, ub: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """(point, triangle) pairs: every triangle of each radius group whose centroid lies
-    within ub + r_max (its group's largest radius) of a point (k, 3), and possibly more
-    (the caller's test with each triangle's own radius drops those).
+def _exact(index: TriangleIndex, points: np.ndarray, pi: np.ndarray, ti: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Closest points on triangles ``ti`` to points ``pi`` and their distances (m)."""
+    tri = index.tri
+    q = _closest_on_triangles(points[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])
+    return q, np.linalg.norm(q - points[pi], axis=1)
 
-    Points near the mesh (ub ≤ the smallest group's r_max: all points of a patch on the
-    plug) are paired with a group's centroids in one call over a tree of these points,
-    at one radius ≥ each one's (``sparse_distance_matrix`` returns arrays, where
-    ``query_ball_point`` builds a Python list per point: ~60 % of the search's time). The
-    others, whose radii can differ much, query their own.
-    """
-    cKDTree = kdtree_class()
 
-    cut = min(r_max for _, r_max, _ in index.groups)
-    near, far = np.flatnonzero(ub <= cut), np.flatnonzero(ub > cut)
-    near_tree = cKDTree(points[near]) if len(near) else None
-    pis, tis = [], []
-    for ids, r_max, tree in index.groups:
-        reach = r_max * (1 + 1e-12) + 1e-15
-        if near_tree is not None:
-            radius = (float(ub[near].max()) + reach) * (1 + 1e-9)
-            pairs = near_tree.sparse_distance_matrix(tree, radius, output_type="ndarray")
-            pis.append(near[pairs["i"]])
-            tis.append(ids[pairs["j"]])
-        if len(far):
-            balls = tree.query_ball_point(points[far], ub[far] + reach)
-            counts = np.fromiter(map(len, balls), dtype=np.int64, count=len(far))
-            pis.append(np.repeat(far, counts))
-            tis.append(ids[np.fromiter(itertools.chain.from_iterable(balls), dtype=np.int64,
-                                       count=int(counts.sum()))])
+def _bounds_pass(index: TriangleIndex, points: np.ndarray, pi: np.ndarray, ti: np.ndarray,
+                 ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (point, triangle) pairs none of whose lower bounds of the distance exceeds
+    the point's bound ``ub`` (n,), m: a triangle dropped here is farther than ub, so it
+    could neither win nor tie."""
+    p, reach = points[pi], ub[pi] * (1 + 1e-12) + index.slack
+    # the bounding box, then the sphere, then the plane (about 2/3 of the HV50 patch
+    # points' candidates lie on other planes)
+    box = np.maximum(index.lo[ti] - p, p - index.hi[ti]).max(axis=1)
+    keep = np.flatnonzero(box <= reach)
+    pi, ti, p, reach = pi[keep], ti[keep], p[keep], reach[keep]
+    gap = np.linalg.norm(index.cen[ti] - p, axis=1) - index.rad[ti] * (1 + 1e-12)
+    plane = np.abs(np.einsum("ij,ij->i", p - index.tri[ti, 0], index.normal[ti]))
+    keep = np.flatnonzero((gap <= reach) & (plane <= reach))
+    return pi[keep], ti[keep]
+
+
+#: (points × triangles) of one block of :func:`_nearest_centroid_bound` and
+#: :func:`_sphere_pairs`
+_BLOCK = 1 << 17
+#: columns of cells (all grids) beyond which a point's candidates of the second search are
+#: found by testing every triangle's bounding sphere instead (:func:`_ball_pairs`)
+_DENSE_COLUMNS = 64
+
+
+def _upper_bounds(index: TriangleIndex, points: np.ndarray, which: np.ndarray, own: tuple,
+                  ub: np.ndarray) -> None:
+    """Upper bounds ``ub`` (n,) of the least distance of the points ``which`` (m), which
+    lie farther than ``near`` from the mesh: the least distance to the triangles of their
+    own cells (``own``: the pairs of :func:`_own_cells_pairs`), else to those within a
+    cell of the finest grid, else to the triangle of the nearest centroid."""
+    if not len(which):
+        return
+    wanted = np.zeros(len(points), bool)
+    wanted[which] = True
+    sel = np.flatnonzero(wanted[own[0]])
+    pi, ti = own[0][sel], own[1][sel]
+    np.minimum.at(ub, pi, _exact(index, points, pi, ti)[1])
+    rest = which[np.isinf(ub[which])]
+    if len(rest):
+        reach = np.full(len(points), min(grid.cell for grid in index.grids))
+        pi, ti = _bounds_pass(index, points, *_ball_pairs(index, points, rest, reach), reach)
+        np.minimum.at(ub, pi, _exact(index, points, pi, ti)[1])
+    rest = which[np.isinf(ub[which])]
+    ub[rest] = _nearest_centroid_bound(index, points[rest])
+
+
+def _squared_distances(index: TriangleIndex, points: np.ndarray) -> np.ndarray:
+    """Squared distances (k, m), m², of points (k, 3) to all centroids (a sum over the
+    axes: faster than one (k, m, 3) array or a matrix product with 3 inner terms)."""
+    cen = np.ascontiguousarray(index.cen.T)  # rows of one coordinate
+    d2 = np.square(cen[0][None, :] - points[:, 0, None])
+    for k in (1, 2):
+        d2 += np.square(cen[k][None, :] - points[:, k, None])
+    return d2
+
+
+def _nearest_centroid_bound(index: TriangleIndex, points: np.ndarray) -> np.ndarray:
+    """The distance (m) of each point (k, 3) to the triangle of a nearest centroid (an
+    upper bound of its least distance to the mesh)."""
+    out = np.empty(len(points))
+    step = max(1, _BLOCK // len(index.cen))
+    for s in range(0, len(points), step):
+        block = points[s:s + step]
+        near = _squared_distances(index, block).argmin(axis=1)
+        out[s:s + step] = _exact(index, block, np.arange(len(block)), near)[1]
+    return out
+
+
+def _sphere_pairs(index: TriangleIndex, points: np.ndarray, which: np.ndarray,
+                  ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(point, triangle) pairs of the points ``which`` with every triangle whose bounding
+    sphere lies within ``ub`` (n,) of the point (the sphere test of :func:`_bounds_pass`,
+    and more: with room for rounding), by testing all triangles (for points far from
+    the mesh)."""
+    pis, tis = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+    radius = index.rad * (1 + 1e-12)
+    step = max(1, _BLOCK // len(index.cen))
+    for s in range(0, len(which), step):
+        block = which[s:s + step]
+        d2 = _squared_distances(index, points[block])
+        reach = (ub[block] * (1 + 1e-12) + index.slack)[:, None] + radius[None, :]
+        i, t = np.nonzero(d2 <= reach * reach * (1 + 1e-9))
+        pis.append(block[i])
+        tis.append(t)
     return np.concatenate(pis), np.concatenate(tis)
+
+
+def _cell_range(index: TriangleIndex, grid: _Grid, points: np.ndarray, radius: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """First and last cells (k, 3) of ``grid`` the cube of half-edge ``radius`` (k,) about
+    each point overlaps (clipped to the grid), and which cubes miss the grid (k,)."""
+    r = radius[:, None]
+    first = np.floor((points - r - index.origin) / grid.cell)
+    last = np.floor((points + r - index.origin) / grid.cell)
+    top = grid.shape - 1
+    outside = np.any((last < 0) | (first > top), axis=1)
+    return (np.clip(first, 0, top).astype(np.int64), np.clip(last, 0, top).astype(np.int64),
+            outside)
+
+
+def _pairs(grid: _Grid, pc: np.ndarray, start: np.ndarray, count: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """(point, triangle) pairs of the entries ``start`` … ``start + count`` of ``grid``
+    for points ``pc``."""
+    pos = np.arange(int(count.sum())) + np.repeat(start - (np.cumsum(count) - count), count)
+    return np.repeat(pc, count), grid.ids[pos]
+
+
+def _own_cells_pairs(index: TriangleIndex, points: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(point, triangle) pairs: the triangles of each point's own cell in every grid,
+    among them every triangle within ``near`` of the point."""
+    pis, tis = [], []
+    offset = points - index.origin
+    for grid in index.grids:
+        cell = np.floor(offset / grid.cell)
+        pc = np.flatnonzero(np.all((cell >= 0) & (cell < grid.shape), axis=1))
+        cell = cell[pc].astype(np.int64)
+        key = (cell[:, 0] * grid.shape[1] + cell[:, 1]) * grid.shape[2] + cell[:, 2]
+        start = np.searchsorted(grid.keys, key, "left")
+        pi, ti = _pairs(grid, pc, start, np.searchsorted(grid.keys, key, "right") - start)
+        pis.append(pi)
+        tis.append(ti)
+    return np.concatenate(pis), np.concatenate(tis)
+
+
+def _ball_pairs(index: TriangleIndex, points: np.ndarray, which: np.ndarray, ub: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(point, triangle) pairs, each once: every triangle within ``ub`` (n,) of a point of
+    ``which``, and more: those of the cells the cube about that ball overlaps, or, where
+    that cube spans more than :data:`_DENSE_COLUMNS` columns of cells, those of
+    :func:`_sphere_pairs`. The cells of one (i, j) column are consecutive keys: one range
+    of the sorted keys per column."""
+    radius = ub[which] * (1 + 1e-9) + index.slack
+    ranges = [_cell_range(index, grid, points[which], radius) for grid in index.grids]
+    cols = [np.where(out, 0, (hi[:, 0] - lo[:, 0] + 1) * (hi[:, 1] - lo[:, 1] + 1))
+            for lo, hi, out in ranges]
+    dense = np.sum(cols, axis=0) > _DENSE_COLUMNS
+    pis, tis = [], []
+    for grid, (lo, hi, _), col in zip(index.grids, ranges, cols, strict=True):
+        col = np.where(dense, 0, col)
+        pc = np.repeat(np.arange(len(which)), col)
+        j = np.arange(len(pc)) - np.repeat(np.cumsum(col) - col, col)
+        ny = hi[pc, 1] - lo[pc, 1] + 1
+        base = ((lo[pc, 0] + j // ny) * grid.shape[1] + lo[pc, 1] + j % ny) * grid.shape[2]
+        start = np.searchsorted(grid.keys, base + lo[pc, 2], "left")
+        pi, ti = _pairs(grid, which[pc], start,
+                        np.searchsorted(grid.keys, base + hi[pc, 2], "right") - start)
+        pis.append(pi)
+        tis.append(ti)
+    # a triangle is entered in several cells
+    m = len(index.tri)
+    pair = np.unique(np.concatenate(pis) * m + np.concatenate(tis))
+    spi, sti = _sphere_pairs(index, points, which[dense], ub)
+    return np.concatenate([pair // m, spi]), np.concatenate([pair % m, sti])
