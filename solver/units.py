@@ -207,6 +207,10 @@ PRESSURE = Dimension("pressure", "Pa")
 DIMENSIONLESS = Dimension("dimensionless", "")
 
 
+MAX_TEXT = 200  # characters of one quantity: "0.35 m", "1.2 N*m^2", never a program
+MAX_EXPONENT = 12  # |n| in "m^n" / "10**n": larger powers only build huge numbers
+
+
 # ------------------------------------------------------------------ texts read without pint
 # (why: the module doc) pint's arithmetic, the same float operations in the same order
 # (its _convert, _get_conversion_factor, _get_root_units), on pint's definitions copied
@@ -291,6 +295,7 @@ _FACTOR = r"[A-Za-z]+(?:(?:\^|\*\*)[1-9][0-9]?)?"
 _UNIT_EXPR = rf"{_FACTOR}(?: *[*/] *{_FACTOR})*"
 _PLAIN_TEXT = re.compile(rf"({_NUMBER})(?: +({_UNIT_EXPR}))?")
 _UNIT_TEXT = re.compile(_UNIT_EXPR)
+# (_UNIT_TOKEN splits a text that _UNIT_TEXT has matched whole, so it can be looser)
 _UNIT_TOKEN = re.compile(r" *([*/]?) *([A-Za-z]+)(?:(?:\^|\*\*)([0-9]+))?")
 _MAX_NUMBER = 30  # characters of a number read without pint (more: pint, for its errors)
 
@@ -425,7 +430,7 @@ def _parse_plain(value: str, dim: Dimension, require_unit: bool) -> float | None
     mag = float(mag)
     if not math.isfinite(mag):
         return None
-    if m.group(2) is None:  # a bare number (the caller's rules for units do not apply)
+    if m.group(2) is None:  # a bare number: SI, unless a unit is required
         return None if require_unit and dim is not DIMENSIONLESS else mag
     src = _plain_units(m.group(2))
     dst = _plain_units(dim.si_unit) if dim.si_unit else ()
@@ -544,8 +549,6 @@ def _parse_with_pint(value: str, dim: Dimension, require_unit: bool) -> tuple[fl
         return math.nan, f"{_clip(value)} is not a finite {dim.name}"
 
 
-MAX_TEXT = 200  # characters of one quantity: "0.35 m", "1.2 N*m^2", never a program
-MAX_EXPONENT = 12  # |n| in "m^n" / "10**n": larger powers only build huge numbers
 _POWER = re.compile(r"\*\*|\^")
 _EXPONENT = re.compile(r"\s*[-+]?\s*(\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)")
 
@@ -638,10 +641,12 @@ def format_quantity(value_si: float, unit: str, digits: int = 6, *, exact: bool 
     plain = _format_plain(*args) if _plain_route_on() else None
     if plain is not None:
         return plain
-    known = _MEMO.get("format", args)
+    # the value by its repr: -0.0 == 0.0 as a key, but its text keeps the sign
+    key = (repr(args[0]), *args[1:])
+    known = _MEMO.get("format", key)
     if known is None:
         known = _format_with_pint(*args)
-        _MEMO.put("format", args, known)
+        _MEMO.put("format", key, known)
     return known
 
 

@@ -318,3 +318,24 @@ def test_closest_points_at_any_scale_and_distance(scale, offset):
     np.testing.assert_array_equal(tri_id, want_t)
     np.testing.assert_allclose(np.linalg.norm(best - points, axis=1), dist,
                                rtol=1e-12, atol=1e-15 * scale)
+
+
+def test_closest_points_never_answers_with_an_undefined_triangle():
+    """A degenerate triangle (two equal corners: load_mesh drops those) never wins, a
+    point with nothing else near is an error naming the count, and a mesh with
+    non-finite or no vertices is refused by name (not a garbage distance or id)."""
+    from solver.contact.mesh import _closest_on_triangles, closest_points
+
+    p = np.array([[0.68893648, -0.79776426, 1.60271493]])
+    mixed = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 1]],
+                            [[0, 1, 2], [3, 3, 1]], process=False)
+    _, dist, tri_id = closest_points(mixed, p)
+    t = np.asarray(mixed.triangles)[:1]
+    want = np.linalg.norm(_closest_on_triangles(p, t[:, 0], t[:, 1], t[:, 2]) - p, axis=1)
+    assert tri_id.tolist() == [0] and dist.tolist() == want.tolist()
+    only = trimesh.Trimesh([[0, 0, 0], [1, 0, 0]], [[0, 0, 1]], process=False)
+    with pytest.raises(ValueError, match="1 of 1 points"):
+        closest_points(only, p)
+    bad = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, np.nan, 0]], [[0, 1, 2]], process=False)
+    with pytest.raises(ValueError, match="non-finite"):
+        closest_points(bad, p)

@@ -132,7 +132,8 @@ out = [u.parse_quantity("3 mm", u.LENGTH), u.parse_quantity("90 deg", u.ANGLE),
        u.parse_quantity("1.2 N*m^2", u.BENDING_STIFFNESS), u.format_quantity(0.3, "mm"),
        u.format_quantity(math_pi := 3.141592653589793, "deg"),
        u.format_quantity(1e-3, "mm", 3, exact=False),
-       u.parse_quantity("2 inch", u.LENGTH), u.format_quantity(0.0254, "inch")]
+       u.parse_quantity("2 inch", u.LENGTH), u.format_quantity(0.0254, "inch"),
+       u.format_quantity(0.0, "inch"), u.format_quantity(-0.0, "inch")]
 try:
     u.parse_quantity("3 kg", u.LENGTH, field="plugs[0].size")
 except Exception as exc:
@@ -163,6 +164,7 @@ def test_pints_answers_are_remembered_between_starts(tmp_path):
     assert first["pint"]
     assert first["out"][:3] == [0.003, math.pi / 2, 1.2]
     assert first["out"][6:8] == [pytest.approx(0.0508, rel=1e-15), "1 inch"]
+    assert first["out"][8:10] == ["0 inch", "-0 inch"]   # a remembered 0 keeps its sign
     assert "plugs[0].size" in first["out"][-1] and "mass" in first["out"][-1]
     again = _memo_start(env)
     assert again == {"out": first["out"], "pint": False}

@@ -307,6 +307,10 @@ class TriangleIndex:
 
     @classmethod
     def build(cls, tri: np.ndarray) -> TriangleIndex:
+        if not len(tri):
+            raise ValueError("closest points: the mesh has no triangles")
+        if not np.isfinite(tri).all():
+            raise ValueError("closest points: the mesh has non-finite vertex coordinates")
         cen = tri.mean(axis=1)
         rad = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
         group = np.floor(np.log2(np.maximum(rad, 1e-300) / max(rad.max(), 1e-300))).clip(-30)
@@ -330,8 +334,10 @@ class TriangleIndex:
         grids = []
         for ids, r_max in zip(classes, r_class, strict=True):
             cell = min(max(CELL * r_min, CELL_RANGE[0] * r_max), CELL_RANGE[1] * r_max)
-            grids.append(_grid(lo[ids] - grow, hi[ids] + grow, ids, max(cell, floor_cell),
-                               origin, len(tri)))
+            # (not below the growth: a tiny mesh far from the origin, whose slack is large
+            # against its triangles, would enter each in ~(slack/cell)³ cells)
+            cell = max(cell, floor_cell, 2 * grow)
+            grids.append(_grid(lo[ids] - grow, hi[ids] + grow, ids, cell, origin, len(tri)))
         rank = np.empty(len(tri), dtype=np.int64)
         rank[np.concatenate(classes)] = np.arange(len(tri))
         normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -457,15 +463,22 @@ def closest_points(mesh: trimesh.Trimesh, points: np.ndarray
     best_pt[pi[sel]] = q[sel]
     best_d[pi[sel]] = d[sel]
     best_t[pi[sel]] = ti[sel]
+    missing = n - int(np.isfinite(d[sel]).sum())
+    if missing:  # only degenerate triangles near them (load_mesh drops those)
+        raise ValueError(f"closest points: no triangle with a defined distance found for "
+                         f"{missing} of {n} points (degenerate triangles?)")
     return best_pt, best_d, best_t
 
 
 def _exact(index: TriangleIndex, points: np.ndarray, pi: np.ndarray, ti: np.ndarray
            ) -> tuple[np.ndarray, np.ndarray]:
-    """Closest points on triangles ``ti`` to points ``pi`` and their distances (m)."""
+    """Closest points on triangles ``ti`` to points ``pi`` and their distances (m); a
+    degenerate triangle (two equal corners), whose closest point is undefined here (NaN),
+    gets the distance inf: it never wins."""
     tri = index.tri
     q = _closest_on_triangles(points[pi], tri[ti, 0], tri[ti, 1], tri[ti, 2])
-    return q, np.linalg.norm(q - points[pi], axis=1)
+    d = np.linalg.norm(q - points[pi], axis=1)
+    return q, np.where(np.isnan(d), np.inf, d)
 
 
 def _bounds_pass(index: TriangleIndex, points: np.ndarray, pi: np.ndarray, ti: np.ndarray,
