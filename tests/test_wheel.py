@@ -48,6 +48,32 @@ def solver_env(site: Path) -> dict:
     return env
 
 
+def seed_kernel_cache(site: Path) -> int:
+    """Copy numba's cache of the checkout's compiled kernels (beside each kernel module,
+    where this test run's other tests compiled them) into the installed copy, and give each
+    installed module that is byte for byte the checkout's its modification time, which
+    numba's cache index compares: the installed run loads those kernels instead of
+    compiling them once more (~100 s of CPU, a fifth of the suite). A kernel not compiled
+    yet is compiled by the installed copy as before. Compiling in a fresh install is what
+    the bundle test (tests/test_installer.py) and the slow test below do. Returns the
+    number of files copied."""
+    copied = 0
+    for cache in (ROOT / "solver").rglob("__pycache__"):
+        files = [f for f in cache.iterdir() if f.suffix in (".nbi", ".nbc")]
+        rel = cache.parent.relative_to(ROOT)
+        for stem in {f.name.split(".", 1)[0] for f in files}:
+            src, dest = ROOT / rel / f"{stem}.py", site / rel / f"{stem}.py"
+            if dest.is_file() and src.read_bytes() == dest.read_bytes():
+                st = src.stat()
+                os.utime(dest, ns=(st.st_atime_ns, st.st_mtime_ns))
+        if files:
+            (site / rel / "__pycache__").mkdir(exist_ok=True)
+        for f in files:
+            shutil.copy2(f, site / rel / "__pycache__" / f.name)
+            copied += 1
+    return copied
+
+
 def test_wheel_ships_the_data(installed):
     pkg = installed / "solver"
     assert (pkg / "resources" / "cables" / "HV-50-Cu.toml").is_file()
@@ -81,7 +107,8 @@ def check_run_output(work: Path) -> None:
 
 def test_check_and_run_the_reference_study_outside_the_checkout(installed, tmp_path):
     """``run`` with the 6DLS LP route: a fresh install's first exact solve compiles the
-    numba kernel (tens of CPU seconds), which the slow test below covers."""
+    numba kernel (tens of CPU seconds), which the slow test below covers; the kernels the
+    checkout compiled already are loaded from a copy of its cache (:func:`seed_kernel_cache`)."""
     work = outside_copy(installed, tmp_path)
     pkg = installed / "solver"
     env = solver_env(installed)
@@ -100,8 +127,9 @@ def test_check_and_run_the_reference_study_outside_the_checkout(installed, tmp_p
     r = run([sys.executable, "-m", "solver", "check", str(al)], cwd=work, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
 
-    # the first run of a fresh install compiles the kernels: over 300 s at load 5 here (the
-    # timeout only catches a hang)
+    # with the checkout's compiled kernels where its tests compiled them already; a kernel
+    # compiled here takes minutes on a busy machine (the timeout only catches a hang)
+    seed_kernel_cache(installed)
     r = run([sys.executable, "-m", "solver", "run", "study.toml", "--out", "out", "--quiet",
              "--method", "lp"], cwd=work, env=env, timeout=900)
     assert r.returncode == 0, r.stdout + r.stderr
