@@ -43,6 +43,7 @@ WRAP_TOP = Alignment(wrap_text=True, vertical="top")
 CANNOT = "cannot hold"
 NA = "n/a"
 
+
 def _text(ws, row: int, col: int, value):
     """Write a cell; strings are always text (a leading = + - @ never becomes a formula)."""
     cell = ws.cell(row=row, column=col)
