@@ -81,9 +81,35 @@ def test_warm_batch_equals_cold_solves_and_numpy_reference():
     assert all(s.certified for s in warm + cold)
     np.testing.assert_allclose([s.force for s in warm], [s.force for s in cold], rtol=1e-9)
     np.testing.assert_allclose([s.force for s in warm[:4]], [s.force for s in ref], rtol=3e-6)
-    # warm starts save most of the iterations along a trajectory
+    # warm starts save most of the iterations of a cold start from x̂ along a trajectory
+    from_x = DualExactSolver(model.jaws, model.length, coarse_elements=0)
+    cold_x = [from_x.solve(-w) for w in traj]
+    assert all(s.coarse_iterations == 0 for s in cold_x)
     assert np.mean([s.iterations for s in warm[1:]]) < 0.6 * np.mean(
-        [s.iterations for s in cold[1:]])
+        [s.iterations for s in cold_x[1:]])
+
+
+def test_cold_solves_start_from_the_coarse_model():
+    """A cold solve first minimises the dual on the coarse model (120 merged elements per
+    jaw here): the full model then needs a few active-set Newton steps instead of the
+    12-14 of the continuation from x̂, and the answer is the same to rounding level (both
+    are certified optima of the same problem)."""
+    n_theta, n_len = 23, 44                                   # 2 024 elements per jaw
+    model = SurfacePairModel.build(*shapes.cylinder_pair(n_theta=n_theta, n_len=n_len), 0.5,
+                                   max_edge=None, n_vertices=16, n_twists=50)
+    dual = model._get("dual")
+    from_x = DualExactSolver(model.jaws, model.length, coarse_elements=0)
+    assert dual.coarse().ma >= 75 and dual.coarse().size - dual.coarse().ma >= 75
+    assert from_x.coarse().size == 0
+    new, old = [], []
+    for w in cases.loads(12, seed=5):
+        new.append(dual.solve(-w))
+        old.append(from_x.solve(-w))
+        assert new[-1].certified and old[-1].certified
+        assert new[-1].force == pytest.approx(old[-1].force, rel=1e-9)
+        assert new[-1].coarse_iterations > 0 and old[-1].coarse_iterations == 0
+    assert np.median([s.iterations for s in new]) <= 5
+    assert np.median([s.iterations for s in old]) >= 10
 
 
 def test_per_jaw_friction():

@@ -211,6 +211,8 @@ def test_bench_smoke():
     for row in pattern.values():
         assert row["solves"] == 17 and row["fallbacks"] == 0
         assert set(row["iterations"]) == {"noise", "waypoints", "N+1*", "mating-only"}
+    coarse = out["coarse_start"]
+    assert coarse["solves"] == 6 and coarse["max_rel_difference"] < 1e-9
 
 
 def test_exact_gws_boundary_points_need_one_newton(cylinder, flat):

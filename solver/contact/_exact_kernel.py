@@ -939,48 +939,31 @@ def _polish(xh, zb, u0, d0, delta_rel, params, normals, b, muc, ma, wd, out_u, o
 
 
 @njit(**_JIT)
-def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, ma, work,
-              out_u, out_jw, out_info):
-    """Minimise the dual for the unit wrench xh (6,), scaled coordinates.
-
-    start (8,): a previous optimum (dual direction u, jaw weights d), used when
-    ``have_start`` and u gives a better exact value than x̂: then the active-set Newton
-    (:func:`_polish`) runs from it directly, and only if that fails the smoothing
-    continuation, from δ_warm, with (``have_start_dual``) the elements' dual directions of
-    the previous solve (left in work[0]). Cold: continuation from δ₀ at x̂. The
-    continuation runs one δ stage at a time and tries the active-set Newton after each
-    (it converges in a few steps once the point is close enough); if it never succeeds,
-    the last stage's smoothed result stands. work: buffers from :func:`workspace`. Writes
-    out_u (6,), out_jw (2, 6) = wⱼ∇hⱼ, out_info (8,) =
-    [H(u), ν = ∇·x̂, |Zᵀ∇|, iterations, status, δ_final, w_A, w_B].
-    """
-    zb = np.empty((6, 5))
-    _complement_basis(xh, zb)
-    u = np.empty(6)
-    ut = np.empty(6)
+def _scaled_start(xh, start, u):
+    """u = start (6,) scaled to u·x̂ = 1; False (u untouched) when start·x̂ ≤ 0."""
+    sx = 0.0
     for k in range(6):
-        u[k] = xh[k]
-    delta = params[P_DELTA0]
-    warm = False
-    if have_start:
-        sx = 0.0
-        for k in range(6):
-            sx += start[k] * xh[k]
-        if sx > 0:
-            for k in range(6):
-                ut[k] = start[k] / sx
-            if _objective(ut, 0.0, normals, b, muc, ma) < _objective(u, 0.0, normals, b, muc,
-                                                                    ma):
-                for k in range(6):
-                    u[k] = ut[k]
-                delta = params[P_DELTA_WARM]
-                warm = True
-    if warm and _polish(xh, zb, u, start[6:8], params[P_DELTA_POLISH], params, normals, b,
-                        muc, ma, work[1], out_u, out_jw, out_info):
-        return
-    # smoothing stages one at a time; after each, try the active-set Newton from there
+        sx += start[k] * xh[k]
+    if not sx > 0:
+        return False
+    for k in range(6):
+        u[k] = start[k] / sx
+    return True
+
+
+@njit(**_JIT)
+def _stages(xh, zb, u, warm, warm_dual, params, normals, b, muc, ma, work, out_u, out_jw,
+            out_info):
+    """The smoothing continuation from u (u·x̂ = 1), from δ_warm when ``warm`` (u is a
+    previous or a coarse optimum) else from δ₀, with (``warm_dual``) the elements' dual
+    directions left in work[0] by the previous solve. It runs one δ stage at a time and
+    tries the active-set Newton after each (it converges in a few steps once the point
+    is close enough); if it never succeeds, the last stage's smoothed result stands.
+    Writes out_u, out_jw, out_info[:8] like :func:`solve_one`.
+    """
+    ut = np.empty(6)
+    delta = params[P_DELTA_WARM] if warm else params[P_DELTA0]
     delta_min = params[P_DELTA_MIN]
-    warm_dual = warm and have_start_dual
     iters = 0.0
     while True:
         last = delta <= delta_min * 1.0000001
@@ -1007,22 +990,95 @@ def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, m
 
 
 @njit(**_JIT)
+def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, ma, work,
+              coarse_b, coarse_muc, coarse_ma, coarse_work, out_u, out_jw, out_info):
+    """Minimise the dual for the unit wrench xh (6,), scaled coordinates.
+
+    Starting points, in turn, until the active-set Newton (:func:`_polish`) converges
+    from one:
+
+    1. start (8,): a previous optimum (dual direction u, jaw weights d), when
+       ``have_start`` and u gives a lower exact value than x̂;
+    2. with a coarse model (coarse_b (12, n), coarse_muc (n,), jaw A's coarse_ma first;
+       n = 0: none): the optimum of the dual on it, solved cold, when it gives a lower
+       exact value than x̂ and than 1.;
+    3. the smoothing continuation (:func:`_stages`) from the best of x̂ and these: from
+       δ_warm at 1. (with ``have_start_dual`` the previous solve's element dual
+       directions, left in work[0]), from δ₀ at 2. or at x̂.
+
+    work, coarse_work: buffers from :func:`workspace` for the two models. Writes out_u
+    (6,), out_jw (2, 6) = wⱼ∇hⱼ, out_info (9,) = [H(u), ν = ∇·x̂, |Zᵀ∇|, iterations,
+    status, δ_final, w_A, w_B, Newton iterations on the coarse model].
+    """
+    zb = np.empty((6, 5))
+    _complement_basis(xh, zb)
+    u = np.empty(6)
+    for k in range(6):
+        u[k] = xh[k]
+    best = _objective(u, 0.0, normals, b, muc, ma)
+    ut = np.empty(6)
+    d = np.ones(2)
+    coarse_iter = 0.0
+    out_info[8] = 0.0
+    warm = False
+    if have_start and _scaled_start(xh, start, ut):
+        val = _objective(ut, 0.0, normals, b, muc, ma)
+        if val < best:
+            best = val
+            for k in range(6):
+                u[k] = ut[k]
+            d[0], d[1] = start[6], start[7]
+            warm = True
+            if _polish(xh, zb, u, d, params[P_DELTA_POLISH], params, normals, b, muc, ma,
+                       work[1], out_u, out_jw, out_info):
+                return
+    warm_dual = warm and have_start_dual
+    if coarse_muc.shape[0] > 0:
+        cu = np.empty(6)
+        for k in range(6):
+            cu[k] = xh[k]
+        _stages(xh, zb, cu, False, False, params, normals, coarse_b, coarse_muc, coarse_ma,
+                coarse_work, out_u, out_jw, out_info)
+        coarse_iter = out_info[3]
+        if out_info[0] > 0 and out_info[1] > 0 and _scaled_start(xh, out_u, ut):
+            cd0, cd1 = out_info[6], out_info[7]
+            val = _objective(ut, 0.0, normals, b, muc, ma)
+            if val < best:
+                for k in range(6):
+                    u[k] = ut[k]
+                d[0], d[1] = cd0, cd1
+                # if the active-set Newton fails from here, the continuation runs from δ₀
+                # at this point: on the reference study that took 12 % less of the exact
+                # solves' time than from δ_warm here or from δ₀ at x̂
+                warm = False
+                warm_dual = False
+                if _polish(xh, zb, u, d, params[P_DELTA_POLISH], params, normals, b, muc,
+                           ma, work[1], out_u, out_jw, out_info):
+                    out_info[8] = coarse_iter
+                    return
+    _stages(xh, zb, u, warm, warm_dual, params, normals, b, muc, ma, work, out_u, out_jw,
+            out_info)
+    out_info[8] = coarse_iter
+
+
+@njit(**_JIT)
 def workspace(m):
     """Buffers (2, 2, M) for solve_one: two sets of per-element dual directions."""
     return np.zeros((2, 2, m))
 
 
 @njit(**_JIT)
-def solve_batch(xs, warm, start, have_start, params, normals, b, muc, ma, out_u, out_jw,
-                out_info):
+def solve_batch(xs, warm, start, have_start, params, normals, b, muc, ma, coarse_b,
+                coarse_muc, coarse_ma, out_u, out_jw, out_info):
     """solve_one for each unit wrench xs[k] (k, 6); a zero row is skipped (info[4] = −1).
 
     With ``warm`` each solve starts from the previous row's optimal dual direction (along
     a trajectory the wrenches change gradually), the first from ``start`` when
-    ``have_start``; out_* have a leading axis of len(xs).
+    ``have_start``; a row without a usable start starts from the coarse model's optimum
+    (see :func:`solve_one`); out_* have a leading axis of len(xs).
     """
-    m = muc.shape[0]
-    work = workspace(m)
+    work = workspace(muc.shape[0])
+    coarse_work = workspace(coarse_muc.shape[0])
     prev = np.zeros(8)
     for k in range(8):
         prev[k] = start[k]
@@ -1034,7 +1090,8 @@ def solve_batch(xs, warm, start, have_start, params, normals, b, muc, ma, out_u,
             out_info[r, 4] = -1.0
             continue
         solve_one(xs[r], prev, warm and have_prev, warm and have_prev_dual, params, normals,
-                  b, muc, ma, work, out_u[r], out_jw[r], out_info[r])
+                  b, muc, ma, work, coarse_b, coarse_muc, coarse_ma, coarse_work, out_u[r],
+                  out_jw[r], out_info[r])
         have_prev_dual = True
         ok = out_info[r, 1] > 0 and out_info[r, 0] > 0
         if ok:
@@ -1043,3 +1100,54 @@ def solve_batch(xs, warm, start, have_start, params, normals, b, muc, ma, out_u,
             prev[6] = out_info[r, 6]
             prev[7] = out_info[r, 7]
         have_prev = have_prev or ok
+
+
+@njit(**_JIT)
+def finish_batch(scale, xh, jw, info, length, resid_tol, f_low, f_up, resid, certified,
+                 wrenches, jaw_forces):
+    """Bounds and wrenches of solve_batch's rows in physical units (no per-row numpy).
+
+    Per row k with norm scale[k] of the scaled wrench, H = info[k, 0] > 0 and ν = info[k, 1]
+    > 0 (else f_low = f_up = inf): f_low = scale/H, f_up = scale/ν, the residual
+    resid (6,) = Σⱼ wⱼ∇hⱼ − νx̂, certified = |Zᵀ∇|/ν ≤ resid_tol (the residual at rounding
+    level; the caller may bound a larger one), jaw_forces = scale/ν · wⱼ and each jaw's
+    wrench at that scale with the residual shared in proportion to the weights, torques
+    back from [F, T/ℓ] to N·m (×``length``).
+    """
+    for r in range(info.shape[0]):
+        ev, nu = info[r, 0], info[r, 1]
+        if not (ev > 0 and nu > 0):
+            f_low[r] = math.inf
+            f_up[r] = math.inf
+            certified[r] = False
+            continue
+        f_low[r] = scale[r] / ev
+        f_up[r] = scale[r] / nu
+        certified[r] = info[r, 2] / nu <= resid_tol
+        wsum = max(info[r, 6] + info[r, 7], 1e-300)
+        at = scale[r] / nu
+        for k in range(6):
+            resid[r, k] = jw[r, 0, k] + jw[r, 1, k] - nu * xh[r, k]
+        for j in range(2):
+            jaw_forces[r, j] = at * info[r, 6 + j]
+            share = info[r, 6 + j] / wsum
+            for k in range(6):
+                v = (jw[r, j, k] - share * resid[r, k]) * at
+                wrenches[r, j, k] = v * length if k >= 3 else v
+
+
+@njit(**_JIT)
+def unit_rows(xs, length, unit, norms):
+    """Each wrench xs[k] (physical [F, T]) in scaled coordinates [F, T/ℓ] (ℓ = ``length``)
+    as its norm norms[k] and unit direction unit[k] (a zero row stays zero)."""
+    for r in range(xs.shape[0]):
+        acc = 0.0
+        for k in range(6):
+            v = xs[r, k] / length if k >= 3 else xs[r, k]
+            unit[r, k] = v
+            acc += v * v
+        nrm = math.sqrt(acc)
+        norms[r] = nrm
+        if nrm > 0:
+            for k in range(6):
+                unit[r, k] /= nrm

@@ -7,7 +7,8 @@ One run measures, on analytic jaw geometries (cylindrical jaws R = 10 mm, 2 × 6
   subprocess) and the cached load time;
 - per size (~300, 2 000, 10 000 elements per jaw): build times; the same wrenches
   solved by the compiled dual, the numpy dual (reference) and the clarabel conic program,
-  cold (each wrench alone) and warm (a smooth 20-waypoint sequence, one batch call):
+  cold (each wrench alone; the compiled dual also without its coarse model, from x̂)
+  and warm (a smooth 20-waypoint sequence, one batch call):
   medians per evaluation (best of ``repeats`` per wrench), ratios, Newton iterations,
   conic fallbacks, agreement; the 6DLS routes (vertex LP by simplex at 728 vertices,
   the clarabel LP, SOCP, and at the middle size the 40-vertex 6-D hull = LP);
@@ -17,6 +18,8 @@ One run measures, on analytic jaw geometries (cylindrical jaws R = 10 mm, 2 × 6
   (:func:`study_pattern`);
 - the per-row marginal cost of a wrench-table row in a run (exact + 6DLS LP at 728
   vertices + the CSV output) over 400 rows at 1 600 elements per jaw;
+- cold solves over the broad case set with the coarse-model start against the start
+  from x̂ (:func:`coarse_start_table`);
 - what sets this machine's speed (:func:`machine_factors`: the load, vectorised gathers
   vs contiguous loads, the exact kernel's cost per element and pass) and, over the sizes,
   the fit time = a + b·elements (per-call vs per-element cost);
@@ -42,6 +45,7 @@ import numpy as np
 from numba import njit
 
 from solver.contact import shapes
+from solver.contact.exact import DualExactSolver
 from solver.contact.gws import SimplexVertexLP, jaw_vertices
 from solver.contact.pair import PAPER_VERTICES, SurfacePairModel
 from solver.jit import cache_enabled
@@ -154,6 +158,9 @@ def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, hull_vertic
     n_numpy = len(wrenches) if m <= 2500 else max(5, len(wrenches) // 2)
     # cold: each wrench alone
     t_c, sols = _per_eval(lambda w: dual.solve(-w), wrenches, repeats)
+    # the same compiled solver without its coarse model: the cold start from x̂
+    from_x = DualExactSolver(model.jaws, model.length, coarse_elements=0)
+    t_x, sols_x = _per_eval(lambda w: from_x.solve(-w), wrenches, repeats)
     t_n, sols_n = _per_eval(lambda w: dual.solve_numpy(-w), wrenches[:n_numpy], 1)
     t_k, sols_k = _per_eval(lambda w: conic.solve(-w), wrenches[:n_conic], 1)
     f_c = np.array([s.force for s in sols])
@@ -198,6 +205,13 @@ def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, hull_vertic
         "numpy_over_compiled_cold": t_n / t_c, "conic_over_compiled_cold": t_k / t_c,
         "numpy_over_compiled_warm": t_nw / t_w,
         "iterations_cold_median": float(np.median([s.iterations for s in sols])),
+        "coarse_elements_per_surface": dual.coarse().ma,
+        "coarse_iterations_cold_median": float(np.median([s.coarse_iterations
+                                                          for s in sols])),
+        "eval_exact_from_x_median_s": t_x, "from_x_over_compiled_cold": t_x / t_c,
+        "iterations_from_x_cold_median": float(np.median([s.iterations for s in sols_x])),
+        "from_x_vs_compiled_max_rel": float(np.max(np.abs(_rel([s.force for s in sols_x],
+                                                               f_c)))),
         "iterations_warm_median": float(np.median([s.iterations for s in warm[1:]])),
         "iterations_numpy_cold_median": float(np.median([s.iterations for s in sols_n])),
         "iterations_numpy_warm_median": float(np.median([s.iterations for s in warm_n[1:]])),
@@ -216,7 +230,13 @@ def _size_row(size: int, wrenches: np.ndarray, repeats: int, report, hull_vertic
     report(f"  exact, cold (median, best of {repeats}): compiled {t_c * 1e3:.3f} ms, numpy "
            f"{t_n * 1e3:.2f} ms ({t_n / t_c:.1f}x), clarabel conic {t_k * 1e3:.1f} ms "
            f"({t_k / t_c:.0f}x); Newton iterations {row['iterations_cold_median']:.0f} "
-           f"(numpy {row['iterations_numpy_cold_median']:.0f})")
+           f"+ {row['coarse_iterations_cold_median']:.0f} on the coarse model of "
+           f"{row['coarse_elements_per_surface']} elements/surface (numpy "
+           f"{row['iterations_numpy_cold_median']:.0f})")
+    report(f"  exact, cold from x̂ (compiled, no coarse model): {t_x * 1e3:.3f} ms "
+           f"({t_x / t_c:.1f}x the coarse start), Newton iterations "
+           f"{row['iterations_from_x_cold_median']:.0f}; same forces to "
+           f"{row['from_x_vs_compiled_max_rel']:.0e}")
     report(f"  exact, warm along {len(traj)} waypoints: compiled {t_w * 1e3:.3f} ms/eval "
            f"(whole batch {t_wb * 1e3:.3f} ms/eval, CPU {cpu_w * 1e3:.3f} ms), "
            f"numpy {t_nw * 1e3:.2f} ms ({t_nw / t_w:.1f}x); iterations "
@@ -492,7 +512,48 @@ def run(report: Callable[[str], None] = print, sizes=(300, 2000, 10000),
         study_pattern(report, repeats=repeats, flat_grid=(6, 5), cylinder_elements=120)
     if len(sizes) > 1:
         out["per_row"] = per_row_cost(report, repeats=repeats)
+        out["coarse_start"] = coarse_start_table(report, repeats=repeats)
+    else:
+        out["coarse_start"] = coarse_start_table(report, loads_per_case=2, repeats=1,
+                                                 geometries=("arc 60 deg",))
     out["cases"] = deviation_table(report, n_vertices=hull_vertices)
+    return out
+
+
+def coarse_start_table(report: Callable[[str], None] = print, loads_per_case: int = 20,
+                       repeats: int = 3, geometries: tuple[str, ...] | None = None) -> dict:
+    """Cold solves over the broad case set (:mod:`solver.contact.cases`, every geometry
+    at μ 0.2 / 0.5 / 1.0, ``loads_per_case`` loads each): the compiled solver with its
+    coarse-model start against the same solver from x̂ (``coarse_elements=0``), wall
+    time best of ``repeats`` per solve: the totals, the median and worst ratio, how many
+    solves the coarse start made slower by more than 20 %, and the largest relative
+    difference of the two (certified) answers."""
+    from solver.contact import cases as case_set
+
+    ratios, total_new, total_x, worst, rel = [], 0.0, 0.0, (0.0, ""), 0.0
+    for k, case in enumerate(case_set.cases(geometries)):
+        coarse = DualExactSolver(case.jaws)
+        from_x = DualExactSolver(case.jaws, coarse.length, coarse_elements=0)
+        for w in case_set.loads(loads_per_case, seed=k):
+            t_n, s_n = _best(lambda w=w, d=coarse: d.solve(-w), repeats)
+            t_x, s_x = _best(lambda w=w, d=from_x: d.solve(-w), repeats)
+            total_new += t_n
+            total_x += t_x
+            ratios.append(t_n / t_x)
+            if ratios[-1] > worst[0]:
+                worst = (ratios[-1], case.name)
+            if s_n.certified and s_x.certified:
+                rel = max(rel, abs(s_n.force / s_x.force - 1))
+    r = np.array(ratios)
+    out = {"solves": len(r), "coarse_total_s": total_new, "from_x_total_s": total_x,
+           "median_ratio": float(np.median(r)), "worst_ratio": worst[0],
+           "worst_case": worst[1], "slower_by_20pct": int((r > 1.2).sum()),
+           "max_rel_difference": rel}
+    report(f"cold starts over the case set ({out['solves']} solves, best of {repeats}): "
+           f"coarse model {total_new * 1e3:.0f} ms vs from x̂ {total_x * 1e3:.0f} ms in all "
+           f"({total_new / total_x:.2f}x); per solve median {out['median_ratio']:.2f}x, "
+           f"worst {worst[0]:.1f}x ({worst[1]}), {out['slower_by_20pct']} slower by > 20 %; "
+           f"answers equal to {rel:.0e}")
     return out
 
 

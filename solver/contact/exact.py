@@ -28,6 +28,7 @@ wrench to unit norm; the problem is homogeneous, so f scales back linearly.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -35,6 +36,7 @@ import clarabel
 import numpy as np
 
 from solver.contact.blas import single_threaded_blas
+from solver.contact.coarse import COARSE_ELEMENTS, CoarseModel, coarse_model
 from solver.contact.conic import GaugeProgram, scaled, unit_direction, unscaled
 from solver.contact.jaw import JawSurface
 
@@ -52,6 +54,8 @@ class ExactSolution:
     dual: np.ndarray | None = None          # optimal dual direction u (scaled coordinates)
     jaw_wrenches: np.ndarray | None = None  # (2, 6) each jaw's contact wrench on the plug at
     #                                         the optimum (EC frame, N, N·m about the origin)
+    coarse_iterations: int = 0              # Newton iterations on the coarse model (its cold
+    #                                         start, solver.contact.coarse) before `iterations`
 
 
 def _zero_wrench(t0: float) -> ExactSolution:
@@ -178,7 +182,7 @@ class DualExactSolver:
                  primal_dual: bool = True, resid_tol: float = 1e-3,
                  radius0: float = 0.3, delta_warm: float = 1e-3, stage_tol: float = 0.1,
                  delta_polish: float = 1e-7, polish_iter: int = 20,
-                 kernel_resid_tol: float = 1e-9):
+                 kernel_resid_tol: float = 1e-9, coarse_elements: int = COARSE_ELEMENTS):
         self.length = characteristic_length(jaws) if length is None else length
         data = [_jaw_data(j, self.length) for j in jaws]
         self.friction = any(j.mu > 0 for j in jaws)      # per-jaw μ lives in mu_c
@@ -225,6 +229,16 @@ class DualExactSolver:
             raise ValueError("the compiled solver always uses the primal-dual Hessian")
         self._jaws = jaws
         self._basis_gauges: tuple[np.ndarray, np.ndarray] | None = None
+        self.coarse_elements = coarse_elements
+        self._coarse: CoarseModel | None = None
+
+    def coarse(self) -> CoarseModel:
+        """The coarse model the cold solves start from (built at the first call; empty
+        when ``coarse_elements`` is 0 or the jaws are small)."""
+        if self._coarse is None:
+            self._coarse = coarse_model(self._kb, self.muc, self.ma, self._jaws,
+                                        self.coarse_elements)
+        return self._coarse
 
     # smoothed objective -------------------------------------------------------------
     def _eval(self, u: np.ndarray, delta: float, order: int,
@@ -308,20 +322,21 @@ class DualExactSolver:
         """:meth:`solve` for every row of xs (k, 6) in one compiled call.
 
         With ``warm`` each row starts from the previous row's optimum (waypoints along a
-        trajectory), the first from ``start`` if given. Rows that are not certified are
+        trajectory), the first from ``start`` if given; a row without a usable start
+        begins on the coarse model (:meth:`coarse`). Rows that are not certified are
         returned with ``certified=False`` (the caller decides: conic fallback).
         """
         from solver.contact import _exact_kernel as kernel
 
         t0 = time.perf_counter()
-        xs = scaled(np.atleast_2d(np.asarray(xs, float)), self.length)
-        k = len(xs)
-        norms = np.linalg.norm(xs, axis=1)
         # C order always: one compiled signature (a transposed input would add a second)
-        unit = np.ascontiguousarray(xs / np.where(norms > 0, norms, 1.0)[:, None])
+        xs = np.ascontiguousarray(np.atleast_2d(xs), dtype=float)
+        k = len(xs)
+        unit, norms = np.empty((k, 6)), np.empty(k)
+        kernel.unit_rows(xs, self.length, unit, norms)
         out_u = np.zeros((k, 6))
         out_jw = np.zeros((k, 2, 6))
-        info = np.zeros((k, 8))
+        info = np.zeros((k, 9))
         have = start is not None
         st = np.zeros(8)
         if start is not None:          # a dual direction (6,), or with the jaw weights (8,)
@@ -329,50 +344,58 @@ class DualExactSolver:
             st[:len(start)] = start
             if len(start) == 6:
                 st[6:] = 1.0
+        coarse = self.coarse()
         kernel.solve_batch(unit, warm, st, have, self._params, self.normals, self._kb,
-                           self.muc, self.ma, out_u, out_jw, info)
-        dt = (time.perf_counter() - t0) / max(k, 1)
-        return [self._solution(norms[r], unit[r], out_u[r], out_jw[r], info[r], dt,
-                               bound_residual) for r in range(k)]
+                           self.muc, self.ma, coarse.b, coarse.muc, coarse.ma, out_u, out_jw,
+                           info)
+        return self._solutions(norms, unit, out_u, out_jw, info,
+                               (time.perf_counter() - t0) / max(k, 1), bound_residual)
 
-    def _solution(self, scale: float, xh: np.ndarray, u: np.ndarray, jw: np.ndarray,
-                  info: np.ndarray, dt: float, bound_residual: bool) -> ExactSolution:
-        """ExactSolution from one row of the kernel's output (unit wrench → physical).
+    def _solutions(self, scale: np.ndarray, xh: np.ndarray, u: np.ndarray, jw: np.ndarray,
+                   info: np.ndarray, dt: float, bound_residual: bool) -> list[ExactSolution]:
+        """ExactSolutions from the kernel's output rows (unit wrenches → physical).
 
         The point g = Σⱼ wⱼ∇hⱼ (wⱼ ∈ [0, 1]) lies in the GWS at max wⱼ and equals νx̂ + r.
         With the residual r at rounding level (the active-set Newton's result) 1/ν is
         the upper bound; otherwise, by sublinearity of the gauge,
         f(x̂) ≤ (max wⱼ + Σₖ |qₖ·r| f(∓qₖ)) / ν  for an orthonormal basis qₖ with
         known gauges (:meth:`basis_gauges`): certified when that bound is within the
-        tolerance of the lower bound 1/H(u).
+        tolerance of the lower bound 1/H(u). The bounds and wrenches come from one
+        compiled pass over the rows (:func:`~solver.contact._exact_kernel.finish_batch`):
+        numpy calls on 6-vectors cost more than a solve at a few hundred elements.
         """
-        from solver.contact._exact_kernel import STATUS_TEXT
+        from solver.contact._exact_kernel import STATUS_TEXT, finish_batch
 
-        if info[4] < 0:
-            return ExactSolution(0.0, np.zeros(2), "zero wrench", True, 0.0, 0, dt,
-                                 jaw_wrenches=np.zeros((2, 6)))
-        exact_val, nu, resid_abs, it = float(info[0]), float(info[1]), float(info[2]), \
-            int(info[3])
-        status = STATUS_TEXT[int(info[4])]
-        if exact_val <= 0 or nu <= 0:
-            return ExactSolution(np.inf, np.full(2, np.nan), status, False, np.inf, it, dt)
-        f_low, f_up = scale / exact_val, scale / nu
-        certified = resid_abs / nu <= self.kernel_resid_tol
-        resid = jw.sum(axis=0) - nu * xh
-        if not certified and bound_residual and abs(f_up - f_low) <= self.tol * f_up:
-            basis, gauges = self.basis_gauges()
-            rq = basis @ resid
-            f_res = float(np.where(rq < 0, gauges[0], gauges[1]) @ np.abs(rq))
-            f_up = scale * (float(max(info[6:8])) + f_res) / nu
-            certified = bool(np.isfinite(f_up))
-        gap = abs(f_up - f_low) / f_up if np.isfinite(f_up) else np.inf
-        certified = certified and gap <= self.tol
-        # the jaws' wrenches at the scale 1/ν, balanced: the residual (rounding level, or
-        # what the bound above covers) is shared in proportion to the jaws' weights
-        share = info[6:8] / max(float(info[6:8].sum()), 1e-300)
-        wrenches = unscaled((jw - share[:, None] * resid) * (scale / nu), self.length)
-        return ExactSolution(max(f_up, f_low), scale / nu * info[6:8], status, certified, gap,
-                             it, dt, dual=u.copy(), jaw_wrenches=wrenches)
+        k = len(info)
+        f_low, f_up, certified = np.empty(k), np.empty(k), np.empty(k, bool)
+        resid, wrenches, jaw_forces = np.empty((k, 6)), np.empty((k, 2, 6)), np.empty((k, 2))
+        finish_batch(scale, xh, jw, info, self.length, self.kernel_resid_tol, f_low, f_up,
+                     resid, certified, wrenches, jaw_forces)
+        out = []
+        for r in range(k):
+            it = int(info[r, 3])
+            if info[r, 4] < 0:
+                out.append(ExactSolution(0.0, np.zeros(2), "zero wrench", True, 0.0, 0, dt,
+                                         jaw_wrenches=np.zeros((2, 6))))
+                continue
+            status = STATUS_TEXT[int(info[r, 4])]
+            up, low = float(f_up[r]), float(f_low[r])
+            if math.isinf(up):
+                out.append(ExactSolution(np.inf, np.full(2, np.nan), status, False, np.inf,
+                                         it, dt))
+                continue
+            ok = bool(certified[r])
+            if not ok and bound_residual and abs(up - low) <= self.tol * up:
+                basis, gauges = self.basis_gauges()
+                rq = basis @ resid[r]
+                f_res = float(np.where(rq < 0, gauges[0], gauges[1]) @ np.abs(rq))
+                up = float(scale[r]) * (float(max(info[r, 6:8])) + f_res) / float(info[r, 1])
+                ok = math.isfinite(up)
+            gap = abs(up - low) / up if math.isfinite(up) else math.inf
+            out.append(ExactSolution(max(up, low), jaw_forces[r], status, ok and gap <= self.tol,
+                                     gap, it, dt, dual=u[r], jaw_wrenches=wrenches[r],
+                                     coarse_iterations=int(info[r, 8])))
+        return out
 
     def basis_gauges(self) -> tuple[np.ndarray, np.ndarray]:
         """A fixed orthonormal basis Q (6, 6) of the scaled wrench space (rows qₖ, generic:
