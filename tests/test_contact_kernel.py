@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -228,3 +230,19 @@ def test_flat_parallel_jaws_take_the_warm_start_directly(along_axis):
                                    dual.normals, dual._kb, dual.muc, dual.ma, work[1],
                                    out_u, out_jw, info)
     assert accepted == len(ext) - 1
+
+
+def test_batch_rows_zero_finite_and_cannot_hold():
+    """One batch with a zero wrench, a holdable one and one frictionless jaws cannot hold:
+    the rows come back as a certified zero, the single solve's answer and an uncertified
+    infinite force (the caller's conic fallback then decides)."""
+    _, ja, jb = build_jaws(*shapes.flat_pair(na=6, nb=4), 0.0, "uniform")
+    dual = DualExactSolver((ja, jb))
+    squeeze = np.array([-30.0, 0.0, 0.0, 0.0, 0.0, 0.0])      # along the grasp axis
+    lateral = np.array([0.0, 0.0, 20.0, 0.0, 0.0, 0.0])       # needs friction
+    zero, held, slips = dual.solve_batch(np.stack([np.zeros(6), squeeze, lateral]))
+    assert zero.status == "zero wrench" and zero.force == 0.0 and zero.certified
+    alone = dual.solve(squeeze)
+    assert held.certified and held.force == pytest.approx(alone.force, rel=1e-12)
+    np.testing.assert_allclose(held.jaw_wrenches.sum(axis=0), squeeze, atol=1e-9)
+    assert math.isinf(slips.force) and not slips.certified

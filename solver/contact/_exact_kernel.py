@@ -419,7 +419,10 @@ def _continuation(xh, zb, u0, delta, delta_end, warm_dual, params, normals, b, m
         for c in range(5):
             dec -= gy[c] * step[c]
         final = delta <= delta_min
-        thresh = (1e-16 if final else stage_tol * delta) * max(val, 1e-300)
+        # a stage above the smallest δ ends at the stage tolerance also when it is the
+        # only stage of this call (solve_one runs them one at a time)
+        tight = delta <= params[P_DELTA_MIN] * 1.0000001
+        thresh = (1e-16 if tight else stage_tol * delta) * max(val, 1e-300)
         if dec <= thresh or stalled:
             if final:
                 ev = _objective(u, 0.0, normals, b, muc, ma)
@@ -1048,8 +1051,8 @@ def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, m
                     u[k] = ut[k]
                 d[0], d[1] = cd0, cd1
                 # if the active-set Newton fails from here, the continuation runs from δ₀
-                # at this point: on the reference study that took 12 % less of the exact
-                # solves' time than from δ_warm here or from δ₀ at x̂
+                # at this point: on the reference study faster than from δ_warm here or
+                # from δ₀ at x̂ (docs/contact.md)
                 warm = False
                 warm_dual = False
                 if _polish(xh, zb, u, d, params[P_DELTA_POLISH], params, normals, b, muc,
