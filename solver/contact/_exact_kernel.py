@@ -51,8 +51,11 @@ STATUS_TEXT = ("max iterations", "converged", "near cannot-hold")
 
 # parameter vector layout (see DualExactSolver)
 P_TOL, P_DELTA0, P_DELTA_MIN, P_MAX_ITER, P_DELTA_FACTOR, P_RESID_TOL, P_RADIUS0, \
-    P_DELTA_WARM, P_STAGE_TOL, P_DELTA_POLISH, P_POLISH_ITER = range(11)
-N_PARAMS = 11
+    P_DELTA_WARM, P_STAGE_TOL, P_DELTA_POLISH, P_POLISH_ITER, P_KERNEL_RESID_TOL = range(12)
+N_PARAMS = 12
+#: δ values within this factor of the smallest count as the smallest (δ shrinks by
+#: products of the factor, which round)
+DELTA_ROUNDING = 1.0000001
 
 _JIT = {"cache": cache_enabled(__file__), "error_model": "numpy", "fastmath": FASTMATH,
         "nogil": True}
@@ -374,7 +377,7 @@ def _continuation(xh, zb, u0, delta, delta_end, warm_dual, params, normals, b, m
     tol = params[P_TOL]
     delta_factor = params[P_DELTA_FACTOR]
     delta_min = delta_end
-    extra_stages = delta_end <= params[P_DELTA_MIN]
+    extra_stages = delta_end <= params[P_DELTA_MIN] * DELTA_ROUNDING
     stage_tol = params[P_STAGE_TOL]
     max_iter = int(params[P_MAX_ITER])
     wd, wdn = work[0], work[1]
@@ -421,7 +424,7 @@ def _continuation(xh, zb, u0, delta, delta_end, warm_dual, params, normals, b, m
         final = delta <= delta_min
         # a stage above the smallest δ ends at the stage tolerance also when it is the
         # only stage of this call (solve_one runs them one at a time)
-        tight = delta <= params[P_DELTA_MIN] * 1.0000001
+        tight = delta <= params[P_DELTA_MIN] * DELTA_ROUNDING
         thresh = (1e-16 if tight else stage_tol * delta) * max(val, 1e-300)
         if dec <= thresh or stalled:
             if final:
@@ -969,7 +972,7 @@ def _stages(xh, zb, u, warm, warm_dual, params, normals, b, muc, ma, work, out_u
     delta_min = params[P_DELTA_MIN]
     iters = 0.0
     while True:
-        last = delta <= delta_min * 1.0000001
+        last = delta <= delta_min * DELTA_ROUNDING
         _continuation(xh, zb, u, delta, delta_min if last else delta, warm_dual, params,
                       normals, b, muc, ma, work, out_u, out_jw, out_info)
         warm_dual = True                        # the stage left its dual directions
@@ -993,6 +996,19 @@ def _stages(xh, zb, u, warm, warm_dual, params, normals, b, muc, ma, work, out_u
 
 
 @njit(**_JIT)
+def _shortfall(info, params):
+    """How far a result is from certified by its own bracket, for choosing between two:
+    the relative width |H − ν| / H of [1/H, 1/ν] when the equilibrium residual |Zᵀ∇| is
+    at the rounding level that certifies 1/ν (``P_KERNEL_RESID_TOL``), plus 1 when it is
+    not (the caller must then bound the residual, which widens the bracket); inf when
+    there is no bracket."""
+    if not (info[0] > 0 and info[1] > 0):
+        return math.inf
+    gap = abs(info[0] - info[1]) / info[0]
+    return gap if info[2] <= params[P_KERNEL_RESID_TOL] * info[1] else gap + 1.0
+
+
+@njit(**_JIT)
 def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, ma, work,
               coarse_b, coarse_muc, coarse_ma, coarse_work, out_u, out_jw, out_info):
     """Minimise the dual for the unit wrench xh (6,), scaled coordinates.
@@ -1007,11 +1023,16 @@ def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, m
        exact value than x̂ and than 1.;
     3. the smoothing continuation (:func:`_stages`) from the best of x̂ and these: from
        δ_warm at 1. (with ``have_start_dual`` the previous solve's element dual
-       directions, left in work[0]), from δ₀ at 2. or at x̂.
+       directions, left in work[0]), from δ₀ at 2. or at x̂. When the continuation from
+       2. ends with a bracket wider than the tolerance or a residual above the rounding
+       level (:func:`_shortfall`), it runs once more from x̂, and the better stands.
 
     work, coarse_work: buffers from :func:`workspace` for the two models. Writes out_u
     (6,), out_jw (2, 6) = wⱼ∇hⱼ, out_info (9,) = [H(u), ν = ∇·x̂, |Zᵀ∇|, iterations,
-    status, δ_final, w_A, w_B, Newton iterations on the coarse model].
+    status, δ_final, w_A, w_B, Newton iterations on the coarse model]; the iterations
+    count the continuations' steps and those of the active-set Newton that converged
+    (not those of one that gave up). Returns True when a continuation ran on the full
+    model (work[0] then holds its element dual directions).
     """
     zb = np.empty((6, 5))
     _complement_basis(xh, zb)
@@ -1034,8 +1055,9 @@ def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, m
             warm = True
             if _polish(xh, zb, u, d, params[P_DELTA_POLISH], params, normals, b, muc, ma,
                        work[1], out_u, out_jw, out_info):
-                return
+                return False
     warm_dual = warm and have_start_dual
+    from_coarse = False
     if coarse_muc.shape[0] > 0:
         cu = np.empty(6)
         for k in range(6):
@@ -1043,25 +1065,37 @@ def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, m
         _stages(xh, zb, cu, False, False, params, normals, coarse_b, coarse_muc, coarse_ma,
                 coarse_work, out_u, out_jw, out_info)
         coarse_iter = out_info[3]
-        if out_info[0] > 0 and out_info[1] > 0 and _scaled_start(xh, out_u, ut):
-            cd0, cd1 = out_info[6], out_info[7]
-            val = _objective(ut, 0.0, normals, b, muc, ma)
-            if val < best:
-                for k in range(6):
-                    u[k] = ut[k]
-                d[0], d[1] = cd0, cd1
-                # if the active-set Newton fails from here, the continuation runs from δ₀
-                # at this point: on the reference study faster than from δ_warm here or
-                # from δ₀ at x̂ (docs/contact.md)
-                warm = False
-                warm_dual = False
-                if _polish(xh, zb, u, d, params[P_DELTA_POLISH], params, normals, b, muc,
-                           ma, work[1], out_u, out_jw, out_info):
-                    out_info[8] = coarse_iter
-                    return
+        if out_info[0] > 0 and out_info[1] > 0 and _scaled_start(xh, out_u, ut) and \
+                _objective(ut, 0.0, normals, b, muc, ma) < best:
+            for k in range(6):
+                u[k] = ut[k]
+            d[0], d[1] = out_info[6], out_info[7]
+            if _polish(xh, zb, u, d, params[P_DELTA_POLISH], params, normals, b, muc, ma,
+                       work[1], out_u, out_jw, out_info):
+                out_info[8] = coarse_iter
+                return False
+            # if the active-set Newton fails from here, the continuation runs from δ₀
+            # at this point: on the reference study faster than from δ_warm here or
+            # from δ₀ at x̂ (docs/contact.md)
+            warm = False
+            warm_dual = False
+            from_coarse = True
     _stages(xh, zb, u, warm, warm_dual, params, normals, b, muc, ma, work, out_u, out_jw,
             out_info)
+    if from_coarse and _shortfall(out_info, params) > params[P_TOL]:
+        kept_u, kept_jw, kept_info = out_u.copy(), out_jw.copy(), out_info.copy()
+        for k in range(6):
+            u[k] = xh[k]
+        _stages(xh, zb, u, False, False, params, normals, b, muc, ma, work, out_u, out_jw,
+                out_info)
+        spent = kept_info[3] + out_info[3]
+        if not _shortfall(out_info, params) < _shortfall(kept_info, params):
+            out_u[:] = kept_u
+            out_jw[:] = kept_jw
+            out_info[:] = kept_info
+        out_info[3] = spent
     out_info[8] = coarse_iter
+    return True
 
 
 @njit(**_JIT)
@@ -1092,10 +1126,11 @@ def solve_batch(xs, warm, start, have_start, params, normals, b, muc, ma, coarse
         if nx == 0:
             out_info[r, 4] = -1.0
             continue
-        solve_one(xs[r], prev, warm and have_prev, warm and have_prev_dual, params, normals,
-                  b, muc, ma, work, coarse_b, coarse_muc, coarse_ma, coarse_work, out_u[r],
-                  out_jw[r], out_info[r])
-        have_prev_dual = True
+        # work[0] holds element dual directions once a continuation ran on the full model
+        # (a row the active-set Newton solves alone leaves it as it was)
+        have_prev_dual |= solve_one(xs[r], prev, warm and have_prev, warm and have_prev_dual,
+                                    params, normals, b, muc, ma, work, coarse_b, coarse_muc,
+                                    coarse_ma, coarse_work, out_u[r], out_jw[r], out_info[r])
         ok = out_info[r, 1] > 0 and out_info[r, 0] > 0
         if ok:
             for k in range(6):

@@ -525,12 +525,14 @@ def coarse_start_table(report: Callable[[str], None] = print, loads_per_case: in
     """Cold solves over the broad case set (:mod:`solver.contact.cases`, every geometry
     at μ 0.2 / 0.5 / 1.0, ``loads_per_case`` loads each): the compiled solver with its
     coarse-model start against the same solver from x̂ (``coarse_elements=0``), wall
-    time best of ``repeats`` per solve: the totals, the median and worst ratio, how many
-    solves the coarse start made slower by more than 20 %, and the largest relative
-    difference of the two (certified) answers."""
+    time best of ``repeats`` per solve (like the rest of this benchmark): the totals, the
+    median and worst ratio, how many solves the coarse start made slower by more than
+    20 %, the largest relative difference of the two answers where both are certified,
+    and how many each leaves uncertified (the pair model hands those to clarabel)."""
     from solver.contact import cases as case_set
 
     ratios, total_new, total_x, worst, rel = [], 0.0, 0.0, (0.0, ""), 0.0
+    uncertified = {"coarse": 0, "from_x": 0}
     for k, case in enumerate(case_set.cases(geometries)):
         coarse = DualExactSolver(case.jaws)
         from_x = DualExactSolver(case.jaws, coarse.length, coarse_elements=0)
@@ -544,16 +546,20 @@ def coarse_start_table(report: Callable[[str], None] = print, loads_per_case: in
                 worst = (ratios[-1], case.name)
             if s_n.certified and s_x.certified:
                 rel = max(rel, abs(s_n.force / s_x.force - 1))
+            uncertified["coarse"] += not s_n.certified
+            uncertified["from_x"] += not s_x.certified
     r = np.array(ratios)
     out = {"solves": len(r), "coarse_total_s": total_new, "from_x_total_s": total_x,
            "median_ratio": float(np.median(r)), "worst_ratio": worst[0],
            "worst_case": worst[1], "slower_by_20pct": int((r > 1.2).sum()),
-           "max_rel_difference": rel}
+           "max_rel_difference": rel, "uncertified_coarse": uncertified["coarse"],
+           "uncertified_from_x": uncertified["from_x"]}
     report(f"cold starts over the case set ({out['solves']} solves, best of {repeats}): "
            f"coarse model {total_new * 1e3:.0f} ms vs from x̂ {total_x * 1e3:.0f} ms in all "
            f"({total_new / total_x:.2f}x); per solve median {out['median_ratio']:.2f}x, "
            f"worst {worst[0]:.1f}x ({worst[1]}), {out['slower_by_20pct']} slower by > 20 %; "
-           f"answers equal to {rel:.0e}")
+           f"answers equal to {rel:.0e}; uncertified (to the conic solver) "
+           f"{uncertified['coarse']} vs {uncertified['from_x']}")
     return out
 
 

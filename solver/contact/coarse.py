@@ -27,13 +27,15 @@ from solver.contact.jaw import JawSurface
 COARSE_ELEMENTS = 100
 #: a jaw is merged only when it has at least this many elements per coarse element
 COARSE_RATIO = 5
-#: no coarse model when a jaw would get fewer coarse elements than this (small jaws:
-#: the full model is as cheap)
+#: a jaw that would get fewer coarse elements than this is not merged (its elements enter
+#: the coarse model as they are); with both jaws that small there is no coarse model
 COARSE_MIN = 16
 #: width of the bins of each component of the unit normal that split a grid cell
 NORMAL_BIN = 0.5
-#: grid refinements while the occupied cells are off the target by more than a third
-_GRID_TRIES = 6
+#: occupied cells accepted within this factor of the target (either way)
+_TARGET_SLACK = 4 / 3
+#: grid sizes tried before a jaw whose cells stay off the target is given up
+_GRID_TRIES = 12
 
 
 @dataclass(frozen=True)
@@ -59,65 +61,117 @@ class CoarseModel:
         return len(self.muc)
 
 
-def grid_cells(r: np.ndarray, n: np.ndarray, target: int) -> np.ndarray:
+def _cell_labels(r: np.ndarray, lo: np.ndarray, h: float, normal_key: np.ndarray,
+                 n_normal: int) -> np.ndarray:
+    """Dense labels (m,) of the cubes of edge h (from lo) × normal bins of the points r."""
+    key = np.floor((r - lo) / h).astype(np.int64)
+    n_axis = key.max(axis=0) + 1
+    flat_key = (key[:, 0] * n_axis[1] + key[:, 1]) * n_axis[2] + key[:, 2]
+    return np.unique(flat_key * n_normal + normal_key, return_inverse=True)[1].ravel()
+
+
+def grid_cells(r: np.ndarray, n: np.ndarray, target: int) -> np.ndarray | None:
     """Cell index (m,) of each element (centroid r (m, 3), unit normal n (m, 3)) on a
-    uniform grid of cubes with about ``target`` occupied cells (indices 0 … cells − 1),
-    elements of a cube whose normals differ by more than a bin of :data:`NORMAL_BIN` in a
-    component kept apart (the two flanks of a ridge)."""
-    lo = r.min(axis=0)
-    ext = r.max(axis=0) - lo
-    span = float(ext.max())
+    uniform grid of cubes with about ``target`` occupied cells (within a factor 4/3;
+    indices 0 … cells − 1), elements of a cube whose normals differ by more than a bin of
+    :data:`NORMAL_BIN` in a component kept apart (the two flanks of a ridge). None when
+    no grid size within :data:`_GRID_TRIES` tries gives that many cells (e.g. the normals
+    alone split the elements into more)."""
     nb = np.floor(n / NORMAL_BIN).astype(np.int64)
     nb -= nb.min(axis=0)
     n_bins = nb.max(axis=0) + 1
     normal_key = (nb[:, 0] * n_bins[1] + nb[:, 1]) * n_bins[2] + nb[:, 2]
-    if span <= 0:
-        return np.unique(normal_key, return_inverse=True)[1].ravel()
-    flat = ext > 1e-6 * span                  # the dimensions the points extend in
-    dim = max(int(flat.sum()), 1)
-    h = float(np.prod(ext[flat])) ** (1 / dim) / target ** (1 / dim)
-    labels = np.zeros(len(r), np.int64)
+    n_normal = int(np.prod(n_bins))
+    lo = r.min(axis=0)
+    ext = r.max(axis=0) - lo
+    span = float(ext.max())
+
+    def accepted(cells: int) -> bool:
+        return target / _TARGET_SLACK <= cells <= target * _TARGET_SLACK
+
+    if span <= 0:                          # coincident points: the normal bins alone
+        labels = np.unique(normal_key, return_inverse=True)[1].ravel()
+        return labels if labels.max() + 1 <= target * _TARGET_SLACK else None
+    extends = ext > 1e-6 * span            # the dimensions the points extend in
+    dim = max(int(extends.sum()), 1)
+    # occupied cells ~ (size / h)^dim on a dim-dimensional set: the first guess; then a
+    # secant in log h on the cells counted (a thin direction or the normal bins change
+    # the apparent exponent), bounded by the sizes known to give too many / too few
+    log_h = float(np.log(np.prod(ext[extends]) ** (1 / dim) / target ** (1 / dim)))
+    tried: list[tuple[float, float]] = []
+    small, large = -np.inf, np.inf         # log h giving too many / too few cells
     for _ in range(_GRID_TRIES):
-        key = np.floor((r - lo) / h).astype(np.int64)
-        n_axis = key.max(axis=0) + 1
-        flat_key = (key[:, 0] * n_axis[1] + key[:, 1]) * n_axis[2] + key[:, 2]
-        _, labels = np.unique(flat_key * int(np.prod(n_bins)) + normal_key,
-                              return_inverse=True)
+        labels = _cell_labels(r, lo, float(np.exp(log_h)), normal_key, n_normal)
         cells = int(labels.max()) + 1
-        if 0.75 * target <= cells <= 1.33 * target:
-            break
-        # occupied cells scale like h^-dim on a dim-dimensional point set
-        h *= (cells / target) ** (1 / dim)
-    return labels.ravel()
+        if accepted(cells):
+            return labels
+        if cells > target:
+            small = max(small, log_h)
+        else:
+            large = min(large, log_h)
+        tried.append((log_h, float(np.log(cells))))
+        slope = -float(dim)
+        if len(tried) > 1 and tried[-1][1] != tried[-2][1]:
+            slope = (tried[-1][1] - tried[-2][1]) / (tried[-1][0] - tried[-2][0])
+            slope = min(max(slope, -3.0), -0.25)
+        log_h += (np.log(target) - np.log(cells)) / slope
+        if np.isfinite(small) and np.isfinite(large) and not small < log_h < large:
+            log_h = 0.5 * (small + large)  # bisect between the two bounds
+    return None
 
 
 def _merge(b: np.ndarray, muc: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray,
                                                                           np.ndarray]:
     """Merged maps (12, n) and μc (n,) of the elements b (12, m), muc (m,) per label."""
     n = int(labels.max()) + 1
-    rows = np.stack([b[:6].T, b[6:].T], axis=1)                     # (m, 2, 6)
-    weighted = np.einsum("mki,mkj->mij", rows, rows) * muc[:, None, None]
+    iu, ju = np.triu_indices(6)
+    p, q = b[:6], b[6:]
+    upper = (p[iu] * p[ju] + q[iu] * q[ju]) * muc                   # (21, m): μc BᵢᵀBᵢ
     order = np.argsort(labels, kind="stable")
     starts = np.searchsorted(labels[order], np.arange(n))
-    total = np.add.reduceat(weighted[order], starts, axis=0)        # (n, 6, 6)
+    total = np.add.reduceat(upper[:, order], starts, axis=1)        # (21, n)
     mass = np.add.reduceat(muc[order], starts)
-    mean = total / np.where(mass > 0, mass, 1.0)[:, None, None]
+    mean = np.empty((n, 6, 6))
+    mean[:, iu, ju] = (total / np.where(mass > 0, mass, 1.0)).T
+    mean[:, ju, iu] = mean[:, iu, ju]
     val, vec = np.linalg.eigh(mean)                                 # ascending
     top = vec[:, :, -2:] * np.sqrt(np.maximum(val[:, None, -2:], 0.0))   # (n, 6, 2)
     return np.concatenate([top[:, :, 1].T, top[:, :, 0].T]), mass
+
+
+def _coarse_jaw(b: np.ndarray, muc: np.ndarray, jaw: JawSurface, target: int
+                ) -> tuple[np.ndarray, np.ndarray, bool] | None:
+    """One jaw's part of the coarse model: (maps (12, n), μc (n,), merged). Its elements
+    with friction only (the others add nothing to its support function), merged on
+    :func:`grid_cells` when it has enough of them, else as they are; None when its grid
+    misses the target (the coarse model would not be cheaper)."""
+    keep = muc > 0
+    b, muc = b[:, keep], muc[keep]
+    cells = min(target, len(muc) // COARSE_RATIO)
+    if cells < COARSE_MIN:
+        return b, muc, False
+    labels = grid_cells(jaw.r[keep], jaw.n[keep], cells)
+    if labels is None:
+        return None
+    return (*_merge(b, muc, labels), True)
 
 
 def coarse_model(b: np.ndarray, muc: np.ndarray, ma: int, jaws: tuple[JawSurface, JawSurface],
                  target: int = COARSE_ELEMENTS) -> CoarseModel:
     """The coarse model of the full kernel layout b (12, M), muc (M,) (jaw A's ``ma``
     elements first) of the two ``jaws`` (their element centroids and normals, EC frame);
-    empty when a jaw is too small to gain from it or ``target`` is 0."""
-    sizes = (ma, len(muc) - ma)
-    cells = [min(target, m // COARSE_RATIO) for m in sizes]
-    if min(cells) < COARSE_MIN or not np.any(muc > 0):
+    empty when ``target`` is 0, neither jaw is large enough to merge, or a jaw's grid
+    misses the target. A jaw without friction has no elements in it (its support
+    function is its normal term alone, exactly)."""
+    if target <= 0:
         return CoarseModel.empty()
     parts = []
-    for lo, m, jaw, n in zip((0, ma), sizes, jaws, cells, strict=True):
-        parts.append(_merge(b[:, lo:lo + m], muc[lo:lo + m], grid_cells(jaw.r, jaw.n, n)))
+    for lo, hi, jaw in zip((0, ma), (ma, len(muc)), jaws, strict=True):
+        part = _coarse_jaw(b[:, lo:hi], muc[lo:hi], jaw, target)
+        if part is None:
+            return CoarseModel.empty()
+        parts.append(part)
+    if not any(merged for _b, _m, merged in parts):
+        return CoarseModel.empty()
     return CoarseModel(np.ascontiguousarray(np.concatenate([p[0] for p in parts], axis=1)),
                        np.concatenate([p[1] for p in parts]), len(parts[0][1]))

@@ -17,10 +17,13 @@ Two solvers, same answer:
 - :class:`DualExactSolver` (fast path): the dual  1/f = min_{u·x=1} Σⱼ max(0, hⱼ(u)),
   hⱼ(u) = Σᵢcᵢ(aᵢ·u + μ|Bᵢu|) the support function of jaw j's set at 1 N, a 5-D convex
   problem solved by Newton's method on a smoothed objective (|z| → sqrt(|z|²+δ²),
-  max(0,h) → (h+sqrt(h²+δ²))/2) with continuation δ → 1e-9, vectorised over elements.
-  At the end it checks its own answer: the exact lower bound 1/H(u) against the upper
-  bound 1/ν from the smoothed optimality condition; when they differ by more than the
-  tolerance (or the load is near "cannot hold") the caller falls back to the conic solver.
+  max(0,h) → (h+sqrt(h²+δ²))/2) with continuation in δ and an active-set Newton on the
+  nearly unsmoothed problem, compiled (:mod:`solver.contact._exact_kernel`); a solve
+  starts from a previous optimum, else from the optimum on a coarse model of the pair
+  (:mod:`solver.contact.coarse`), else from x. At the end it checks its own answer: the
+  exact lower bound 1/H(u) against the upper bound 1/ν from the smoothed optimality
+  condition; when they differ by more than the tolerance (or the load is near "cannot
+  hold") the caller falls back to the conic solver.
 
 Internally lengths are scaled by a characteristic length ℓ (torques by 1/ℓ) and the
 wrench to unit norm; the problem is homogeneous, so f scales back linearly.
@@ -29,6 +32,7 @@ wrench to unit norm; the problem is homogeneous, so f scales back linearly.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
 
@@ -165,6 +169,10 @@ class ConicExactSolver:
         return unscaled(out, self.length)
 
 
+#: one lock for the lazy coarse models of all solvers (a lock per solver would not pickle)
+_COARSE_LOCK = threading.Lock()
+
+
 class DualExactSolver:
     """Fast exact solver over the 6-D wrench space (support functions, smoothed Newton).
 
@@ -223,8 +231,8 @@ class DualExactSolver:
         # compiled kernel's layout: rows bᵢ₀ (6) then bᵢ₁ (6) over all elements
         self._kb = np.ascontiguousarray(np.concatenate([b0.T, b1.T]))           # (12, M)
         self._params = np.array([tol, delta0, delta_min, max_iter, delta_factor, resid_tol,
-                                 radius0, delta_warm, stage_tol, delta_polish, polish_iter],
-                                float)
+                                 radius0, delta_warm, stage_tol, delta_polish, polish_iter,
+                                 kernel_resid_tol], float)
         if not primal_dual:
             raise ValueError("the compiled solver always uses the primal-dual Hessian")
         self._jaws = jaws
@@ -235,9 +243,10 @@ class DualExactSolver:
     def coarse(self) -> CoarseModel:
         """The coarse model the cold solves start from (built at the first call; empty
         when ``coarse_elements`` is 0 or the jaws are small)."""
-        if self._coarse is None:
-            self._coarse = coarse_model(self._kb, self.muc, self.ma, self._jaws,
-                                        self.coarse_elements)
+        with _COARSE_LOCK:          # the study's two threads share a pair's solver
+            if self._coarse is None:
+                self._coarse = coarse_model(self._kb, self.muc, self.ma, self._jaws,
+                                            self.coarse_elements)
         return self._coarse
 
     # smoothed objective -------------------------------------------------------------
@@ -382,7 +391,7 @@ class DualExactSolver:
             up, low = float(f_up[r]), float(f_low[r])
             if math.isinf(up):
                 out.append(ExactSolution(np.inf, np.full(2, np.nan), status, False, np.inf,
-                                         it, dt))
+                                         it, dt, coarse_iterations=int(info[r, 8])))
                 continue
             ok = bool(certified[r])
             if not ok and bound_residual and abs(up - low) <= self.tol * up:
