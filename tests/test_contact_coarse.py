@@ -167,3 +167,14 @@ def test_grid_cells_hit_the_target_on_a_thin_strip():
     strip = Patch.from_arrays(v, f, "strip")
     labels = grid_cells(strip.centroids, strip.normals, 40)
     assert labels is not None and 30 <= labels.max() + 1 <= 53
+
+
+def test_cell_labels_of_far_apart_points_do_not_overflow():
+    """1e8 cubes per axis (1e24 in all) cannot be one int64 index: the cubes are then
+    numbered as rows; distinct cubes keep distinct labels."""
+    from solver.contact.coarse import _cell_labels
+
+    r = np.array([[0.0, 0.0, 0.0], [1e7, 1e7, 1e7], [1e7, 0.0, 0.0], [1e7, 0.0, 0.0]])
+    labels = _cell_labels(r, r.min(axis=0), 0.1, np.zeros(4, np.int64), 125)
+    assert sorted(set(labels)) == [0, 1, 2] and labels[2] == labels[3]
+    assert len({labels[0], labels[1], labels[2]}) == 3

@@ -961,7 +961,7 @@ def _scaled_start(xh, start, u):
 def _stages(xh, zb, u, warm, warm_dual, params, normals, b, muc, ma, work, out_u, out_jw,
             out_info):
     """The smoothing continuation from u (u·x̂ = 1), from δ_warm when ``warm`` (u is a
-    previous or a coarse optimum) else from δ₀, with (``warm_dual``) the elements' dual
+    previous waypoint's optimum) else from δ₀, with (``warm_dual``) the elements' dual
     directions left in work[0] by the previous solve. It runs one δ stage at a time and
     tries the active-set Newton after each (it converges in a few steps once the point
     is close enough); if it never succeeds, the last stage's smoothed result stands.

@@ -36,6 +36,8 @@ NORMAL_BIN = 0.5
 _TARGET_SLACK = 4 / 3
 #: grid sizes tried before a jaw whose cells stay off the target is given up
 _GRID_TRIES = 12
+#: largest change of log h from one try to the next
+_MAX_STEP = float(np.log(8.0))
 
 
 @dataclass(frozen=True)
@@ -66,8 +68,11 @@ def _cell_labels(r: np.ndarray, lo: np.ndarray, h: float, normal_key: np.ndarray
     """Dense labels (m,) of the cubes of edge h (from lo) × normal bins of the points r."""
     key = np.floor((r - lo) / h).astype(np.int64)
     n_axis = key.max(axis=0) + 1
-    flat_key = (key[:, 0] * n_axis[1] + key[:, 1]) * n_axis[2] + key[:, 2]
-    return np.unique(flat_key * n_normal + normal_key, return_inverse=True)[1].ravel()
+    if float(np.prod(n_axis.astype(float))) * n_normal < 2.0 ** 62:
+        cube = (key[:, 0] * n_axis[1] + key[:, 1]) * n_axis[2] + key[:, 2]
+    else:               # so many cubes that one integer index could overflow: rows
+        cube = np.unique(key, axis=0, return_inverse=True)[1].ravel()
+    return np.unique(cube * n_normal + normal_key, return_inverse=True)[1].ravel()
 
 
 def grid_cells(r: np.ndarray, n: np.ndarray, target: int) -> np.ndarray | None:
@@ -114,7 +119,9 @@ def grid_cells(r: np.ndarray, n: np.ndarray, target: int) -> np.ndarray | None:
         if len(tried) > 1 and tried[-1][1] != tried[-2][1]:
             slope = (tried[-1][1] - tried[-2][1]) / (tried[-1][0] - tried[-2][0])
             slope = min(max(slope, -3.0), -0.25)
-        log_h += (np.log(target) - np.log(cells)) / slope
+        # at most a factor 8 in h per try (a flat slope would jump far)
+        log_h += float(np.clip((np.log(target) - np.log(cells)) / slope, -_MAX_STEP,
+                               _MAX_STEP))
         if np.isfinite(small) and np.isfinite(large) and not small < log_h < large:
             log_h = 0.5 * (small + large)  # bisect between the two bounds
     return None
