@@ -945,16 +945,17 @@ def _polish(xh, zb, u0, d0, delta_rel, params, normals, b, muc, ma, wd, out_u, o
 
 
 @njit(**_JIT)
-def _scaled_start(xh, start, u):
-    """u = start (6,) scaled to u·x̂ = 1; False (u untouched) when start·x̂ ≤ 0."""
+def _start_value(xh, cand, normals, b, muc, ma, ut):
+    """The exact value H at ut = cand (6,) scaled to ut·x̂ = 1; inf (ut untouched) when
+    cand·x̂ ≤ 0."""
     sx = 0.0
     for k in range(6):
-        sx += start[k] * xh[k]
+        sx += cand[k] * xh[k]
     if not sx > 0:
-        return False
+        return math.inf
     for k in range(6):
-        u[k] = start[k] / sx
-    return True
+        ut[k] = cand[k] / sx
+    return _objective(ut, 0.0, normals, b, muc, ma)
 
 
 @njit(**_JIT)
@@ -1045,17 +1046,16 @@ def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, m
     coarse_iter = 0.0
     out_info[8] = 0.0
     warm = False
-    if have_start and _scaled_start(xh, start, ut):
-        val = _objective(ut, 0.0, normals, b, muc, ma)
-        if val < best:
-            best = val
-            for k in range(6):
-                u[k] = ut[k]
-            d[0], d[1] = start[6], start[7]
-            warm = True
-            if _polish(xh, zb, u, d, params[P_DELTA_POLISH], params, normals, b, muc, ma,
-                       work[1], out_u, out_jw, out_info):
-                return False
+    val = _start_value(xh, start, normals, b, muc, ma, ut) if have_start else math.inf
+    if val < best:
+        best = val
+        for k in range(6):
+            u[k] = ut[k]
+        d[0], d[1] = start[6], start[7]
+        warm = True
+        if _polish(xh, zb, u, d, params[P_DELTA_POLISH], params, normals, b, muc, ma,
+                   work[1], out_u, out_jw, out_info):
+            return False
     warm_dual = warm and have_start_dual
     from_coarse = False
     if coarse_muc.shape[0] > 0:
@@ -1065,8 +1065,8 @@ def solve_one(xh, start, have_start, have_start_dual, params, normals, b, muc, m
         _stages(xh, zb, cu, False, False, params, normals, coarse_b, coarse_muc, coarse_ma,
                 coarse_work, out_u, out_jw, out_info)
         coarse_iter = out_info[3]
-        if out_info[0] > 0 and out_info[1] > 0 and _scaled_start(xh, out_u, ut) and \
-                _objective(ut, 0.0, normals, b, muc, ma) < best:
+        if out_info[0] > 0 and out_info[1] > 0 and \
+                _start_value(xh, out_u, normals, b, muc, ma, ut) < best:
             for k in range(6):
                 u[k] = ut[k]
             d[0], d[1] = out_info[6], out_info[7]

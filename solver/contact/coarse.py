@@ -103,7 +103,7 @@ def grid_cells(r: np.ndarray, n: np.ndarray, target: int) -> np.ndarray | None:
     # secant in log h on the cells counted (a thin direction or the normal bins change
     # the apparent exponent), bounded by the sizes known to give too many / too few
     log_h = float(np.log(np.prod(ext[extends]) ** (1 / dim) / target ** (1 / dim)))
-    tried: list[tuple[float, float]] = []
+    previous = None                        # (log h, log cells) of the try before
     small, large = -np.inf, np.inf         # log h giving too many / too few cells
     for _ in range(_GRID_TRIES):
         labels = _cell_labels(r, lo, float(np.exp(log_h)), normal_key, n_normal)
@@ -114,11 +114,12 @@ def grid_cells(r: np.ndarray, n: np.ndarray, target: int) -> np.ndarray | None:
             small = max(small, log_h)
         else:
             large = min(large, log_h)
-        tried.append((log_h, float(np.log(cells))))
+        log_cells = float(np.log(cells))
         slope = -float(dim)
-        if len(tried) > 1 and tried[-1][1] != tried[-2][1]:
-            slope = (tried[-1][1] - tried[-2][1]) / (tried[-1][0] - tried[-2][0])
+        if previous is not None and log_cells != previous[1]:
+            slope = (log_cells - previous[1]) / (log_h - previous[0])
             slope = min(max(slope, -3.0), -0.25)
+        previous = (log_h, log_cells)
         # at most a factor 8 in h per try (a flat slope would jump far)
         log_h += float(np.clip((np.log(target) - np.log(cells)) / slope, -_MAX_STEP,
                                _MAX_STEP))
